@@ -1,0 +1,5 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+
+file(GLOB bistatic_block_yml CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bistatic_*.block.yml)
+install(FILES ${bistatic_block_yml} DESTINATION share/gnuradio/grc/blocks)

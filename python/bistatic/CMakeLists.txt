@@ -1,0 +1,32 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+
+include(GrPython)
+if(NOT PYTHONINTERP_FOUND)
+    return()
+endif()
+
+add_subdirectory(bindings)
+
+# Every module of the package is installed; QA files are tests, not installed.
+file(GLOB bistatic_py_files RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS *.py)
+list(FILTER bistatic_py_files EXCLUDE REGEX "^qa_")
+GR_PYTHON_INSTALL(
+    FILES ${bistatic_py_files}
+    DESTINATION ${GR_PYTHON_DIR}/gnuradio/bistatic
+)
+
+include(GrTest)
+set(GR_TEST_TARGET_DEPS gnuradio-bistatic)
+
+add_custom_target(
+  copy_module_for_tests ALL
+  COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}
+          ${PROJECT_BINARY_DIR}/test_modules/gnuradio/bistatic/
+)
+
+file(GLOB bistatic_qa_files RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS qa_*.py)
+foreach(qa_file ${bistatic_qa_files})
+    get_filename_component(qa_name ${qa_file} NAME_WE)
+    GR_ADD_TEST(${qa_name} ${PYTHON_EXECUTABLE} -B ${CMAKE_CURRENT_SOURCE_DIR}/${qa_file})
+endforeach()

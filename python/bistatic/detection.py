@@ -1,0 +1,151 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The detection message: the one place that reads and writes it.
+
+The CAF detector (C++) emits one PMT dict per hop on its ``detections`` port.
+Everything in Python reads it through :func:`from_pmt`; tests and Python
+producers build it with :func:`to_pmt`. Keys (all present in what the C++ block
+emits; a reader tolerates missing optional ones and ignores unknown ones):
+
+==================== =========== ==================================================
+key                  PMT type    meaning
+==================== =========== ==================================================
+receiver             symbol      receiver name (block parameter)
+time_s               double      time of the CAF window centre, s (rx_time based
+                                 when the stream carries rx_time, else sample count
+                                 / rate from the stream start)
+hop_index            uint64      hop counter since the stream start
+valid                bool        False: window spans a gap, non-finite, all-zero or
+                                 burst samples; its detections are empty
+flags                symbol      comma separated: gap, nonfinite, zero, burst
+doppler_hz           f64vector   detected Doppler of each detection (refined)
+magnitude            f64vector   |R| at each detection (linear)
+threshold            f64vector   adaptive threshold beta at each detection
+snr_db               f64vector   |R|^2 over the median |R|^2 of the span, dB
+delay_samples        s32vector   delay bin of each detection
+baseline_doppler_hz  double      highest |R| in the span (refined); NaN if invalid
+baseline_magnitude   double      its |R|
+num_elements         uint64      M, surveillance elements
+snapshots            c32vector   per detection, the complex CAF of every element
+                                 at the detection cell: row-major [detection][M]
+==================== =========== ==================================================
+"""
+
+from dataclasses import dataclass, field
+import logging
+import math
+
+import numpy as np
+import pmt
+
+log = logging.getLogger(__name__)
+
+_KNOWN_KEYS = {
+    "receiver", "time_s", "hop_index", "valid", "flags", "doppler_hz", "magnitude",
+    "threshold", "snr_db", "delay_samples", "baseline_doppler_hz",
+    "baseline_magnitude", "num_elements", "snapshots",
+}
+_warned_keys = set()
+
+
+@dataclass
+class Detections:
+    """One hop's detection set of one receiver."""
+
+    receiver: str
+    time_s: float
+    hop_index: int = 0
+    valid: bool = True
+    flags: tuple = ()
+    doppler_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    magnitude: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    threshold: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    snr_db: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    delay_samples: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int32))
+    baseline_doppler_hz: float = math.nan
+    baseline_magnitude: float = 0.0
+    snapshots: np.ndarray = field(default_factory=lambda: np.zeros((0, 1), dtype=np.complex64))
+
+    @property
+    def count(self):
+        return len(self.doppler_hz)
+
+    @property
+    def num_elements(self):
+        return self.snapshots.shape[1]
+
+
+def _vec(d, key, conv, dtype):
+    v = pmt.dict_ref(d, pmt.intern(key), pmt.PMT_NIL)
+    if pmt.is_null(v) or v == pmt.PMT_NIL:
+        return np.zeros(0, dtype=dtype)
+    return np.asarray(conv(v), dtype=dtype)
+
+
+def from_pmt(msg):
+    """Decode a detections PMT dict; raises ValueError with a one-line reason."""
+    if not pmt.is_dict(msg):
+        raise ValueError("detections message is not a PMT dict")
+    key_list = pmt.dict_keys(msg)
+    keys = {pmt.symbol_to_string(pmt.nth(i, key_list)) for i in range(pmt.length(key_list))}
+    for k in keys - _KNOWN_KEYS - _warned_keys:
+        log.warning("detections: ignoring unknown key %r", k)
+        _warned_keys.add(k)
+
+    def ref(key, default):
+        v = pmt.dict_ref(msg, pmt.intern(key), pmt.PMT_NIL)
+        return default if v == pmt.PMT_NIL else pmt.to_python(v)
+
+    if "receiver" not in keys or "time_s" not in keys:
+        raise ValueError("detections message lacks 'receiver' or 'time_s'")
+    doppler = _vec(msg, "doppler_hz", pmt.f64vector_elements, np.float64)
+    n = len(doppler)
+    m = int(ref("num_elements", 1)) or 1
+    snaps = _vec(msg, "snapshots", pmt.c32vector_elements, np.complex64)
+    if snaps.size != n * m:
+        snaps = np.full((n, m), np.nan, dtype=np.complex64) if n else np.zeros((0, m), np.complex64)
+    flags = ref("flags", "")
+    return Detections(
+        receiver=str(ref("receiver", "")),
+        time_s=float(ref("time_s", math.nan)),
+        hop_index=int(ref("hop_index", 0)),
+        valid=bool(ref("valid", True)),
+        flags=tuple(f for f in str(flags).split(",") if f),
+        doppler_hz=doppler,
+        magnitude=_vec(msg, "magnitude", pmt.f64vector_elements, np.float64),
+        threshold=_vec(msg, "threshold", pmt.f64vector_elements, np.float64),
+        snr_db=_vec(msg, "snr_db", pmt.f64vector_elements, np.float64),
+        delay_samples=_vec(msg, "delay_samples", pmt.s32vector_elements, np.int32),
+        baseline_doppler_hz=float(ref("baseline_doppler_hz", math.nan)),
+        baseline_magnitude=float(ref("baseline_magnitude", 0.0)),
+        snapshots=snaps.reshape(n, m),
+    )
+
+
+def to_pmt(det):
+    """Encode a :class:`Detections` as the detector does (strict: checks shapes)."""
+    n = len(det.doppler_hz)
+    snaps = np.asarray(det.snapshots, dtype=np.complex64)
+    if snaps.ndim != 2 or snaps.shape[0] != n:
+        raise ValueError("snapshots must be [detections][elements]")
+    for name in ("magnitude", "threshold", "snr_db"):
+        if len(getattr(det, name)) != n:
+            raise ValueError(f"{name} must have one value per detection")
+    d = pmt.make_dict()
+    put = lambda k, v: pmt.dict_add(d, pmt.intern(k), v)
+    d = put("receiver", pmt.intern(det.receiver))
+    d = put("time_s", pmt.from_double(float(det.time_s)))
+    d = put("hop_index", pmt.from_uint64(int(det.hop_index)))
+    d = put("valid", pmt.from_bool(bool(det.valid)))
+    d = put("flags", pmt.intern(",".join(det.flags)))
+    d = put("doppler_hz", pmt.init_f64vector(n, [float(x) for x in det.doppler_hz]))
+    d = put("magnitude", pmt.init_f64vector(n, [float(x) for x in det.magnitude]))
+    d = put("threshold", pmt.init_f64vector(n, [float(x) for x in det.threshold]))
+    d = put("snr_db", pmt.init_f64vector(n, [float(x) for x in det.snr_db]))
+    delays = list(det.delay_samples) if len(det.delay_samples) == n else [0] * n
+    d = put("delay_samples", pmt.init_s32vector(n, [int(x) for x in delays]))
+    d = put("baseline_doppler_hz", pmt.from_double(float(det.baseline_doppler_hz)))
+    d = put("baseline_magnitude", pmt.from_double(float(det.baseline_magnitude)))
+    d = put("num_elements", pmt.from_uint64(snaps.shape[1]))
+    d = put("snapshots", pmt.init_c32vector(snaps.size, [complex(x) for x in snaps.ravel()]))
+    return d
