@@ -1,0 +1,180 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The `gr-bistatic` command: simulate, track, evaluate, demo.
+
+Each subcommand runs the module's flowgraphs (the same ones GRC shows) and plain classes; errors
+come out as one line on stderr and a non-zero exit, never a traceback (--debug shows it).
+"""
+
+import argparse
+import logging
+import os
+import sys
+import time
+
+log = logging.getLogger("gr-bistatic")
+
+METHODS = ("fusion", "paper", "baseline", "aoa")
+PRESETS = ("u-shape", "triangle")
+
+
+class CliError(Exception):
+    """A user-facing error: printed as one line."""
+
+
+def progress_bar(total, desc, unit):
+    """A tqdm bar on a terminal, periodic log lines otherwise (headless receiver sites, CI)."""
+    from tqdm import tqdm
+    return tqdm(total=total, desc=desc, unit=unit, leave=False, dynamic_ncols=True,
+                disable=None, mininterval=0.5)
+
+
+def cmd_simulate(a):
+    from . import simulate
+    bar = None
+
+    def progress(done, total, what):
+        nonlocal bar
+        if bar is None:
+            bar = progress_bar(total, f"simulate {what}", "s")
+        bar.total = total
+        bar.n = done
+        bar.refresh()
+
+    try:
+        scenario = simulate.simulate(preset=a.preset, duration_s=a.duration, elements=a.elements,
+                                     out_dir=a.out, sample_rate_hz=a.sample_rate, seed=a.seed,
+                                     illuminator=a.illuminator, datatype=a.datatype,
+                                     extra_movers=a.extra_movers, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(f"wrote {scenario}")
+    return 0
+
+
+def cmd_track(a):
+    from . import replay
+    out = a.out or "track.csv"
+    bar = None
+
+    def progress(done_s, total_s):
+        nonlocal bar
+        if bar is None:
+            bar = progress_bar(round(total_s, 1), "track", "s")
+        bar.n = round(min(done_s, total_s), 1)
+        bar.refresh()
+
+    t0 = time.monotonic()
+    try:
+        result = replay.track(a.scenario, out, method=a.method, start=a.start,
+                              raster_dir=a.raster_dir, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    dt = time.monotonic() - t0
+    print(f"wrote {out}: {result['rows']} rows, {result['duration_s']:.1f} s of recording "
+          f"in {dt:.1f} s ({result['duration_s'] / max(dt, 1e-9):.1f}x real time)")
+    return 0
+
+
+def cmd_evaluate(a):
+    from . import evaluate, report
+    stats = evaluate.evaluate(a.track, a.truth)
+    print(f"p50={stats['p50_m']:.3f} m  p90={stats['p90_m']:.3f} m  max={stats['max_m']:.3f} m  "
+          f"rows={stats['count']}")
+    if a.report:
+        path = report.write_report(a.report, [dict(trajectory=os.path.basename(os.path.dirname(
+            os.path.abspath(a.track))) or "track", method="track", label=os.path.basename(a.track),
+            track_csv=a.track, truth_csv=a.truth)])
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_demo(a):
+    from . import demo
+    return demo.run(out_dir=a.out, duration_s=a.duration, elements=a.elements, seed=a.seed,
+                    progress_bar=progress_bar)
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="gr-bistatic", description=(
+        "Passive bistatic drone tracking with LTE illuminators: simulate recordings, track them "
+        "with the replay flowgraph, evaluate against truth, or run the whole demo."))
+    p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    s = sub.add_parser("simulate", help="simulate the paper's scenario into SigMF recordings",
+                       description="Simulate an LTE-illuminated drone scene: one SigMF recording "
+                       "per receiver, truth.csv and scenario.yml in --out.")
+    s.add_argument("--preset", choices=PRESETS, default="u-shape", help="trajectory (default u-shape)")
+    s.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="seconds to simulate (default: the whole trajectory)")
+    s.add_argument("--elements", type=int, default=4, metavar="M",
+                   help="surveillance array elements per receiver (default 4)")
+    s.add_argument("--out", default="sim", metavar="DIR", help="output folder (default sim)")
+    s.add_argument("--sample-rate", type=float, default=2.5e6, metavar="HZ",
+                   help="sample rate (default 2.5e6)")
+    s.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    s.add_argument("--illuminator", default="synthetic", metavar="SRC",
+                   help="'synthetic' LTE-like downlink or 'capture:PATH' of a real capture")
+    s.add_argument("--datatype", choices=("ci16_le", "cf32_le"), default="ci16_le",
+                   help="SigMF sample type (default ci16_le)")
+    s.add_argument("--extra-movers", action="store_true", help="add a walker and a car")
+    s.set_defaults(func=cmd_simulate)
+
+    t = sub.add_parser("track", help="track a drone from a scenario's recordings",
+                       description="Run the replay flowgraph (grc/bistatic_replay.grc) on the "
+                       "scenario's recordings and write the track CSV.")
+    t.add_argument("scenario", metavar="SCENARIO.yml")
+    t.add_argument("--out", default=None, metavar="CSV", help="track CSV (default track.csv)")
+    t.add_argument("--method", choices=METHODS, default="fusion",
+                   help="fusion (default, most accurate), paper, baseline or aoa")
+    t.add_argument("--start", choices=("scenario", "aoa"), default="scenario",
+                   help="initial position: the scenario's (if given) or from AoA")
+    t.add_argument("--raster-dir", default=None, metavar="DIR",
+                   help="also save each receiver's time-Doppler raster (float32 dB) there")
+    t.set_defaults(func=cmd_track)
+
+    e = sub.add_parser("evaluate", help="errors of a track against truth",
+                       description="Position error of a track CSV against truth.csv: p50, p90, "
+                       "max; with --report, a Markdown report with plots.")
+    e.add_argument("--track", required=True, metavar="CSV")
+    e.add_argument("--truth", required=True, metavar="CSV")
+    e.add_argument("--report", default=None, metavar="DIR")
+    e.set_defaults(func=cmd_evaluate)
+
+    d = sub.add_parser("demo", help="simulate, track with every method, evaluate, report",
+                       description="Simulate the paper's two trajectories, track each with every "
+                       "method, evaluate and write the report with the paper's table.")
+    d.add_argument("--out", default="demo", metavar="DIR", help="output folder (default demo)")
+    d.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="seconds per trajectory (default: whole trajectories)")
+    d.add_argument("--elements", type=int, default=4, metavar="M")
+    d.add_argument("--seed", type=int, default=1)
+    d.set_defaults(func=cmd_demo)
+    return p
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.debug else logging.WARNING,
+                        format="gr-bistatic: %(levelname)s: %(message)s")
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        sys.stderr.write("gr-bistatic: interrupted\n")
+        return 130
+    except Exception as e:  # one line for the user; --debug for the traceback
+        if args.debug:
+            raise
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        if not isinstance(e, (ValueError, OSError, RuntimeError, CliError)):
+            msg = f"{type(e).__name__}: {msg} (internal error; rerun with --debug)"
+        sys.stderr.write(f"gr-bistatic: error: {msg}\n")
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
