@@ -1,47 +1,137 @@
 id: bistatic_multicit_canceller
-label: multicit_canceller
+label: Multi-CIT Canceller
 category: '[bistatic]'
+flags: [ python, cpp ]
+
+parameters:
+- id: sample_rate_hz
+  label: Sample rate (Hz)
+  dtype: real
+  default: samp_rate
+- id: num_surveillance
+  label: Surveillance elements (M)
+  dtype: int
+  default: '1'
+  hide: part
+- id: taps
+  label: Taps K (delays 0..K-1 samples)
+  dtype: int
+  default: '16'
+- id: cit_s
+  label: Sub-CIT T_c (s)
+  dtype: real
+  default: '0.1'
+- id: doppler_taps
+  label: Doppler taps P (+-p/T_c)
+  dtype: int
+  default: '0'
+  hide: part
+- id: regularization
+  label: Regularization (fraction of mean diagonal)
+  dtype: real
+  default: '1e-6'
+  hide: part
+- id: estimation_decimation
+  label: Estimation decimation (blocks)
+  dtype: int
+  default: '8'
+  hide: part
+
+inputs:
+- label: ref
+  domain: stream
+  dtype: complex
+- label: surv
+  domain: stream
+  dtype: complex
+  multiplicity: ${ num_surveillance }
+
+outputs:
+- label: ref
+  domain: stream
+  dtype: complex
+- label: clean
+  domain: stream
+  dtype: complex
+  multiplicity: ${ num_surveillance }
+
+asserts:
+- ${ sample_rate_hz > 0 }
+- ${ num_surveillance >= 1 }
+- ${ taps >= 1 }
+- ${ cit_s > 0 }
+- ${ cit_s * sample_rate_hz >= 4 * taps }
+- ${ doppler_taps >= 0 }
+- ${ regularization >= 0 }
+- ${ estimation_decimation >= 1 }
 
 templates:
   imports: from gnuradio import bistatic
-  make: bistatic.multicit_canceller()
+  make: bistatic.multicit_canceller(${sample_rate_hz}, ${num_surveillance}, ${taps}, ${cit_s},
+    ${doppler_taps}, ${regularization}, ${estimation_decimation})
+  callbacks:
+  - set_regularization(${regularization})
 
-#  Make one 'parameters' list entry for every parameter you want settable from the GUI.
-#     Keys include:
-#     * id (makes the value accessible as keyname, e.g. in the make entry)
-#     * label (label shown in the GUI)
-#     * dtype (e.g. int, float, complex, byte, short, xxx_vector, ...)
-#     * default
-parameters:
-- id: parametername_replace_me
-  label: FIX ME:
-  dtype: string
-  default: You need to fill in your grc/bistatic_multicit_canceller.block.yaml
-#- id: ...
-#  label: ...
-#  dtype: ...
+cpp_templates:
+  includes: ['#include <gnuradio/bistatic/multicit_canceller.h>']
+  declarations: 'gr::bistatic::multicit_canceller::sptr ${id};'
+  make: 'this->${id} = gr::bistatic::multicit_canceller::make(${sample_rate_hz}, ${num_surveillance},
+    ${taps}, ${cit_s}, ${doppler_taps}, ${regularization}, ${estimation_decimation});'
+  link: ['gnuradio::gnuradio-bistatic']
+  callbacks:
+  - set_regularization(${regularization})
 
-#  Make one 'inputs' list entry per input and one 'outputs' list entry per output.
-#  Keys include:
-#      * label (an identifier for the GUI)
-#      * domain (optional - stream or message. Default is stream)
-#      * dtype (e.g. int, float, complex, byte, short, xxx_vector, ...)
-#      * vlen (optional - data stream vector length. Default is 1)
-#      * optional (optional - set to 1 for optional inputs. Default is 0)
-inputs:
-#- label: ...
-#  domain: ...
-#  dtype: ...
-#  vlen: ...
-#  optional: ...
+documentation: |-
+  Multi-CIT least-squares interference canceller: removes the direct path and static
+  (zero-Doppler) clutter from the surveillance channels before the CAF detector.
 
-outputs:
-#- label: ...
-#  domain: ...
-#  dtype: ...
-#  vlen: ...
-#  optional: ...
+  Ports
+    in0  ref   : reference channel (aimed at the base station), complex
+    in1..inM   : surveillance elements, complex
+    out0 ref   : the reference passed through unchanged (feed it to the CAF detector)
+    out1..outM : cleaned surveillance
+  Output item n belongs to input item n on every port; stream tags (rx_time ...) are
+  copied one-to-one by absolute offset, so reference and cleaned channels stay aligned.
 
-#  'file_format' specifies the version of the GRC yml format used in the file
-#  and should usually not be changed.
+  Method
+    The stream is cut into sub-CITs of T_c seconds. For each, the surveillance is projected
+    by regularized least squares onto K delayed copies x[n-k] of the reference, k = 0..K-1
+    (optionally also onto x[n-k] exp(+-j 2 pi p n / T_c), p = 1..P) and the projection is
+    subtracted. Each filter is estimated on 2*T_c centred on its sub-CIT (half a sub-CIT over
+    each edge) and the filters are interpolated between sub-CIT centres: no steps at the
+    edges. Diagonal loading = regularization * mean(diag(X^H X)): scale invariant.
+    Correlations are exact, by FFT; estimation_decimation d uses every d-th block of ~2000
+    samples.
+
+  Parameters
+    Sample rate (Hz): input rate.
+    Surveillance elements M: number of surveillance inputs/outputs (>= 1).
+    Taps K: delays 0..K-1 samples (K >= 1; 16 at 2.5 MS/s = 6.4 us = 1.9 km excess path).
+    Sub-CIT T_c (s): > 0 and at least 4*K samples. Echoes in the tap span with
+      |f_D| < ~0.34/T_c lose more than 3 dB (3.4 Hz at the default 0.1 s).
+    Doppler taps P: >= 0; widens the notch to about (P + 0.34)/T_c, for moving clutter.
+    Regularization: >= 0, fraction of the mean diagonal (default 1e-6; the loading bias
+      limits the depth to ~80 dB at 1e-4, ~60 dB at 1e-3).
+    Estimation decimation: >= 1 (default 8: residual still >35 dB below the noise, ~1.7x
+      faster than 1).
+
+  Latency and end of stream
+    An output item is final once 2*T_c of later input has arrived (the block holds up to
+    ~2*T_c + 0.05 s of input internally). At end of stream the held samples are flushed with
+    the last filters: every input item gets an output item.
+
+  Bad input
+    Windows containing NaN/Inf samples (or sums that overflow) are not used for estimation:
+    the previous filter is kept and later windows are clean again. Non-finite surveillance
+    samples stay non-finite at the same items only (the detector flags those windows);
+    non-finite reference samples are zeroed for the filtering. An all-zero reference window
+    keeps the previous filter (no division by zero). Finite huge bursts are not rejected:
+    they can spoil the two filters whose windows contain them (up to ~2*T_c of output).
+
+  Measured (docs/canceller.md, tests/bench/canceller_figures.py), defaults, 55 dB
+  direct-to-noise: direct path + static clutter removed to ~91 dB (synthetic LTE-like OFDM)
+  and ~90 dB (real LTE capture) below the direct path, i.e. the output is the noise floor;
+  Doppler notch edge (3 dB loss of an echo inside the taps) 0.34/T_c = 3.3 Hz;
+  ~150 MS/s single-threaded (M = 1).
+
 file_format: 1

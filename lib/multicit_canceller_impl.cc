@@ -5,65 +5,150 @@
  * SPDX-License-Identifier: GPL-3.0-or-later
  */
 
-#include <gnuradio/io_signature.h>
 #include "multicit_canceller_impl.h"
+#include <gnuradio/block_detail.h>
+#include <gnuradio/buffer_reader.h>
+#include <gnuradio/io_signature.h>
+#include <algorithm>
+#include <stdexcept>
 
 namespace gr {
-  namespace bistatic {
+namespace bistatic {
 
-    #pragma message("set the following appropriately and remove this warning")
-    using input_type = float;
-    #pragma message("set the following appropriately and remove this warning")
-    using output_type = float;
-    multicit_canceller::sptr
-    multicit_canceller::make()
-    {
-      return gnuradio::make_block_sptr<multicit_canceller_impl>(
-        );
+multicit_canceller::sptr multicit_canceller::make(double sample_rate_hz,
+                                                  int num_surveillance,
+                                                  int taps,
+                                                  double cit_s,
+                                                  int doppler_taps,
+                                                  double regularization,
+                                                  int estimation_decimation)
+{
+    return gnuradio::make_block_sptr<multicit_canceller_impl>(sample_rate_hz,
+                                                              num_surveillance,
+                                                              taps,
+                                                              cit_s,
+                                                              doppler_taps,
+                                                              regularization,
+                                                              estimation_decimation);
+}
+
+static int checked_ports(int num_surveillance)
+{
+    // validated before the io signature is built, so the message names the parameter
+    if (num_surveillance < 1)
+        throw std::invalid_argument("multicit_canceller: num_surveillance must be >= 1, got " +
+                                    std::to_string(num_surveillance));
+    return 1 + num_surveillance;
+}
+
+multicit_canceller_impl::multicit_canceller_impl(double sample_rate_hz,
+                                                 int num_surveillance,
+                                                 int taps,
+                                                 double cit_s,
+                                                 int doppler_taps,
+                                                 double regularization,
+                                                 int estimation_decimation)
+    : gr::block("multicit_canceller",
+                gr::io_signature::make(checked_ports(num_surveillance),
+                                       checked_ports(num_surveillance),
+                                       sizeof(gr_complex)),
+                gr::io_signature::make(checked_ports(num_surveillance),
+                                       checked_ports(num_surveillance),
+                                       sizeof(gr_complex))),
+      d_kernel(sample_rate_hz,
+               num_surveillance,
+               taps,
+               cit_s,
+               doppler_taps,
+               regularization,
+               estimation_decimation)
+{
+    // the output lags the consumed input by the estimation look-ahead, so tags are kept
+    // here and re-attached when the items with the same absolute offset are produced
+    set_tag_propagation_policy(TPP_DONT);
+}
+
+multicit_canceller_impl::~multicit_canceller_impl() {}
+
+void multicit_canceller_impl::set_regularization(double regularization)
+{
+    gr::thread::scoped_lock lock(d_setlock);
+    d_kernel.set_regularization(regularization);
+}
+
+double multicit_canceller_impl::regularization() const { return d_kernel.regularization(); }
+
+bool multicit_canceller_impl::inputs_done() const
+{
+    auto det = detail();
+    if (!det)
+        return false;
+    for (int i = 0; i < det->ninputs(); i++) {
+        auto r = det->input(i);
+        // done() first: once the writer is done, items_available() is final
+        if (!r->done() || r->items_available() > 0)
+            return false;
+    }
+    return true;
+}
+
+void multicit_canceller_impl::forecast(int noutput_items, gr_vector_int& ninput_items_required)
+{
+    // ready outputs (or the end-of-stream flush) need no new input; otherwise any input helps
+    const bool can_work = d_kernel.available() > 0 || (!d_flushed && inputs_done());
+    for (auto& n : ninput_items_required)
+        n = can_work ? 0 : 1;
+}
+
+int multicit_canceller_impl::general_work(int noutput_items,
+                                          gr_vector_int& ninput_items,
+                                          gr_vector_const_void_star& input_items,
+                                          gr_vector_void_star& output_items)
+{
+    gr::thread::scoped_lock lock(d_setlock);
+    const int M = d_kernel.num_surveillance();
+    const int nports = M + 1;
+
+    int nin = *std::min_element(ninput_items.begin(), ninput_items.end());
+    // the kernel's look-ahead ring is bounded: take what fits, pop below makes room
+    nin = (int)std::min<size_t>((size_t)nin, d_kernel.space());
+    if (nin > 0 && !d_flushed) {
+        std::vector<gr::tag_t> tags;
+        for (int i = 0; i < nports; i++) {
+            get_tags_in_range(tags, i, nitems_read(i), nitems_read(i) + nin);
+            for (auto& t : tags)
+                d_pending_tags.emplace_back(i, t);
+        }
+        std::stable_sort(d_pending_tags.begin(),
+                         d_pending_tags.end(),
+                         [](const std::pair<int, gr::tag_t>& a,
+                            const std::pair<int, gr::tag_t>& b) {
+                             return a.second.offset < b.second.offset;
+                         });
+        std::vector<const gr_complex*> surv(M);
+        for (int m = 0; m < M; m++)
+            surv[m] = static_cast<const gr_complex*>(input_items[m + 1]);
+        nin = (int)d_kernel.push(static_cast<const gr_complex*>(input_items[0]), surv.data(), nin);
+        consume_each(nin);
+    } else if (nin == 0 && !d_flushed && inputs_done()) {
+        d_kernel.finish(); // end of stream: the held-back tail is released
+        d_flushed = true;
     }
 
-
-    /*
-     * The private constructor
-     */
-    multicit_canceller_impl::multicit_canceller_impl()
-      : gr::block("multicit_canceller",
-              gr::io_signature::make(1 /* min inputs */, 1 /* max inputs */, sizeof(input_type)),
-              gr::io_signature::make(1 /* min outputs */, 1 /*max outputs */, sizeof(output_type)))
-    {}
-
-    /*
-     * Our virtual destructor.
-     */
-    multicit_canceller_impl::~multicit_canceller_impl()
-    {
+    const int nout = (int)std::min<size_t>(d_kernel.available(), (size_t)noutput_items);
+    if (nout > 0) {
+        std::vector<gr_complex*> surv(M);
+        for (int m = 0; m < M; m++)
+            surv[m] = static_cast<gr_complex*>(output_items[m + 1]);
+        d_kernel.pop(static_cast<gr_complex*>(output_items[0]), surv.data(), nout);
+        const uint64_t limit = nitems_written(0) + nout;
+        while (!d_pending_tags.empty() && d_pending_tags.front().second.offset < limit) {
+            add_item_tag(d_pending_tags.front().first, d_pending_tags.front().second);
+            d_pending_tags.pop_front();
+        }
     }
+    return nout;
+}
 
-    void
-    multicit_canceller_impl::forecast (int noutput_items, gr_vector_int &ninput_items_required)
-    {
-    #pragma message("implement a forecast that fills in how many items on each input you need to produce noutput_items and remove this warning")
-      /* <+forecast+> e.g. ninput_items_required[0] = noutput_items */
-    }
-
-    int
-    multicit_canceller_impl::general_work (int noutput_items,
-                       gr_vector_int &ninput_items,
-                       gr_vector_const_void_star &input_items,
-                       gr_vector_void_star &output_items)
-    {
-      auto in = static_cast<const input_type*>(input_items[0]);
-      auto out = static_cast<output_type*>(output_items[0]);
-
-      #pragma message("Implement the signal processing in your block and remove this warning")
-      // Do <+signal processing+>
-      // Tell runtime system how many input items we consumed on
-      // each input stream.
-      consume_each (noutput_items);
-
-      // Tell runtime system how many output items we produced.
-      return noutput_items;
-    }
-
-  } /* namespace bistatic */
+} /* namespace bistatic */
 } /* namespace gr */

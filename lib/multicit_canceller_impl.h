@@ -8,31 +8,51 @@
 #ifndef INCLUDED_BISTATIC_MULTICIT_CANCELLER_IMPL_H
 #define INCLUDED_BISTATIC_MULTICIT_CANCELLER_IMPL_H
 
+#include "multicit_kernel.h"
 #include <gnuradio/bistatic/multicit_canceller.h>
+#include <deque>
 
 namespace gr {
-  namespace bistatic {
+namespace bistatic {
 
-    class multicit_canceller_impl : public multicit_canceller
-    {
-     private:
-      // Nothing to declare in this block.
+class multicit_canceller_impl : public multicit_canceller
+{
+private:
+    multicit_kernel d_kernel;
+    // tags read when their input items are consumed, written when the same items are produced
+    std::deque<std::pair<int, gr::tag_t>> d_pending_tags;
+    bool d_flushed = false;
+    bool inputs_done() const;
 
-     public:
-      multicit_canceller_impl();
-      ~multicit_canceller_impl();
+public:
+    multicit_canceller_impl(double sample_rate_hz,
+                            int num_surveillance,
+                            int taps,
+                            double cit_s,
+                            int doppler_taps,
+                            double regularization,
+                            int estimation_decimation);
+    ~multicit_canceller_impl() override;
 
-      // Where all the action really happens
-      void forecast (int noutput_items, gr_vector_int &ninput_items_required);
+    void forecast(int noutput_items, gr_vector_int& ninput_items_required) override;
+    int general_work(int noutput_items,
+                     gr_vector_int& ninput_items,
+                     gr_vector_const_void_star& input_items,
+                     gr_vector_void_star& output_items) override;
 
-      int general_work(int noutput_items,
-           gr_vector_int &ninput_items,
-           gr_vector_const_void_star &input_items,
-           gr_vector_void_star &output_items);
+    void set_regularization(double regularization) override;
+    double regularization() const override;
+    double sample_rate_hz() const override { return d_kernel.sample_rate_hz(); }
+    int num_surveillance() const override { return d_kernel.num_surveillance(); }
+    int taps() const override { return d_kernel.taps(); }
+    double cit_s() const override { return d_kernel.cit_s(); }
+    int doppler_taps() const override { return d_kernel.doppler_taps(); }
+    int estimation_decimation() const override { return d_kernel.estimation_decimation(); }
+    int segment_samples() const override { return d_kernel.segment_samples(); }
+    int latency_samples() const override { return d_kernel.latency_samples(); }
+};
 
-    };
-
-  } // namespace bistatic
+} // namespace bistatic
 } // namespace gr
 
 #endif /* INCLUDED_BISTATIC_MULTICIT_CANCELLER_IMPL_H */

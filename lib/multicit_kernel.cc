@@ -1,1 +1,682 @@
-// placeholder: replaced by the kernel implementation
+/* -*- c++ -*- */
+/*
+ * Copyright 2026 gr-bistatic authors.
+ *
+ * SPDX-License-Identifier: GPL-3.0-or-later
+ */
+
+#include "multicit_kernel.h"
+
+#include <gnuradio/fft/fft.h>
+#include <volk/volk.h>
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <stdexcept>
+#include <string>
+
+namespace gr {
+namespace bistatic {
+
+/*
+ * Design notes (why it is built this way)
+ *
+ * - Timeline. Half-segments of H = L/2 samples are the unit of statistics. The filter ("knot")
+ *   j sits at the segment centre c_j = (2j+1)H and is estimated on half-segments 2j-1..2j+2,
+ *   i.e. 2L samples, half a segment over each edge. Each sample's products are computed once
+ *   (per half-segment) and reused by the two windows that contain it. Output between c_j and
+ *   c_{j+1} uses w_j + alpha (w_{j+1} - w_j): the filter moves continuously, no steps at the
+ *   segment edges. The interpolation is applied per FFT block (~2k samples, a staircase of
+ *   ~L/2k steps of |w_{j+1} - w_j| / (L/2k) each), far below the noise.
+ *
+ * - Doppler taps. x[n-k] e^{j w_p n} = (x e^{j w_p .})[n-k] e^{j w_p k}: a column shifted in
+ *   Doppler is a delayed copy of the modulated reference x_p = x e^{j w_p n}, up to a constant
+ *   phase absorbed in the weight. So the problem is a multichannel FIR on Q = 2P+1 references
+ *   x_p, and all correlations are cross-correlations between x_p and x_p' or s_m.
+ *
+ * - Correlations by FFT, exact. Per block of b samples, u_p = x_p[a-K+1 .. a+b-1] is
+ *   transformed once (N_f >= b + 2K - 2, so no circular wrap for lags |m| < K). conj(U_p) U_p'
+ *   and conj(U_p) V_m (V_m = FFT of the b surveillance samples, zero padded) are accumulated in
+ *   the frequency domain; one inverse FFT per window gives the lags. The lag sums run over the
+ *   whole of u, the Gram matrix over b rows only: the difference is K-1 head and tail products
+ *   per entry, accumulated per block in O(K^2) by recursion. The Gram matrix is therefore
+ *   exactly X^H X of the estimation rows (so a noise-free FIR channel is recovered exactly),
+ *   at O(log N_f) per sample instead of O(K^2).
+ *
+ * - Filtering by overlap-save with the same block grid: sum_p U_p W_p, one inverse FFT per
+ *   channel. W_p already carries the -1/N_f factor, so out = s + ifft.
+ *
+ * - Decimation d: the correlations are accumulated on every d-th block (contiguous runs of
+ *   ~2k samples, 1/d of the samples). Contiguous runs keep the Gram matrix exact and the
+ *   FFTs of the skipped blocks are saved; sample-strided sets would need K times more work
+ *   for an exact Gram matrix (a Toeplitz shortcut on strided samples mismatches X^H s and
+ *   limits the depth to ~10 log10(d K / N) dB).
+ *
+ * - Bad data. A block whose FFT DC bin (the sum of its samples) is not finite has a NaN/Inf
+ *   (or overflows): its half-segment is marked bad, the windows containing it keep the
+ *   previous filter. For filtering, non-finite reference samples are replaced by zero, so a
+ *   NaN costs only the samples where the surveillance input itself is non-finite.
+ */
+
+namespace {
+typedef std::complex<float> cf;
+typedef std::complex<double> cd;
+typedef Eigen::Matrix<cd, Eigen::Dynamic, Eigen::Dynamic> MatXcd;
+
+void fail(const std::string& param, const std::string& why)
+{
+    throw std::invalid_argument("multicit_canceller: " + param + " " + why);
+}
+
+// ring of samples addressed by absolute index (capacity a power of two); no compaction copies
+struct ring {
+    std::vector<cf> v;
+    int64_t mask = 0;
+    void init(int64_t cap) { v.assign(cap, cf(0)); mask = cap - 1; }
+    void write(int64_t at, const cf* src, int64_t n)
+    {
+        const int64_t i = at & mask, first = std::min(n, (int64_t)v.size() - i);
+        std::memcpy(v.data() + i, src, first * sizeof(cf));
+        if (n > first)
+            std::memcpy(v.data(), src + first, (n - first) * sizeof(cf));
+    }
+    void read(int64_t at, int64_t n, cf* dst) const
+    {
+        const int64_t i = at & mask, first = std::min(n, (int64_t)v.size() - i);
+        std::memcpy(dst, v.data() + i, first * sizeof(cf));
+        if (n > first)
+            std::memcpy(dst + first, v.data(), (n - first) * sizeof(cf));
+    }
+};
+
+bool finite(cf v) { return std::isfinite(v.real()) && std::isfinite(v.imag()); }
+
+int next_pow2(int v)
+{
+    int p = 1;
+    while (p < v)
+        p <<= 1;
+    return p;
+}
+} // namespace
+
+struct half_stats {
+    int64_t index = -1000; // half-segment index this slot holds
+    bool bad = false;
+    int blocks_used = 0;
+    std::vector<std::vector<cf>> auto_spec;  // pair (p<=p') -> sum conj(U_p) U_p'
+    std::vector<std::vector<cf>> cross_spec; // (p, m) -> sum conj(U_p) V_m
+    std::vector<MatXcd> corr;                // pair -> K x K head/tail corrections
+};
+
+struct knot {
+    std::vector<cd> w;                        // (k + K p) + Q K m
+    std::vector<std::vector<cf>> spec;        // (p, m): -FFT(w_p,m)/N_f
+    std::vector<std::vector<cf>> dconj;       // conj(spec of the next knot - spec)
+};
+
+struct multicit_kernel::impl {
+    int K, Q, M, Nf, H, nb, bl;
+    int64_t L;
+    gr::fft::fft_complex_fwd fwd, fwd_s;
+    gr::fft::fft_complex_rev rev;
+    std::vector<int> pair_p, pair_q; // pair list p <= p'
+    // stream rings (absolute sample index; indices < 0 read as zero)
+    ring x;
+    std::vector<ring> s;
+    int64_t cap;
+    int64_t in_count = 0, next_half = 0, next_out = 0, popped = 0, last_knot = -1;
+    bool finished = false;
+    half_stats stats[4];
+    // the filtered block being popped: [stage_a, stage_a + stage_n)
+    int64_t stage_a = 0, stage_n = 0;
+    std::vector<std::vector<cf>> stage;
+    std::map<int64_t, knot> knots;
+    // work
+    std::vector<std::vector<cf>> U, u; // per p, spectra and time samples
+    std::vector<const cf*> Up;         // spectra in use (U[p], or fwd's buffer when Q = 1)
+    std::vector<cf> tmp, wb, acc, lin;
+
+    impl(int K_, int P, int M_, int H_)
+        : K(K_),
+          Q(2 * P + 1),
+          M(M_),
+          Nf(K_ <= 128 ? 2048 : next_pow2(16 * K_)),
+          H(H_),
+          L(2 * (int64_t)H_),
+          fwd(Nf),
+          fwd_s(Nf),
+          rev(Nf)
+    {
+        const int B = Nf - 2 * K + 2;
+        nb = (H + B - 1) / B;
+        bl = (H + nb - 1) / nb;
+        for (int p = 0; p < Q; p++)
+            for (int q = p; q < Q; q++) {
+                pair_p.push_back(p);
+                pair_q.push_back(q);
+            }
+        // look-ahead 4H, one block being popped, the push granule, margin
+        cap = next_pow2((int)std::min<int64_t>(4 * (int64_t)H + 4 * bl + 4 * K + (1 << 17),
+                                               1 << 30));
+        x.init(cap);
+        s.assign(M, ring());
+        for (auto& r : s)
+            r.init(cap);
+        stage.assign(M, std::vector<cf>(bl));
+        lin.resize(Nf);
+        U.assign(Q, std::vector<cf>(Nf));
+        Up.assign(Q, nullptr);
+        u.assign(Q, std::vector<cf>(Nf));
+        tmp.resize(Nf);
+        wb.resize(Nf);
+        acc.resize(Nf);
+        for (auto& r : stats) {
+            r.auto_spec.assign(pair_p.size(), std::vector<cf>(Nf));
+            r.cross_spec.assign(Q * M, std::vector<cf>(Nf));
+            r.corr.assign(pair_p.size(), MatXcd::Zero(K, K));
+        }
+    }
+
+    int doppler_index_to_p(int qi) const { return qi - (Q - 1) / 2; }
+
+    // modulated reference x_p over [a-K+1, a+b), zero padded to Nf; returns false when the
+    // sum of the samples (DC bin) is not finite. sanitize: zero the non-finite samples.
+    bool load_reference(int64_t a, int b, bool sanitize, bool keep_time)
+    {
+        const int lu = b + K - 1;
+        // the ring holds zeros before the stream start (indices -K+1..-1 map to its tail)
+        if (Q > 1)
+            x.read(a - (K - 1), lu, lin.data());
+        const cf* src = lin.data();
+        bool ok = true;
+        for (int qi = 0; qi < Q; qi++) {
+            cf* in = fwd.get_inbuf();
+            const int p = doppler_index_to_p(qi);
+            if (p == 0) {
+                x.read(a - (K - 1), lu, in);
+            } else {
+                // phase from the absolute sample index (mod L) so it is continuous
+                const int64_t n0 = a - (K - 1);
+                const int64_t r = ((n0 % L) + L) % L;
+                const double ph0 = 2.0 * M_PI * (double)p * (double)r / (double)L;
+                lv_32fc_t phase(std::cos(ph0), std::sin(ph0));
+                const double inc = 2.0 * M_PI * p / (double)L;
+                const lv_32fc_t phase_inc(std::cos(inc), std::sin(inc));
+                volk_32fc_s32fc_x2_rotator_32fc(in, src, phase_inc, &phase, lu);
+            }
+            if (sanitize)
+                for (int i = 0; i < lu; i++)
+                    if (!finite(in[i]))
+                        in[i] = cf(0);
+            std::fill(in + lu, in + Nf, cf(0));
+            if (keep_time)
+                std::memcpy(u[qi].data(), in, sizeof(cf) * lu);
+            fwd.execute();
+            if (Q > 1) {
+                std::memcpy(U[qi].data(), fwd.get_outbuf(), sizeof(cf) * Nf);
+                Up[qi] = U[qi].data();
+            } else {
+                Up[0] = fwd.get_outbuf(); // stays valid: surveillance uses fwd_s
+            }
+            if (!finite(Up[qi][0]))
+                ok = false;
+        }
+        return ok;
+    }
+
+    // head/tail products: sum_j over rows t in [0,b) of conj(u_p[t+i]) u_q[t+i'] equals the
+    // full lag sum minus these.
+    void add_corrections(const cf* up, const cf* uq, int b, MatXcd& C)
+    {
+        const int lu = b + K - 1;
+        for (int m = -(K - 1); m <= K - 1; m++) {
+            const int i_lo = std::max(0, -m), i_hi = std::min(K - 1, K - 1 - m);
+            const int jmin = std::max(0, -m), jmax = std::min(lu - 1, lu - 1 - m);
+            // head: j in [jmin, i-1]
+            cd h(0);
+            int j = jmin;
+            for (int i = i_lo; i <= i_hi; i++) {
+                for (; j <= i - 1; j++)
+                    h += cd(std::conj(up[j]) * uq[j + m]);
+                C(i, i + m) += h;
+            }
+            // tail: j in [i+b, jmax]
+            cd t(0);
+            int jt = jmax;
+            for (int i = i_hi; i >= i_lo; i--) {
+                for (; jt >= i + b; jt--)
+                    t += cd(std::conj(up[jt]) * uq[jt + m]);
+                C(i, i + m) += t;
+            }
+        }
+    }
+
+    void accumulate(cf* dst, const cf* a, const cf* bconj)
+    {
+        // dst += a * conj(bconj)
+        volk_32fc_x2_multiply_conjugate_32fc(tmp.data(), a, bconj, Nf);
+        volk_32f_x2_add_32f((float*)dst, (const float*)dst, (const float*)tmp.data(), 2 * Nf);
+    }
+
+    void clear(half_stats& hs, int64_t h)
+    {
+        hs.index = h;
+        hs.bad = false;
+        hs.blocks_used = 0;
+        for (auto& v : hs.auto_spec)
+            std::fill(v.begin(), v.end(), cf(0));
+        for (auto& v : hs.cross_spec)
+            std::fill(v.begin(), v.end(), cf(0));
+        for (auto& c : hs.corr)
+            c.setZero();
+    }
+
+    void estimate_half(int64_t h, int64_t end, int decim)
+    {
+        half_stats& hs = stats[h & 3];
+        clear(hs, h);
+        for (int bi = 0; bi < nb; bi++) {
+            const int64_t a = h * H + (int64_t)bi * bl;
+            const int64_t e = std::min<int64_t>({ a + bl, (h + 1) * H, end });
+            if (e <= a)
+                break;
+            if (((h * nb + bi) % decim) != 0)
+                continue;
+            const int b = (int)(e - a);
+            bool ok = load_reference(a, b, false, true);
+            if (ok) {
+                for (int pi = 0; pi < (int)pair_p.size(); pi++)
+                    accumulate(hs.auto_spec[pi].data(),
+                               Up[pair_q[pi]],
+                               Up[pair_p[pi]]);
+                for (int m = 0; m < M; m++) {
+                    cf* in = fwd_s.get_inbuf();
+                    s[m].read(a, b, in);
+                    std::fill(in + b, in + Nf, cf(0));
+                    fwd_s.execute();
+                    const cf* V = fwd_s.get_outbuf();
+                    if (!finite(V[0])) {
+                        ok = false;
+                        break;
+                    }
+                    for (int qi = 0; qi < Q; qi++)
+                        accumulate(hs.cross_spec[qi * M + m].data(), V, Up[qi]);
+                }
+            }
+            if (!ok) {
+                hs.bad = true;
+                continue;
+            }
+            for (int pi = 0; pi < (int)pair_p.size(); pi++)
+                add_corrections(u[pair_p[pi]].data(), u[pair_q[pi]].data(), b, hs.corr[pi]);
+            hs.blocks_used++;
+        }
+    }
+
+    // inverse FFT of a spectrum, scaled by 1/Nf
+    void inverse(const std::vector<cf>& spec, std::vector<cf>& out)
+    {
+        std::memcpy(rev.get_inbuf(), spec.data(), sizeof(cf) * Nf);
+        rev.execute();
+        out.resize(Nf);
+        const float sc = 1.0f / Nf;
+        volk_32fc_s32fc_multiply_32fc(out.data(), rev.get_outbuf(), lv_32fc_t(sc, 0), Nf);
+    }
+
+    // returns false when the window holds no usable data (keep the previous filter)
+    bool solve(int64_t j, double reg, knot& kn)
+    {
+        const int D = K * Q;
+        bool bad = false;
+        int used = 0;
+        std::vector<std::vector<cf>> asum(pair_p.size(), std::vector<cf>(Nf, cf(0)));
+        std::vector<std::vector<cf>> csum(Q * M, std::vector<cf>(Nf, cf(0)));
+        std::vector<MatXcd> corr(pair_p.size(), MatXcd::Zero(K, K));
+        for (int64_t h = 2 * j - 1; h <= 2 * j + 2; h++) {
+            if (h < 0)
+                continue;
+            const half_stats& hs = stats[h & 3];
+            if (hs.index != h)
+                continue; // not observed (stream start or end)
+            if (hs.bad)
+                bad = true;
+            used += hs.blocks_used;
+            for (size_t pi = 0; pi < pair_p.size(); pi++) {
+                volk_32f_x2_add_32f((float*)asum[pi].data(),
+                                    (const float*)asum[pi].data(),
+                                    (const float*)hs.auto_spec[pi].data(),
+                                    2 * Nf);
+                corr[pi] += hs.corr[pi];
+            }
+            for (int c = 0; c < Q * M; c++)
+                volk_32f_x2_add_32f((float*)csum[c].data(),
+                                    (const float*)csum[c].data(),
+                                    (const float*)hs.cross_spec[c].data(),
+                                    2 * Nf);
+        }
+        if (bad || used == 0)
+            return false;
+        MatXcd R(D, D), r(D, M);
+        std::vector<cf> lag;
+        for (size_t pi = 0; pi < pair_p.size(); pi++) {
+            const int p = pair_p[pi], q = pair_q[pi];
+            inverse(asum[pi], lag);
+            // G_{i,i'} = a[i'-i] - C(i,i'), i = K-1-k; R row (k,p), col (k',q)
+            for (int i = 0; i < K; i++)
+                for (int i2 = 0; i2 < K; i2++) {
+                    const int m = i2 - i;
+                    const cd g = cd(lag[(m + Nf) % Nf]) - corr[pi](i, i2);
+                    const int row = (K - 1 - i) + K * p, col = (K - 1 - i2) + K * q;
+                    R(row, col) = g;
+                    R(col, row) = std::conj(g);
+                }
+        }
+        for (int qi = 0; qi < Q; qi++)
+            for (int m = 0; m < M; m++) {
+                inverse(csum[qi * M + m], lag);
+                for (int i = 0; i < K; i++)
+                    r((K - 1 - i) + K * qi, m) = cd(lag[(Nf - i) % Nf]);
+            }
+        const double tr = R.diagonal().real().sum();
+        if (!std::isfinite(tr) || !(tr > 0.0) || !r.allFinite())
+            return false;
+        // scale-invariant loading; a tiny floor keeps a rank-deficient R solvable
+        const double mu = std::max(reg, 1e-12) * tr / D;
+        R.diagonal().array() += mu;
+        Eigen::LDLT<MatXcd> ldlt(R);
+        MatXcd w = ldlt.solve(r);
+        if (ldlt.info() != Eigen::Success || !w.allFinite())
+            return false;
+        kn.w.assign((size_t)D * M, cd(0));
+        for (int m = 0; m < M; m++)
+            for (int c = 0; c < D; c++)
+                kn.w[c + (size_t)D * m] = w(c, m);
+        return true;
+    }
+
+    void make_spectra(knot& kn)
+    {
+        const int D = K * Q;
+        kn.spec.assign((size_t)Q * M, std::vector<cf>(Nf));
+        for (int m = 0; m < M; m++)
+            for (int qi = 0; qi < Q; qi++) {
+                cf* in = fwd.get_inbuf();
+                std::fill(in, in + Nf, cf(0));
+                for (int k = 0; k < K; k++)
+                    in[k] = cf(-kn.w[k + K * qi + (size_t)D * m] / (double)Nf);
+                fwd.execute();
+                std::memcpy(kn.spec[qi * M + m].data(), fwd.get_outbuf(), sizeof(cf) * Nf);
+            }
+    }
+
+    // filter block [a, a+b) with weights interpolated at the block centre
+    void filter_block(int64_t a, int b)
+    {
+        if (!load_reference(a, b, false, false))
+            load_reference(a, b, true, false);
+        const double t = a + 0.5 * b;
+        knot* k0;
+        knot* k1 = nullptr;
+        double alpha = 0.0;
+        if (t < H) {
+            k0 = &knots.at(0);
+        } else {
+            const int64_t j = (int64_t)std::floor((t - H) / (double)L);
+            k0 = &knots.at(j);
+            auto it = knots.find(j + 1);
+            if (it != knots.end()) {
+                k1 = &it->second;
+                alpha = (t - (double)((2 * j + 1) * H)) / (double)L;
+            }
+        }
+        if (k1 && k0->dconj.empty()) {
+            // conj(W_{j+1} - W_j), once per filter pair, for a one-pass interpolation
+            k0->dconj.assign(Q * M, std::vector<cf>(Nf));
+            for (int c = 0; c < Q * M; c++)
+                for (int f = 0; f < Nf; f++)
+                    k0->dconj[c][f] = std::conj(k1->spec[c][f] - k0->spec[c][f]);
+        }
+        for (int m = 0; m < M; m++) {
+            cf* sum = rev.get_inbuf();
+            for (int qi = 0; qi < Q; qi++) {
+                const cf* W = k0->spec[qi * M + m].data();
+                if (k1) {
+                    volk_32fc_x2_s32fc_multiply_conjugate_add_32fc(
+                        wb.data(), W, k0->dconj[qi * M + m].data(), lv_32fc_t((float)alpha, 0), Nf);
+                    W = wb.data();
+                }
+                if (qi == 0) {
+                    volk_32fc_x2_multiply_32fc(sum, Up[qi], W, Nf);
+                } else {
+                    volk_32fc_x2_multiply_32fc(tmp.data(), Up[qi], W, Nf);
+                    volk_32f_x2_add_32f(
+                        (float*)sum, (const float*)sum, (const float*)tmp.data(), 2 * Nf);
+                }
+            }
+            rev.execute();
+            const cf* yf = rev.get_outbuf() + (K - 1);
+            cf* o = stage[m].data();
+            s[m].read(a, b, o);
+            volk_32f_x2_add_32f((float*)o, (const float*)o, (const float*)yf, 2 * b);
+        }
+        stage_a = a;
+        stage_n = b;
+    }
+
+    // outputs are final up to the centre of the newest filter (all, after finish)
+    int64_t limit() const
+    {
+        if (finished)
+            return in_count;
+        return last_knot < 0 ? 0 : std::min(in_count, (2 * last_knot + 1) * (int64_t)H);
+    }
+    // oldest sample still needed
+    int64_t oldest() const { return std::min(popped, next_half * (int64_t)H) - (K - 1); }
+
+};
+
+multicit_kernel::multicit_kernel(double sample_rate_hz,
+                                 int num_surveillance,
+                                 int taps,
+                                 double cit_s,
+                                 int doppler_taps,
+                                 double regularization,
+                                 int estimation_decimation)
+    : d_fs(sample_rate_hz),
+      d_cit_s(cit_s),
+      d_regularization(regularization),
+      d_M(num_surveillance),
+      d_K(taps),
+      d_P(doppler_taps),
+      d_decim(estimation_decimation)
+{
+    if (!(sample_rate_hz > 0.0) || !std::isfinite(sample_rate_hz))
+        fail("sample_rate_hz", "must be a positive finite number, got " +
+                                   std::to_string(sample_rate_hz));
+    if (num_surveillance < 1)
+        fail("num_surveillance", "must be >= 1, got " + std::to_string(num_surveillance));
+    if (taps < 1)
+        fail("taps", "(K) must be >= 1, got " + std::to_string(taps));
+    if (taps > 4096)
+        fail("taps", "(K) must be <= 4096, got " + std::to_string(taps));
+    if (!(cit_s > 0.0) || !std::isfinite(cit_s))
+        fail("cit_s", "(T_c) must be positive, got " + std::to_string(cit_s));
+    if (doppler_taps < 0)
+        fail("doppler_taps", "(P) must be >= 0, got " + std::to_string(doppler_taps));
+    if (!(regularization >= 0.0) || !std::isfinite(regularization))
+        fail("regularization", "must be finite and >= 0, got " + std::to_string(regularization));
+    if (estimation_decimation < 1)
+        fail("estimation_decimation",
+             "must be >= 1, got " + std::to_string(estimation_decimation));
+    const double Lf = cit_s * sample_rate_hz;
+    if (Lf > 1e9)
+        fail("cit_s", "is too long: T_c * sample_rate_hz must be <= 1e9 samples");
+    const int H = std::max(1, (int)std::lround(Lf / 2.0));
+    if (2 * H < 4 * taps)
+        fail("cit_s",
+             "(T_c) must span at least 4*taps samples (T_c * sample_rate_hz = " +
+                 std::to_string(Lf) + ", taps = " + std::to_string(taps) + ")");
+    if (2 * doppler_taps + 1 > 2 * H / taps)
+        fail("doppler_taps", "(P) too large: 2P+1 Doppler copies need 2P+1 <= T_c*fs/taps");
+    d_H = H;
+    d.reset(new impl(taps, doppler_taps, num_surveillance, H));
+}
+
+multicit_kernel::~multicit_kernel() = default;
+
+void multicit_kernel::set_regularization(double regularization)
+{
+    if (!(regularization >= 0.0) || !std::isfinite(regularization))
+        fail("regularization", "must be finite and >= 0, got " + std::to_string(regularization));
+    d_regularization = regularization;
+}
+
+std::vector<multicit_kernel::cfloat> multicit_kernel::last_weights(int m) const
+{
+    std::vector<cfloat> w;
+    if (d->knots.empty() || m < 0 || m >= d_M)
+        return w;
+    const knot& kn = d->knots.rbegin()->second;
+    const int D = d_K * (2 * d_P + 1);
+    for (int c = 0; c < D; c++) {
+        // undo the e^{j w_p k} absorbed into the weight: report the weight of x[n-k] e^{j w_p n}
+        const int k = c % d_K, p = c / d_K - d_P;
+        const double ph = -2.0 * M_PI * p * k / (double)d->L;
+        w.push_back(cfloat(kn.w[c + (size_t)D * m] * std::polar(1.0, ph)));
+    }
+    return w;
+}
+
+size_t multicit_kernel::space() const
+{
+    const impl& I = *d;
+    if (I.finished)
+        return 0;
+    return (size_t)(I.cap - (I.in_count - I.oldest()));
+}
+
+void multicit_kernel::solve_knot(int64_t j)
+{
+    impl& I = *d;
+    knot kn;
+    if (I.solve(j, d_regularization, kn)) {
+        d_knots_solved++;
+    } else {
+        d_knots_skipped++; // keep the previous filter (or none yet)
+        if (!I.knots.empty())
+            kn.w = I.knots.rbegin()->second.w;
+        else
+            kn.w.assign((size_t)d_K * (2 * d_P + 1) * d_M, 0.0);
+    }
+    I.make_spectra(kn);
+    I.knots[j] = std::move(kn);
+    I.last_knot = j;
+}
+
+size_t multicit_kernel::push(const cfloat* reference, const cfloat* const* surveillance, size_t n)
+{
+    impl& I = *d;
+    if (I.finished)
+        throw std::logic_error("multicit_kernel: push() after finish()");
+    n = std::min(n, space());
+    I.x.write(I.in_count, reference, n);
+    for (int m = 0; m < d_M; m++)
+        I.s[m].write(I.in_count, surveillance[m], n);
+    I.in_count += n;
+    while (I.in_count >= (I.next_half + 1) * (int64_t)d_H) {
+        const int64_t h = I.next_half;
+        I.estimate_half(h, I.in_count, d_decim);
+        I.next_half++;
+        if (h >= 2 && (h % 2) == 0)
+            solve_knot((h - 2) / 2); // knot j uses half-segments 2j-1 .. 2j+2
+    }
+    return n;
+}
+
+void multicit_kernel::finish()
+{
+    impl& I = *d;
+    if (I.finished)
+        return;
+    if (I.in_count > I.next_half * (int64_t)d_H) {
+        I.estimate_half(I.next_half, I.in_count, d_decim);
+        I.next_half++;
+    }
+    // every knot whose window has started gets a filter from the data it has
+    for (int64_t j = I.last_knot + 1; I.in_count > 0 && (2 * j - 1) * (int64_t)d_H < I.in_count;
+         j++)
+        solve_knot(j);
+    I.finished = true;
+}
+
+size_t multicit_kernel::available() const { return (size_t)(d->limit() - d->popped); }
+
+void multicit_kernel::pop(cfloat* reference_out, cfloat* const* surveillance_out, size_t n)
+{
+    impl& I = *d;
+    if (n > available())
+        throw std::logic_error("multicit_kernel: pop() beyond available()");
+    if (reference_out)
+        I.x.read(I.popped, n, reference_out);
+    size_t done = 0;
+    while (done < n) {
+        if (I.popped >= I.stage_a + I.stage_n) {
+            // filter the next block of the grid (blocks never straddle a half-segment)
+            const int64_t a = I.next_out, hh = a / d_H;
+            const int64_t e = std::min<int64_t>({ a + I.bl, (hh + 1) * d_H, I.limit() });
+            I.filter_block(a, (int)(e - a));
+            I.next_out = e;
+        }
+        const size_t off = (size_t)(I.popped - I.stage_a);
+        const size_t c = std::min<size_t>(n - done, (size_t)I.stage_n - off);
+        for (int m = 0; m < d_M; m++)
+            std::memcpy(surveillance_out[m] + done, I.stage[m].data() + off, c * sizeof(cfloat));
+        done += c;
+        I.popped += c;
+    }
+    // filters older than the one at or before the next block are no longer needed
+    const int64_t j_needed = I.next_out < d_H ? 0 : (I.next_out - d_H) / I.L;
+    while (!I.knots.empty() && I.knots.begin()->first < j_needed &&
+           I.knots.size() > 2)
+        I.knots.erase(I.knots.begin());
+}
+
+void multicit_kernel::process_all(const std::vector<cfloat>& reference,
+                                  const std::vector<std::vector<cfloat>>& surveillance,
+                                  std::vector<std::vector<cfloat>>& cleaned)
+{
+    if ((int)surveillance.size() != d_M)
+        throw std::invalid_argument("multicit_kernel: process_all needs num_surveillance channels");
+    const size_t n = reference.size();
+    for (auto& v : surveillance)
+        if (v.size() != n)
+            throw std::invalid_argument("multicit_kernel: channel lengths differ");
+    cleaned.assign(d_M, std::vector<cfloat>(n));
+    std::vector<const cfloat*> in(d_M);
+    std::vector<cfloat*> out(d_M);
+    size_t done = 0, pos = 0;
+    const size_t chunk = 1 << 16;
+    while (pos < n || done < n) {
+        if (pos < n) {
+            const size_t c = std::min(chunk, n - pos);
+            for (int m = 0; m < d_M; m++)
+                in[m] = surveillance[m].data() + pos;
+            pos += push(reference.data() + pos, in.data(), c);
+            if (pos == n)
+                finish();
+        }
+        const size_t a = available();
+        for (int m = 0; m < d_M; m++)
+            out[m] = cleaned[m].data() + done;
+        pop(nullptr, out.data(), a);
+        done += a;
+        if (pos == n && available() == 0)
+            break;
+    }
+}
+
+} // namespace bistatic
+} // namespace gr

@@ -1,2 +1,322 @@
+/* -*- c++ -*- */
+/*
+ * Copyright 2026 gr-bistatic authors.
+ *
+ * SPDX-License-Identifier: GPL-3.0-or-later
+ */
+
+// Known-answer tests of the Multi-CIT canceller kernel (docs/canceller.md has the figures).
+
+#include "multicit_kernel.h"
 #include <boost/test/unit_test.hpp>
-BOOST_AUTO_TEST_CASE(placeholder_replaced_by_kernel_tests) { BOOST_CHECK(true); }
+#include <cmath>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+using gr::bistatic::multicit_kernel;
+typedef std::complex<float> cf;
+typedef std::vector<cf> cvec;
+
+namespace {
+
+// LTE-like OFDM: random QPSK on `used` subcarriers around DC of an nfft grid, cyclic prefix
+cvec ofdm(size_t n, int nfft, int used, int ncp, unsigned seed)
+{
+    std::mt19937 g(seed);
+    std::uniform_int_distribution<int> bit(0, 1);
+    cvec out;
+    out.reserve(n + nfft + ncp);
+    std::vector<std::complex<double>> sym(nfft);
+    const double norm = 1.0 / std::sqrt((double)used);
+    while (out.size() < n) {
+        std::vector<std::complex<double>> X(nfft, 0.0);
+        for (int i = 0; i < used; i++) {
+            int k = i - used / 2;
+            if (k >= 0)
+                k++; // skip DC as LTE does
+            X[(k + nfft) % nfft] = std::complex<double>(bit(g) ? 1 : -1, bit(g) ? 1 : -1) *
+                                   std::sqrt(0.5) * norm;
+        }
+        for (int t = 0; t < nfft; t++) { // direct IDFT: tests only
+            std::complex<double> a = 0;
+            for (int k = 0; k < nfft; k++)
+                if (X[k] != 0.0)
+                    a += X[k] * std::polar(1.0, 2 * M_PI * k * t / nfft);
+            sym[t] = a;
+        }
+        for (int t = nfft - ncp; t < nfft; t++)
+            out.push_back(cf(sym[t]));
+        for (int t = 0; t < nfft; t++)
+            out.push_back(cf(sym[t]));
+    }
+    out.resize(n);
+    return out;
+}
+
+cvec noise(size_t n, double power, unsigned seed)
+{
+    std::mt19937 g(seed);
+    std::normal_distribution<float> nd(0.0f, (float)std::sqrt(power / 2));
+    cvec v(n);
+    for (auto& s : v)
+        s = cf(nd(g), nd(g));
+    return v;
+}
+
+double power(const cvec& v, size_t a, size_t b)
+{
+    double p = 0;
+    for (size_t i = a; i < b; i++)
+        p += std::norm(std::complex<double>(v[i]));
+    return p / (double)(b - a);
+}
+
+// y[n] += sum_k h[k] x[n-k] e^{j 2 pi f n / fs}
+void add_path(cvec& y, const cvec& x, int delay, cf gain, double f_hz = 0, double fs = 1)
+{
+    for (size_t n = delay; n < y.size(); n++)
+        y[n] += gain * x[n - delay] *
+                cf(std::polar(1.0, 2 * M_PI * f_hz * (double)n / fs));
+}
+
+// CAF cell: sum s[n] conj(x[n-tau]) e^{-j 2 pi f n/fs} over [a, b)
+std::complex<double>
+caf(const cvec& s, const cvec& x, int tau, double f_hz, double fs, size_t a, size_t b)
+{
+    std::complex<double> acc = 0;
+    for (size_t n = a; n < b; n++)
+        acc += std::complex<double>(s[n]) * std::conj(std::complex<double>(x[n - tau])) *
+               std::polar(1.0, -2 * M_PI * f_hz * (double)n / fs);
+    return acc;
+}
+
+struct scene {
+    cvec ref, direct_clutter, noise, surv;
+};
+
+// reference at 0 dB, direct path at DNR 55 dB plus four static echoes within the taps
+scene make_scene(size_t n, double fs, unsigned seed)
+{
+    scene sc;
+    sc.ref = ofdm(n, 168, 150, 12, seed); // 14.9 kHz spacing at 2.5 MS/s
+    sc.direct_clutter.assign(n, cf(0));
+    add_path(sc.direct_clutter, sc.ref, 0, cf(1, 0));
+    add_path(sc.direct_clutter, sc.ref, 2, cf(0.1f, 0.05f));
+    add_path(sc.direct_clutter, sc.ref, 5, cf(-0.03f, 0.04f));
+    add_path(sc.direct_clutter, sc.ref, 9, cf(0.01f, -0.02f));
+    add_path(sc.direct_clutter, sc.ref, 14, cf(0.005f, 0.005f));
+    const double pd = power(sc.direct_clutter, 0, n);
+    sc.noise = noise(n, pd * std::pow(10.0, -55.0 / 10), seed + 100);
+    sc.surv = sc.direct_clutter;
+    for (size_t i = 0; i < n; i++)
+        sc.surv[i] += sc.noise[i];
+    (void)fs;
+    return sc;
+}
+
+cvec run(multicit_kernel& k, const cvec& ref, const cvec& surv)
+{
+    std::vector<cvec> out;
+    k.process_all(ref, { surv }, out);
+    return out[0];
+}
+
+double depth_db(const scene& sc, const cvec& out, size_t a, size_t b)
+{
+    cvec resid(out.size());
+    for (size_t i = 0; i < out.size(); i++)
+        resid[i] = out[i] - sc.noise[i];
+    return 10 * std::log10(power(sc.direct_clutter, a, b) / power(resid, a, b));
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(t1_ls_recovers_known_fir_exactly)
+{
+    const double fs = 1e6;
+    const size_t n = 200000;
+    cvec x = noise(n, 1.0, 1), s(n, cf(0));
+    const cf h[6] = { { 0.9f, 0.1f }, { -0.3f, 0.2f }, { 0, 0 }, { 0.05f, -0.1f }, { 0.2f, 0 }, { 0, 0.01f } };
+    for (int k = 0; k < 6; k++)
+        add_path(s, x, k, h[k]);
+    multicit_kernel k(fs, 1, 8, 0.01, 0, 0.0, 1);
+    cvec out = run(k, x, s);
+    std::vector<cf> w = k.last_weights(0);
+    BOOST_REQUIRE_EQUAL(w.size(), 8u);
+    for (int i = 0; i < 8; i++) {
+        const cf want = i < 6 ? h[i] : cf(0);
+        BOOST_CHECK_SMALL(std::abs(w[i] - want), 1e-4f);
+    }
+    // noise free: the output is the numerical floor everywhere (also at segment edges)
+    const double res_db = 10 * std::log10(power(out, 0, n) / power(s, 0, n));
+    BOOST_TEST_MESSAGE("exact FIR residual " << res_db << " dB");
+    BOOST_CHECK_LT(res_db, -90.0);
+    BOOST_CHECK_EQUAL(k.knots_skipped(), 0u);
+}
+
+BOOST_AUTO_TEST_CASE(t2_depth_on_lte_like_direct_path_and_clutter)
+{
+    const double fs = 2.5e6;
+    const size_t n = 1000000; // 0.4 s
+    scene sc = make_scene(n, fs, 7);
+    // defaults of the block: K = 16, T_c = 0.1 s, loading 1e-6, decimation 8
+    multicit_kernel k(fs, 1, 16, 0.1, 0, 1e-6, 8);
+    cvec out = run(k, sc.ref, sc.surv);
+    const double d = depth_db(sc, out, 0, n);
+    const double inout =
+        10 * std::log10(power(sc.surv, 0, n) / power(out, 0, n));
+    BOOST_TEST_MESSAGE("depth " << d << " dB, in/out " << inout << " dB");
+    BOOST_CHECK_GE(d, 70.0);       // docs/canceller.md: >= 70 dB, i.e. 15 dB below the noise
+    BOOST_CHECK_GE(inout, 54.0);   // output is essentially the noise
+    // short sub-CITs and full-rate estimation keep the documented depth
+    multicit_kernel k1(fs, 1, 16, 0.025, 0, 1e-6, 1);
+    cvec out1 = run(k1, sc.ref, sc.surv);
+    BOOST_CHECK_GE(depth_db(sc, out1, 0, n), 70.0);
+    // the loading bias: 1e-3 of the mean diagonal limits the depth to ~60 dB
+    multicit_kernel k3(fs, 1, 16, 0.1, 0, 1e-3, 8);
+    const double d3 = depth_db(sc, run(k3, sc.ref, sc.surv), 0, n);
+    BOOST_CHECK_LT(d3, 66.0);
+    BOOST_CHECK_GT(d3, 54.0);
+}
+
+BOOST_AUTO_TEST_CASE(t3_echo_at_40hz_survives_within_1db)
+{
+    const double fs = 2.5e6;
+    const size_t n = 1250000; // 0.5 s CAF window
+    scene sc = make_scene(n, fs, 11);
+    cvec echo(n, cf(0));
+    add_path(echo, sc.ref, 4, cf(3e-3f, 0), 40.0, fs); // -50 dB, delay inside the taps
+    cvec surv = sc.surv;
+    for (size_t i = 0; i < n; i++)
+        surv[i] += echo[i];
+    multicit_kernel k(fs, 1, 16, 0.1, 0, 1e-4, 1);
+    cvec out = run(k, sc.ref, surv);
+    const double before = std::norm(caf(echo, sc.ref, 4, 40.0, fs, 16, n));
+    const double after = std::norm(caf(out, sc.ref, 4, 40.0, fs, 16, n));
+    const double loss = 10 * std::log10(before / after);
+    BOOST_TEST_MESSAGE("40 Hz echo loss " << loss << " dB");
+    BOOST_CHECK_LT(std::abs(loss), 1.0);
+    // and a 0.5 Hz echo (inside the notch) is removed
+    cvec slow(n, cf(0));
+    add_path(slow, sc.ref, 4, cf(3e-3f, 0), 0.5, fs);
+    cvec surv2 = sc.surv;
+    for (size_t i = 0; i < n; i++)
+        surv2[i] += slow[i];
+    multicit_kernel k2(fs, 1, 16, 0.1, 0, 1e-4, 1);
+    cvec out2 = run(k2, sc.ref, surv2);
+    const double loss2 = 10 * std::log10(std::norm(caf(slow, sc.ref, 4, 0.5, fs, 16, n)) /
+                                         std::norm(caf(out2, sc.ref, 4, 0.5, fs, 16, n)));
+    BOOST_TEST_MESSAGE("0.5 Hz echo loss " << loss2 << " dB");
+    BOOST_CHECK_GT(loss2, 10.0);
+}
+
+BOOST_AUTO_TEST_CASE(t4_nan_and_zero_segments_do_not_poison_later_output)
+{
+    const double fs = 2.5e6;
+    const size_t n = 1500000;
+    scene sc = make_scene(n, fs, 21);
+    cvec ref = sc.ref, surv = sc.surv;
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    for (size_t i = 300000; i < 301000; i++) {
+        surv[i] = cf(nan, 0);
+        ref[i + 5000] = cf(std::numeric_limits<float>::infinity(), 0);
+    }
+    for (size_t i = 600000; i < 800000; i++)
+        ref[i] = cf(0); // reference drop-out longer than a window
+    for (size_t i = 1000000; i < 1000100; i++)
+        surv[i] *= 1e30f; // burst that overflows the correlations
+    multicit_kernel k(fs, 1, 16, 0.05, 0, 1e-4, 1);
+    cvec out = run(k, ref, surv);
+    BOOST_CHECK_GT(k.knots_skipped(), 0u);
+    // non-finite output only where the surveillance input is non-finite or overflowed
+    size_t nonfinite = 0;
+    for (size_t i = 0; i < n; i++)
+        if (!std::isfinite(out[i].real()) || !std::isfinite(out[i].imag()))
+            nonfinite++;
+    BOOST_TEST_MESSAGE("non-finite outputs " << nonfinite << ", skipped windows "
+                                             << k.knots_skipped());
+    BOOST_CHECK_LE(nonfinite, 1000u + 100u + 2 * 2048u);
+    BOOST_CHECK_GE(depth_db(sc, out, 100000, 290000), 55.0);
+    BOOST_CHECK_GE(depth_db(sc, out, 420000, 590000), 55.0);
+    BOOST_CHECK_GE(depth_db(sc, out, 1200000, n), 55.0); // after the burst windows
+}
+
+BOOST_AUTO_TEST_CASE(t5_streaming_in_odd_chunks_matches_one_shot)
+{
+    const double fs = 1e6;
+    const size_t n = 300000;
+    scene sc = make_scene(n, fs, 5);
+    multicit_kernel a(fs, 1, 12, 0.02, 1, 1e-4, 2);
+    cvec ref_out_a;
+    cvec one = run(a, sc.ref, sc.surv);
+    multicit_kernel b(fs, 1, 12, 0.02, 1, 1e-4, 2);
+    cvec got, got_ref;
+    std::mt19937 g(3);
+    std::uniform_int_distribution<int> len(1, 30000);
+    size_t pos = 0;
+    while (pos < n) {
+        const size_t c = std::min<size_t>(len(g), n - pos);
+        const cf* sp = sc.surv.data() + pos;
+        const size_t took = b.push(sc.ref.data() + pos, &sp, c);
+        BOOST_REQUIRE_EQUAL(took, c); // ring large enough when popping after each push
+        pos += took;
+        if (pos == n)
+            b.finish();
+        const size_t av = b.available();
+        cvec o(av), r(av);
+        cf* op = o.data();
+        b.pop(r.data(), &op, av);
+        got.insert(got.end(), o.begin(), o.end());
+        got_ref.insert(got_ref.end(), r.begin(), r.end());
+    }
+    BOOST_REQUIRE_EQUAL(got.size(), n); // nothing lost at the end of the stream
+    BOOST_CHECK(got == one);
+    BOOST_CHECK(got_ref == sc.ref); // reference passed through, aligned
+}
+
+BOOST_AUTO_TEST_CASE(t6_doppler_taps_cancel_slowly_moving_clutter)
+{
+    const double fs = 1e6, cit = 0.02; // Doppler copies at +-50 Hz
+    const size_t n = 400000;
+    scene sc = make_scene(n, fs, 9);
+    cvec clutter(n, cf(0));
+    add_path(clutter, sc.ref, 3, cf(0.05f, 0), 1.0 / cit, fs); // moving clutter at 1/T_c
+    cvec surv = sc.surv;
+    for (size_t i = 0; i < n; i++)
+        surv[i] += clutter[i];
+    multicit_kernel k0(fs, 1, 8, cit, 0, 1e-4, 1), k1(fs, 1, 8, cit, 1, 1e-4, 1);
+    cvec o0 = run(k0, sc.ref, surv), o1 = run(k1, sc.ref, surv);
+    auto left = [&](const cvec& o) {
+        return 10 * std::log10(std::norm(caf(clutter, sc.ref, 3, 1 / cit, fs, 8, n)) /
+                               std::norm(caf(o, sc.ref, 3, 1 / cit, fs, 8, n)));
+    };
+    BOOST_TEST_MESSAGE("50 Hz clutter suppression P=0 " << left(o0) << " dB, P=1 " << left(o1));
+    BOOST_CHECK_LT(left(o0), 6.0);
+    BOOST_CHECK_GT(left(o1), 30.0);
+}
+
+BOOST_AUTO_TEST_CASE(t7_invalid_parameters_throw_naming_the_parameter)
+{
+    auto expect = [](const std::string& name, std::function<void()> f) {
+        try {
+            f();
+            BOOST_ERROR("no exception for " + name);
+        } catch (const std::invalid_argument& e) {
+            BOOST_CHECK_MESSAGE(std::string(e.what()).find(name) != std::string::npos,
+                                e.what());
+        }
+    };
+    expect("sample_rate_hz", [] { multicit_kernel(0.0, 1, 16, 0.1, 0, 1e-4, 1); });
+    expect("sample_rate_hz", [] { multicit_kernel(-1.0, 1, 16, 0.1, 0, 1e-4, 1); });
+    expect("num_surveillance", [] { multicit_kernel(1e6, 0, 16, 0.1, 0, 1e-4, 1); });
+    expect("taps", [] { multicit_kernel(1e6, 1, 0, 0.1, 0, 1e-4, 1); });
+    expect("cit_s", [] { multicit_kernel(1e6, 1, 16, 0.0, 0, 1e-4, 1); });
+    expect("cit_s", [] { multicit_kernel(1e6, 1, 16, 10e-6, 0, 1e-4, 1); }); // 10 < 16 samples
+    expect("doppler_taps", [] { multicit_kernel(1e6, 1, 16, 0.1, -1, 1e-4, 1); });
+    expect("regularization", [] { multicit_kernel(1e6, 1, 16, 0.1, 0, -1.0, 1); });
+    expect("estimation_decimation", [] { multicit_kernel(1e6, 1, 16, 0.1, 0, 1e-4, 0); });
+    multicit_kernel ok(1e6, 2, 16, 0.1, 1, 1e-4, 4);
+    BOOST_CHECK_EQUAL(ok.segment_samples(), 100000);
+    expect("regularization", [&] { ok.set_regularization(std::nan("")); });
+}

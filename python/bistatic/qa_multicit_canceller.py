@@ -1,21 +1,45 @@
-#!/usr/bin/env python
+#!/usr/bin/env python3
 # -*- coding: utf-8 -*-
 #
 # Copyright 2026 gr-bistatic authors.
 #
 # SPDX-License-Identifier: GPL-3.0-or-later
 #
+"""Block QA of the Multi-CIT canceller: known answers on an LTE-like OFDM scene."""
 
-from gnuradio import gr, gr_unittest
-# from gnuradio import blocks
+import numpy as np
+import pmt
+from gnuradio import gr, gr_unittest, blocks
+
 try:
-  from gnuradio.bistatic import multicit_canceller
+    from gnuradio.bistatic import multicit_canceller
 except ImportError:
     import os
     import sys
     dirname, filename = os.path.split(os.path.abspath(__file__))
     sys.path.append(os.path.join(dirname, "bindings"))
     from gnuradio.bistatic import multicit_canceller
+
+# the figure docs/canceller.md guarantees (measured 78-100 dB, i.e. far below the noise)
+DOCUMENTED_DEPTH_DB = 70.0
+
+
+def ofdm(n, nfft=64, used=54, ncp=5, seed=0):
+    """Random QPSK on `used` subcarriers (DC skipped), cyclic prefix: LTE-like reference."""
+    rng = np.random.default_rng(seed)
+    nsym = n // (nfft + ncp) + 1
+    k = np.arange(-used // 2, used // 2 + 1)
+    k = k[k != 0][:used]
+    X = np.zeros((nsym, nfft), complex)
+    X[:, k % nfft] = (rng.choice([-1, 1], (nsym, used)) + 1j * rng.choice([-1, 1], (nsym, used))) / np.sqrt(2 * used)
+    t = np.fft.ifft(X, axis=1) * nfft
+    t = np.concatenate([t[:, -ncp:], t], axis=1).ravel()
+    return t[:n].astype(np.complex64)
+
+
+def delayed(x, d):
+    return np.concatenate([np.zeros(d, x.dtype), x[:len(x) - d]])
+
 
 class qa_multicit_canceller(gr_unittest.TestCase):
 
@@ -25,14 +49,101 @@ class qa_multicit_canceller(gr_unittest.TestCase):
     def tearDown(self):
         self.tb = None
 
-    def test_instance(self):
-        # FIXME: Test will fail until you pass sensible arguments to the constructor
-        instance = multicit_canceller()
+    def _scene(self, n, seed):
+        rng = np.random.default_rng(seed + 1)
+        ref = ofdm(n, seed=seed)
+        chans, noises, interf = [], [], []
+        for m, g in enumerate([1.0, 0.7 * np.exp(1j * 0.9)]):
+            i = g * ref + 0.1 * g * delayed(ref, 2) * np.exp(1j * m) + 0.03 * delayed(ref, 7) \
+                + 0.01j * delayed(ref, 13)
+            p = np.mean(np.abs(i) ** 2)
+            w = np.sqrt(p * 10 ** (-55 / 10) / 2) * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
+            chans.append((i + w).astype(np.complex64))
+            noises.append(w)
+            interf.append(i)
+        return ref, chans, noises, interf
 
-    def test_001_descriptive_test_name(self):
-        # set up fg
+    def test_001_passthrough_depth_tags(self):
+        fs, n = 1e6, 300000
+        ref, chans, noises, interf = self._scene(n, 3)
+        tag_t = gr.tag_t()
+        tag_t.offset = 12345
+        tag_t.key = pmt.intern("rx_time")
+        tag_t.value = pmt.make_tuple(pmt.from_uint64(1700000000), pmt.from_double(0.25))
+        tag_s = gr.tag_t()
+        tag_s.offset = 250001
+        tag_s.key = pmt.intern("marker")
+        tag_s.value = pmt.from_long(7)
+        src0 = blocks.vector_source_c(ref.tolist(), False, 1, [tag_t])
+        src1 = blocks.vector_source_c(chans[0].tolist(), False, 1, [tag_s])
+        src2 = blocks.vector_source_c(chans[1].tolist())
+        canc = multicit_canceller(fs, 2, 16, 0.02)
+        sinks = [blocks.vector_sink_c() for _ in range(3)]
+        for i, src in enumerate([src0, src1, src2]):
+            self.tb.connect(src, (canc, i))
+            self.tb.connect((canc, i), sinks[i])
         self.tb.run()
-        # check data
+        out = [np.array(s.data(), np.complex64) for s in sinks]
+        for o in out:  # nothing lost at the end of the stream
+            self.assertEqual(len(o), n)
+        np.testing.assert_array_equal(out[0], ref)  # reference passed through exactly
+        for m in range(2):
+            resid = out[m + 1] - noises[m]
+            depth = 10 * np.log10(np.mean(np.abs(interf[m]) ** 2) / np.mean(np.abs(resid) ** 2))
+            self.assertGreaterEqual(depth, DOCUMENTED_DEPTH_DB, "channel %d depth %.1f dB" % (m + 1, depth))
+            inout = 10 * np.log10(np.mean(np.abs(chans[m]) ** 2) / np.mean(np.abs(out[m + 1]) ** 2))
+            self.assertGreater(inout, 50.0)  # the output is essentially the 55 dB noise floor
+        t0 = [t for t in sinks[0].tags() if pmt.symbol_to_string(t.key) == "rx_time"]
+        self.assertEqual(len(t0), 1)
+        self.assertEqual(t0[0].offset, 12345)
+        self.assertEqual(pmt.to_uint64(pmt.tuple_ref(t0[0].value, 0)), 1700000000)
+        t1 = [t for t in sinks[1].tags() if pmt.symbol_to_string(t.key) == "marker"]
+        self.assertEqual([t.offset for t in t1], [250001])
+        self.assertEqual(len([t for t in sinks[2].tags() if pmt.symbol_to_string(t.key) == "marker"]), 0)
+
+    def test_002_nan_burst_does_not_poison_later_output(self):
+        fs, n = 1e6, 300000
+        ref, chans, noises, interf = self._scene(n, 5)
+        s = chans[0].copy()
+        s[60000:60500] = np.nan
+        canc = multicit_canceller(fs, 1, 16, 0.02)
+        src0, src1 = blocks.vector_source_c(ref.tolist()), blocks.vector_source_c(s.tolist())
+        k0, k1 = blocks.vector_sink_c(), blocks.vector_sink_c()
+        self.tb.connect(src0, (canc, 0), k0)
+        self.tb.connect(src1, (canc, 1))
+        self.tb.connect((canc, 1), k1)
+        self.tb.run()
+        o = np.array(k1.data())
+        bad = ~np.isfinite(o)
+        self.assertEqual(int(bad.sum()), 500)  # only where the input is NaN
+        resid = o[150000:] - noises[0][150000:]
+        depth = 10 * np.log10(np.mean(np.abs(interf[0][150000:]) ** 2) / np.mean(np.abs(resid) ** 2))
+        self.assertGreaterEqual(depth, DOCUMENTED_DEPTH_DB)
+
+    def test_003_parameters(self):
+        c = multicit_canceller(2.5e6)
+        self.assertEqual(c.num_surveillance(), 1)
+        self.assertGreaterEqual(c.taps(), 1)
+        self.assertGreater(c.cit_s(), 0)
+        self.assertEqual(c.doppler_taps(), 0)
+        c.set_regularization(1e-3)
+        self.assertAlmostEqual(c.regularization(), 1e-3)
+        self.assertEqual(c.segment_samples() % 2, 0)
+        for kwargs, name in [
+            (dict(sample_rate_hz=0.0), "sample_rate_hz"),
+            (dict(sample_rate_hz=1e6, num_surveillance=0), "num_surveillance"),
+            (dict(sample_rate_hz=1e6, taps=0), "taps"),
+            (dict(sample_rate_hz=1e6, cit_s=-0.1), "cit_s"),
+            (dict(sample_rate_hz=1e6, taps=64, cit_s=50e-6), "cit_s"),
+            (dict(sample_rate_hz=1e6, doppler_taps=-1), "doppler_taps"),
+            (dict(sample_rate_hz=1e6, regularization=-1.0), "regularization"),
+            (dict(sample_rate_hz=1e6, estimation_decimation=0), "estimation_decimation"),
+        ]:
+            with self.assertRaises((ValueError, RuntimeError)) as cm:
+                multicit_canceller(**kwargs)
+            self.assertIn(name, str(cm.exception))
+        with self.assertRaises((ValueError, RuntimeError)):
+            c.set_regularization(-1.0)
 
 
 if __name__ == '__main__':

@@ -40,7 +40,7 @@ class receiver_chain(gr.hier_block2):
 
         self.source = sigmf_source(recording)
         fs = self.source.sample_rate_hz
-        m = self.source.num_channels - 1
+        m = self.source.recording.num_channels - 1
         if m < 1:
             raise ValueError(f"{recording}: needs a reference and at least one surveillance channel")
         canceller = split_overrides("multicit_canceller", canceller, CANCELLER_PARAMETERS)
@@ -56,12 +56,14 @@ class receiver_chain(gr.hier_block2):
         self.connect((self.detector, 0), self)
         self.msg_connect(self.detector, "detections", self, "detections")
         self.receiver = receiver
+        self.hop_s = detector.get("hop_s", 0.05)
         self.num_surveillance = m
         self.sample_rate_hz = fs
-        self.duration_s = self.source.num_samples / fs
+        self.duration_s = self.source.recording.num_samples / fs
 
     def doppler_bins(self):
         return self.detector.doppler_bins()
 
-    def hops_done(self):
-        return self.detector.nitems_written(0)
+    def processed_s(self):
+        """Seconds of the recording the detector has finished."""
+        return self.detector.nitems_written(0) * self.hop_s

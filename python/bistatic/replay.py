@@ -19,7 +19,7 @@ from .receiver_chain import receiver_chain, split_overrides
 
 class replay_flowgraph(gr.top_block):
     def __init__(self, scenario, outputs, raster_dir=None):
-        """scenario: a loaded scenario (scenario.load_scenario); outputs: list of
+        """scenario: a loaded scenario (scenario.read_scenario); outputs: list of
         (method, start, csv_path) with start "scenario" or "aoa"."""
         from .tracker import tracker
         from .track_sink import track_sink
@@ -34,8 +34,8 @@ class replay_flowgraph(gr.top_block):
             logging.getLogger(__name__).warning("processing: ignoring unknown block %r", key)
 
         self.chains = []
-        for rx in scenario.receivers:
-            chain = receiver_chain(rx["recording"], rx["name"], canceller, detector)
+        for rx, recording in zip(scenario.receivers, scenario.recordings):
+            chain = receiver_chain(recording, rx["name"], canceller, detector)
             if raster_dir:
                 os.makedirs(raster_dir, exist_ok=True)
                 sink = blocks.file_sink(gr.sizeof_float * chain.doppler_bins(),
@@ -49,7 +49,7 @@ class replay_flowgraph(gr.top_block):
             raise ValueError(f"receivers have different sample rates: {sorted(rates)} Hz")
         self.duration_s = max(c.duration_s for c in self.chains)
 
-        hop_s = (detector or {}).get("hop_s", 0.05)
+        hop_s = self.chains[0].hop_s
         self.trackers, self.sinks = [], []
         for method, start, csv_path in outputs:
             initial = scenario.initial_position_m if start == "scenario" else None
@@ -64,15 +64,14 @@ class replay_flowgraph(gr.top_block):
 
     def progress_s(self):
         """Seconds of recording processed by the slowest receiver."""
-        hop_s = self.chains[0].detector.hop_s()
-        return min(c.hops_done() for c in self.chains) * hop_s
+        return min(c.processed_s() for c in self.chains)
 
 
 def run(scenario_path, outputs, raster_dir=None, progress=None):
     """Runs the replay flowgraph; progress(done_s, total_s) is called twice a second."""
-    from .scenario import load_scenario
+    from .scenario import read_scenario
 
-    scenario = load_scenario(scenario_path)
+    scenario = read_scenario(scenario_path)
     tb = replay_flowgraph(scenario, outputs, raster_dir)
     errors = []
 
@@ -95,7 +94,7 @@ def run(scenario_path, outputs, raster_dir=None, progress=None):
         raise
     if errors:
         raise errors[0]
-    return dict(duration_s=tb.duration_s, rows=[s.rows_written for s in tb.sinks])
+    return dict(duration_s=tb.duration_s, rows=[s.rows for s in tb.sinks])
 
 
 def track(scenario_path, out_csv, method="fusion", start="scenario", raster_dir=None, progress=None):

@@ -12,30 +12,72 @@
 #include <gnuradio/block.h>
 
 namespace gr {
-  namespace bistatic {
+namespace bistatic {
+
+/*!
+ * \brief Multi-CIT least-squares canceller of the direct path and static clutter.
+ * \ingroup bistatic
+ *
+ * Inputs: in0 = reference, in1..inM = surveillance elements (gr_complex).
+ * Outputs: out0 = the reference passed through unchanged, out1..outM = cleaned
+ * surveillance. Output item n belongs to input item n on every port; tags are
+ * copied one-to-one by absolute offset.
+ *
+ * The stream is cut into sub-CITs of cit_s seconds. For each, the surveillance is
+ * projected by regularized least squares onto `taps` delayed copies of the reference
+ * (delays 0..taps-1 samples), optionally also onto copies shifted by +-p/cit_s Hz,
+ * p = 1..doppler_taps, and the projection is subtracted. Each filter is estimated on
+ * 2*cit_s centred on its sub-CIT and filters are interpolated between sub-CIT centres,
+ * so there are no steps at the segment edges. Diagonal loading is
+ * regularization * mean(diag(X^H X)) (scale invariant). Correlations are accumulated on
+ * every estimation_decimation-th block of ~2000 samples.
+ *
+ * Latency: the block holds up to 2*cit_s of input before an output is final; at end of
+ * stream the remaining samples are flushed with the last filters (nothing is lost).
+ * Windows with NaN/Inf samples are not used for estimation (the previous filter is
+ * kept); non-finite surveillance samples stay non-finite at the same items only.
+ */
+class BISTATIC_API multicit_canceller : virtual public gr::block
+{
+public:
+    typedef std::shared_ptr<multicit_canceller> sptr;
 
     /*!
-     * \brief <+description of block+>
-     * \ingroup bistatic
+     * \param sample_rate_hz        input sample rate, Hz (> 0)
+     * \param num_surveillance      M surveillance elements (>= 1)
+     * \param taps                  K delayed reference copies, delays 0..K-1 samples (>= 1)
+     * \param cit_s                 sub-CIT T_c, s (> 0, at least 4*taps samples)
+     * \param doppler_taps          P: extra copies shifted by +-p/T_c, p = 1..P (>= 0)
+     * \param regularization        diagonal loading, fraction of the mean diagonal (>= 0)
+     * \param estimation_decimation correlations on every d-th block of ~2000 samples (>= 1)
      *
+     * Defaults (docs/canceller.md): K = 16 (6.4 us, 1.9 km excess path at 2.5 MS/s),
+     * T_c = 0.1 s (notch edge 0.34/T_c = 3.4 Hz, inside the detector's 4 Hz exclusion; five
+     * sub-CITs per 0.5 s CAF window), loading 1e-6 (bias below -90 dB), d = 8 (same depth as d = 1).
      */
-    class BISTATIC_API multicit_canceller : virtual public gr::block
-    {
-     public:
-      typedef std::shared_ptr<multicit_canceller> sptr;
+    static sptr make(double sample_rate_hz,
+                     int num_surveillance = 1,
+                     int taps = 16,
+                     double cit_s = 0.1,
+                     int doppler_taps = 0,
+                     double regularization = 1e-6,
+                     int estimation_decimation = 8);
 
-      /*!
-       * \brief Return a shared_ptr to a new instance of bistatic::multicit_canceller.
-       *
-       * To avoid accidental use of raw pointers, bistatic::multicit_canceller's
-       * constructor is in a private implementation
-       * class. bistatic::multicit_canceller::make is the public interface for
-       * creating new instances.
-       */
-      static sptr make();
-    };
+    virtual void set_regularization(double regularization) = 0;
+    virtual double regularization() const = 0;
+    virtual double sample_rate_hz() const = 0;
+    virtual int num_surveillance() const = 0;
+    virtual int taps() const = 0;
+    virtual double cit_s() const = 0;
+    virtual int doppler_taps() const = 0;
+    virtual int estimation_decimation() const = 0;
+    //! sub-CIT length actually used, samples (even)
+    virtual int segment_samples() const = 0;
+    //! worst-case look-ahead before an output item is final, samples
+    virtual int latency_samples() const = 0;
+};
 
-  } // namespace bistatic
+} // namespace bistatic
 } // namespace gr
 
 #endif /* INCLUDED_BISTATIC_MULTICIT_CANCELLER_H */

@@ -1,7 +1,5 @@
 /*
- * Copyright 2026 Free Software Foundation, Inc.
- *
- * This file is part of GNU Radio
+ * Copyright 2026 gr-bistatic authors.
  *
  * SPDX-License-Identifier: GPL-3.0-or-later
  *
@@ -14,8 +12,10 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(multicit_canceller.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(db9bc58d66f2efb30272043658326d4a)                     */
+/* BINDTOOL_HEADER_FILE_HASH(15e7f2c017a0fc4809d8bcf1a70b2f64)                     */
 /***********************************************************************************/
+// Hand-written in bindtool's style: bindtool's castxml fails on this platform's
+// libstdc++ headers (clang "non-usual operator delete" errors).
 
 #include <pybind11/complex.h>
 #include <pybind11/pybind11.h>
@@ -30,30 +30,71 @@ namespace py = pybind11;
 void bind_multicit_canceller(py::module& m)
 {
 
-    using multicit_canceller    = gr::bistatic::multicit_canceller;
+    using multicit_canceller = ::gr::bistatic::multicit_canceller;
 
 
-    py::class_<multicit_canceller, gr::block, gr::basic_block,
-        std::shared_ptr<multicit_canceller>>(m, "multicit_canceller", D(multicit_canceller))
+    py::class_<multicit_canceller,
+               gr::block,
+               gr::basic_block,
+               std::shared_ptr<multicit_canceller>>(
+        m, "multicit_canceller", D(multicit_canceller))
 
         .def(py::init(&multicit_canceller::make),
-           D(multicit_canceller,make)
-        )
-        
+             py::arg("sample_rate_hz"),
+             py::arg("num_surveillance") = 1,
+             py::arg("taps") = 16,
+             py::arg("cit_s") = 0.1,
+             py::arg("doppler_taps") = 0,
+             py::arg("regularization") = 1e-6,
+             py::arg("estimation_decimation") = 8,
+             D(multicit_canceller, make))
 
 
+        .def("set_regularization",
+             &multicit_canceller::set_regularization,
+             py::arg("regularization"),
+             D(multicit_canceller, set_regularization))
+
+
+        .def("regularization",
+             &multicit_canceller::regularization,
+             D(multicit_canceller, regularization))
+
+
+        .def("sample_rate_hz",
+             &multicit_canceller::sample_rate_hz,
+             D(multicit_canceller, sample_rate_hz))
+
+
+        .def("num_surveillance",
+             &multicit_canceller::num_surveillance,
+             D(multicit_canceller, num_surveillance))
+
+
+        .def("taps", &multicit_canceller::taps, D(multicit_canceller, taps))
+
+
+        .def("cit_s", &multicit_canceller::cit_s, D(multicit_canceller, cit_s))
+
+
+        .def("doppler_taps",
+             &multicit_canceller::doppler_taps,
+             D(multicit_canceller, doppler_taps))
+
+
+        .def("estimation_decimation",
+             &multicit_canceller::estimation_decimation,
+             D(multicit_canceller, estimation_decimation))
+
+
+        .def("segment_samples",
+             &multicit_canceller::segment_samples,
+             D(multicit_canceller, segment_samples))
+
+
+        .def("latency_samples",
+             &multicit_canceller::latency_samples,
+             D(multicit_canceller, latency_samples))
 
         ;
-
-
-
-
 }
-
-
-
-
-
-
-
-

@@ -1,7 +1,5 @@
 /*
- * Copyright 2026 Free Software Foundation, Inc.
- *
- * This file is part of GNU Radio
+ * Copyright 2026 gr-bistatic authors.
  *
  * SPDX-License-Identifier: GPL-3.0-or-later
  *
@@ -15,7 +13,6 @@
  */
 
 
-
  static const char *__doc_gr_bistatic_multicit_canceller = R"doc()doc";
 
 
@@ -24,4 +21,32 @@
 
  static const char *__doc_gr_bistatic_multicit_canceller_make = R"doc()doc";
 
-  
+
+ static const char *__doc_gr_bistatic_multicit_canceller_set_regularization = R"doc()doc";
+
+
+ static const char *__doc_gr_bistatic_multicit_canceller_regularization = R"doc()doc";
+
+
+ static const char *__doc_gr_bistatic_multicit_canceller_sample_rate_hz = R"doc()doc";
+
+
+ static const char *__doc_gr_bistatic_multicit_canceller_num_surveillance = R"doc()doc";
+
+
+ static const char *__doc_gr_bistatic_multicit_canceller_taps = R"doc()doc";
+
+
+ static const char *__doc_gr_bistatic_multicit_canceller_cit_s = R"doc()doc";
+
+
+ static const char *__doc_gr_bistatic_multicit_canceller_doppler_taps = R"doc()doc";
+
+
+ static const char *__doc_gr_bistatic_multicit_canceller_estimation_decimation = R"doc()doc";
+
+
+ static const char *__doc_gr_bistatic_multicit_canceller_segment_samples = R"doc()doc";
+
+
+ static const char *__doc_gr_bistatic_multicit_canceller_latency_samples = R"doc()doc";

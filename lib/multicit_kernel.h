@@ -1,0 +1,99 @@
+/* -*- c++ -*- */
+/*
+ * Copyright 2026 gr-bistatic authors.
+ *
+ * SPDX-License-Identifier: GPL-3.0-or-later
+ */
+
+#ifndef INCLUDED_BISTATIC_MULTICIT_KERNEL_H
+#define INCLUDED_BISTATIC_MULTICIT_KERNEL_H
+
+#include <gnuradio/bistatic/api.h>
+#include <complex>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace gr {
+namespace bistatic {
+
+/*!
+ * Multi-CIT least-squares interference canceller (plain C++, no GNU Radio block types).
+ *
+ * The stream is cut into sub-CITs ("segments") of L = T_c * fs samples. The filter of
+ * segment j is estimated on a window of 2L samples centred on the segment centre c_j (half a
+ * segment over each edge) and the filters are interpolated linearly between consecutive
+ * centres, so the applied filter never jumps at a segment boundary. Per filter:
+ *   min_w |s - X w|^2 + mu |w|^2,  X = [x[n-k] e^{+j 2 pi p n / L}], k = 0..K-1, p = -P..P,
+ *   mu = regularization * trace(X^H X) / (K (2P+1))   (scale invariant diagonal loading).
+ *
+ * Streaming use: push() input, pop() what available() says, finish() at end of stream (then
+ * every pushed sample can be popped: nothing is lost). Output sample n belongs to input n.
+ */
+class BISTATIC_API multicit_kernel
+{
+public:
+    typedef std::complex<float> cfloat;
+
+    multicit_kernel(double sample_rate_hz,
+                    int num_surveillance,
+                    int taps,
+                    double cit_s,
+                    int doppler_taps,
+                    double regularization,
+                    int estimation_decimation);
+    ~multicit_kernel();
+    multicit_kernel(const multicit_kernel&) = delete;
+    multicit_kernel& operator=(const multicit_kernel&) = delete;
+
+    //! append up to n samples of the reference and of each of the M surveillance channels;
+    //! returns how many were taken (at most space(): the look-ahead ring is bounded, pop()
+    //! to make room)
+    size_t push(const cfloat* reference, const cfloat* const* surveillance, size_t n);
+    //! how many samples push() can take now
+    size_t space() const;
+    //! end of stream: make every pushed sample available (tail uses the last filters)
+    void finish();
+    //! number of output samples ready to pop
+    size_t available() const;
+    //! copy the n oldest ready outputs (reference passed through, M cleaned channels)
+    void pop(cfloat* reference_out, cfloat* const* surveillance_out, size_t n);
+
+    //! convenience for tests and scripts: whole arrays in, whole arrays out (calls finish())
+    void process_all(const std::vector<cfloat>& reference,
+                     const std::vector<std::vector<cfloat>>& surveillance,
+                     std::vector<std::vector<cfloat>>& cleaned);
+
+    void set_regularization(double regularization);
+    double regularization() const { return d_regularization; }
+    double sample_rate_hz() const { return d_fs; }
+    int num_surveillance() const { return d_M; }
+    int taps() const { return d_K; }
+    double cit_s() const { return d_cit_s; }
+    int doppler_taps() const { return d_P; }
+    int estimation_decimation() const { return d_decim; }
+    //! segment length L in samples (even)
+    int segment_samples() const { return 2 * d_H; }
+    //! worst-case input look-ahead before an output sample is final (samples)
+    int latency_samples() const { return 4 * d_H; }
+
+    //! diagnostics: filters solved so far, windows skipped because of bad data
+    uint64_t knots_solved() const { return d_knots_solved; }
+    uint64_t knots_skipped() const { return d_knots_skipped; }
+    //! weights of the most recent filter for channel m, index k + K*(p+P)
+    std::vector<cfloat> last_weights(int m) const;
+
+private:
+    void solve_knot(int64_t j);
+    struct impl;
+    std::unique_ptr<impl> d;
+    double d_fs, d_cit_s, d_regularization;
+    int d_M, d_K, d_P, d_decim, d_H;
+    uint64_t d_knots_solved = 0, d_knots_skipped = 0;
+};
+
+} // namespace bistatic
+} // namespace gr
+
+#endif /* INCLUDED_BISTATIC_MULTICIT_KERNEL_H */
