@@ -22,33 +22,37 @@ class CliError(Exception):
     """A user-facing error: printed as one line."""
 
 
-def progress_bar(total, desc, unit):
-    """A tqdm bar on a terminal, periodic log lines otherwise (headless receiver sites, CI)."""
-    from tqdm import tqdm
-    return tqdm(total=total, desc=desc, unit=unit, leave=False, dynamic_ncols=True,
-                disable=None, mininterval=0.5)
+class Progress:
+    """A progress(done_s, total_s) callback drawing a tqdm bar; tqdm stays silent when stderr is
+    not a terminal (headless receiver sites, CI). Use as a context manager."""
+
+    def __init__(self, desc):
+        self.desc = desc
+        self.bar = None
+
+    def __call__(self, done_s, total_s):
+        from tqdm import tqdm
+        if self.bar is None:
+            self.bar = tqdm(total=round(total_s, 1), desc=self.desc, unit="s", leave=False,
+                            dynamic_ncols=True, disable=None, mininterval=0.5)
+        self.bar.n = round(min(done_s, total_s), 1)
+        self.bar.refresh()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.close()
 
 
 def cmd_simulate(a):
     from . import simulate
-    bar = None
-
-    def progress(done, total, what):
-        nonlocal bar
-        if bar is None:
-            bar = progress_bar(total, f"simulate {what}", "s")
-        bar.total = total
-        bar.n = done
-        bar.refresh()
-
-    try:
+    with Progress("simulate") as progress:
         scenario = simulate.simulate(preset=a.preset, duration_s=a.duration, elements=a.elements,
                                      out_dir=a.out, sample_rate_hz=a.sample_rate, seed=a.seed,
                                      illuminator=a.illuminator, datatype=a.datatype,
                                      extra_movers=a.extra_movers, progress=progress)
-    finally:
-        if bar is not None:
-            bar.close()
     print(f"wrote {scenario}")
     return 0
 
@@ -56,22 +60,10 @@ def cmd_simulate(a):
 def cmd_track(a):
     from . import replay
     out = a.out or "track.csv"
-    bar = None
-
-    def progress(done_s, total_s):
-        nonlocal bar
-        if bar is None:
-            bar = progress_bar(round(total_s, 1), "track", "s")
-        bar.n = round(min(done_s, total_s), 1)
-        bar.refresh()
-
     t0 = time.monotonic()
-    try:
+    with Progress("track") as progress:
         result = replay.track(a.scenario, out, method=a.method, start=a.start,
                               raster_dir=a.raster_dir, progress=progress)
-    finally:
-        if bar is not None:
-            bar.close()
     dt = time.monotonic() - t0
     print(f"wrote {out}: {result['rows']} rows, {result['duration_s']:.1f} s of recording "
           f"in {dt:.1f} s ({result['duration_s'] / max(dt, 1e-9):.1f}x real time)")
@@ -93,8 +85,8 @@ def cmd_evaluate(a):
 
 def cmd_demo(a):
     from . import demo
-    return demo.run(out_dir=a.out, duration_s=a.duration, elements=a.elements, seed=a.seed,
-                    progress_bar=progress_bar)
+    return demo.run(Progress, out_dir=a.out, duration_s=a.duration, elements=a.elements,
+                    seed=a.seed)
 
 
 def build_parser():

@@ -22,34 +22,19 @@ CASES = (
 PRESETS = ("u-shape", "triangle")
 
 
-def run(out_dir="demo", duration_s=None, elements=4, seed=1, progress_bar=None):
+def run(progress, out_dir="demo", duration_s=None, elements=4, seed=1):
+    """progress: a factory of progress(done_s, total_s) context managers (cli.Progress)."""
     os.makedirs(out_dir, exist_ok=True)
     cases, spectrograms = [], []
     for preset in PRESETS:
         folder = os.path.join(out_dir, preset)
-        bar = progress_bar(1, f"{preset}: simulate", "s") if progress_bar else None
-
-        def sim_progress(done, total, what, bar=bar):
-            if bar:
-                bar.total, bar.n = round(total, 1), round(done, 1)
-                bar.refresh()
-
-        scenario = simulate.simulate(preset=preset, duration_s=duration_s, elements=elements,
-                                     out_dir=folder, seed=seed, progress=sim_progress)
-        if bar:
-            bar.close()
+        with progress(f"{preset}: simulate") as p:
+            scenario = simulate.simulate(preset=preset, duration_s=duration_s, elements=elements,
+                                         out_dir=folder, seed=seed, progress=p)
         outputs = [(m, s, os.path.join(folder, f"track_{m}_{s}.csv")) for m, s, _ in CASES]
         raster_dir = os.path.join(folder, "raster")
-        bar = progress_bar(1, f"{preset}: track", "s") if progress_bar else None
-
-        def track_progress(done, total, bar=bar):
-            if bar:
-                bar.total, bar.n = round(total, 1), round(min(done, total), 1)
-                bar.refresh()
-
-        replay.run(scenario, outputs, raster_dir=raster_dir, progress=track_progress)
-        if bar:
-            bar.close()
+        with progress(f"{preset}: track") as p:
+            replay.run(scenario, outputs, raster_dir=raster_dir, progress=p)
         truth = os.path.join(folder, "truth.csv")
         for (method, start, label), (_, _, csv_path) in zip(CASES, outputs):
             cases.append(dict(trajectory=preset, method=f"{method}-{start}", label=label,

@@ -1,0 +1,161 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Angle of arrival from the surveillance-array snapshots, and triangulation.
+
+A uniform linear array only sees cos(angle from its axis): the estimate is an
+angle theta in [0, 180] deg from the axis, and the bearing (absolute angle,
+from the x axis, counter-clockwise) is axis + theta or axis - theta: the
+mirror ambiguity. :func:`candidate_bearings_deg` gives both; the tracker picks
+a side per receiver (see tracker.resolve_mirror).
+
+Estimators (geometry.steering_vector is the array model):
+* ``beamscan``: maximise |a(theta)^H x|^2 over theta. With one snapshot per hop
+  and one target this is the maximum-likelihood estimate.
+* ``music``: covariance of the snapshots given (one or several hops),
+  forward-backward averaged, one-source noise subspace; pseudo-spectrum
+  1 / |E_n^H a|^2. With a single snapshot it peaks where beamscan does.
+Both search a 0.5 deg grid, then a 0.01 deg grid around the peak and a parabola.
+"""
+
+import logging
+import math
+
+import numpy as np
+import pmt
+from gnuradio import gr
+
+from . import geometry, gapfill
+
+log = logging.getLogger(__name__)
+
+
+class AoaEstimator:
+    """Angle from the array axis, deg in [0, 180], of a ULA snapshot (M complex values)."""
+
+    def __init__(self, num_elements, spacing_m, axis_deg, carrier_hz, method="beamscan",
+                 grid_step_deg=0.5):
+        if int(num_elements) < 2:
+            raise ValueError(f"num_elements must be >= 2 for an angle, got {num_elements}")
+        if not (math.isfinite(spacing_m) and spacing_m > 0):
+            raise ValueError(f"spacing_m must be positive, got {spacing_m}")
+        if not math.isfinite(axis_deg):
+            raise ValueError(f"axis_deg must be finite, got {axis_deg}")
+        if method not in ("beamscan", "music"):
+            raise ValueError(f"method must be 'beamscan' or 'music', got {method!r}")
+        if not (grid_step_deg > 0 and grid_step_deg <= 10):
+            raise ValueError(f"grid_step_deg must be in (0, 10], got {grid_step_deg}")
+        self.num_elements = int(num_elements)
+        self.spacing_m = float(spacing_m)
+        self.axis_deg = float(axis_deg)
+        self.wavelength = geometry.wavelength_m(carrier_hz)
+        if self.spacing_m > self.wavelength / 2 * 1.05:
+            log.warning("array spacing %.4f m > lambda/2 = %.4f m: grating lobes possible",
+                        self.spacing_m, self.wavelength / 2)
+        self.method = method
+        self.grid = np.arange(0.0, 180.0 + 1e-9, grid_step_deg)
+        self._a_grid = self._steer(self.grid)
+
+    def _steer(self, theta_deg):
+        m = np.arange(self.num_elements)
+        th = np.atleast_1d(np.asarray(theta_deg, float))
+        ph = 2 * np.pi * self.spacing_m * np.cos(np.radians(th))[:, None] * m / self.wavelength
+        return np.exp(1j * ph)          # (len(theta), M), as geometry.steering_vector
+
+    def _spectrum_fn(self, snaps):
+        x = np.asarray(snaps, complex).reshape(-1, self.num_elements)
+        if self.method == "beamscan":
+            # mean over snapshots of |a^H x|^2, one matrix product
+            return lambda A: np.mean(np.abs(x @ A.conj().T) ** 2, axis=0)
+        R = x.T @ x.conj() / len(x)
+        J = np.eye(self.num_elements)[::-1]
+        R = 0.5 * (R + J @ R.conj() @ J)          # forward-backward
+        w, V = np.linalg.eigh(R)
+        En = V[:, :-1]                               # all but the strongest: noise
+        return lambda A: 1.0 / np.maximum(np.sum(np.abs(A.conj() @ En) ** 2, axis=1), 1e-12)
+
+    def estimate(self, snapshots):
+        """Angle from the axis (deg, [0, 180]) or NaN for a useless snapshot."""
+        x = np.asarray(snapshots, complex)
+        if x.size == 0 or x.size % self.num_elements or not np.all(np.isfinite(x)) \
+                or not np.any(np.abs(x) > 0):
+            return math.nan
+        spec = self._spectrum_fn(x)
+        i = int(np.argmax(spec(self._a_grid)))
+        step = self.grid[1] - self.grid[0]
+        # refine: a 0.01 deg grid around the coarse peak, then a parabola through the top
+        fine = np.linspace(max(0.0, self.grid[i] - step), min(180.0, self.grid[i] + step), 101)
+        s = spec(self._steer(fine))
+        j = int(np.argmax(s))
+        th = fine[j]
+        if 0 < j < len(fine) - 1:
+            den = s[j - 1] - 2 * s[j] + s[j + 1]
+            if den < 0:
+                th += 0.5 * (s[j - 1] - s[j + 1]) / den * (fine[1] - fine[0])
+        return float(np.clip(th, 0.0, 180.0))
+
+    def bearings_deg(self, theta_deg):
+        return candidate_bearings_deg(theta_deg, self.axis_deg)
+
+
+def true_angle_from_axis_deg(p, rx, axis_deg):
+    """What a ULA measures for a target at p: |angle from the axis| in [0, 180]."""
+    a = geometry.angle_of_arrival_deg(p, rx, axis_deg)
+    return np.abs((np.asarray(a) + 180.0) % 360.0 - 180.0)
+
+
+def candidate_bearings_deg(theta_deg, axis_deg):
+    """The two bearings (deg from the x axis) a ULA angle allows: (axis + theta, axis - theta)."""
+    return (axis_deg + theta_deg, axis_deg - theta_deg)
+
+
+def triangulate(receivers_m, bearings_deg, min_angle_deg=2.0):
+    """Intersection of bearing lines from receivers (least squares for > 2).
+
+    Returns the position, or None when the lines are (nearly) parallel or the
+    intersection lies behind a receiver (negative range along its bearing).
+    """
+    r = np.asarray(receivers_m, float).reshape(-1, 2)
+    b = np.radians(np.asarray(bearings_deg, float))
+    if len(r) < 2 or len(b) != len(r) or not np.all(np.isfinite(b)):
+        return None
+    u = np.stack([np.cos(b), np.sin(b)], axis=1)
+    # the two most different directions must differ by at least min_angle_deg
+    cross = np.abs(u[:, None, 0] * u[None, :, 1] - u[:, None, 1] * u[None, :, 0])
+    if cross.max() < math.sin(math.radians(min_angle_deg)):
+        return None
+    A = np.zeros((2, 2))
+    c = np.zeros(2)
+    for ri, ui in zip(r, u):
+        P = np.eye(2) - np.outer(ui, ui)     # projector orthogonal to the bearing line
+        A += P
+        c += P @ ri
+    p = np.linalg.solve(A, c)
+    if np.any(np.sum((p - r) * u, axis=1) <= 0):
+        return None
+    return p
+
+
+class aoa_estimator(gr.basic_block):
+    """GR block: gap-filled hops (``doppler``, gapfill.hop_to_pmt) in, the same
+    dicts with ``aoa_deg`` (angle from the array axis, [0, 180], NaN without a
+    snapshot) added out on ``aoa``."""
+
+    def __init__(self, num_elements=8, spacing_m=0.081, axis_deg=0.0, carrier_hz=1.85e9,
+                 method="beamscan"):
+        gr.basic_block.__init__(self, name="aoa_estimator", in_sig=None, out_sig=None)
+        self.estimator = AoaEstimator(num_elements, spacing_m, axis_deg, carrier_hz, method)
+        self.message_port_register_in(pmt.intern("doppler"))
+        self.message_port_register_out(pmt.intern("aoa"))
+        self.set_msg_handler(pmt.intern("doppler"), self.handle_doppler)
+
+    def handle_doppler(self, msg):
+        try:
+            hop = gapfill.hop_from_pmt(msg)
+        except ValueError as e:
+            log.warning("aoa_estimator: %s", e)
+            return
+        theta = math.nan
+        if hop["snapshot"] is not None and len(hop["snapshot"]) == self.estimator.num_elements:
+            theta = self.estimator.estimate(hop["snapshot"])
+        out = pmt.dict_add(msg, pmt.intern("aoa_deg"), pmt.from_double(theta))
+        self.message_port_pub(pmt.intern("aoa"), out)

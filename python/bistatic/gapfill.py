@@ -1,0 +1,358 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Doppler gap-filling per receiver: the paper's Steps 1-3 plus a gate.
+
+One estimate per hop from the detection set of that hop (paper, sec. III.B):
+
+* Step 1: start at the first hop with exactly one detection: take it.
+* Step 2: one detection: take it. Several (false alarms):
+  ``f_j = alpha * f_{j-1} + (1 - alpha) * sum_m p_m f_m`` with ``p_m`` the
+  detection's share of the power, ``p_m = |R_m|^2 / sum |R|^2`` (a stronger
+  CAF peak is more likely the echo; power rather than magnitude so that one
+  clear peak dominates). None (miss, or an invalid hop): linear interpolation
+  between the last estimate and the next hop with one detection.
+* Step 3: next hop.
+
+Beyond the paper: before counting, detections farther than the gate from the
+prediction (last estimate + its recent slope) are rejected, so that a false
+alarm far from the track is neither averaged in nor taken as "the" single
+detection. The gate widens with the time since the last estimate. If the gate
+rejected a lone detection for ``reacquire_hops`` hops in a row and those lone
+detections agree with each other, the filler re-acquires on them (the track
+really moved; flag ``reacquired``).
+
+The interpolation needs the future: a hop waits at most ``latency_hops`` hops
+for the next single detection; past that it is extrapolated (slope of the last
+estimates) and flagged ``extrapolated``. ``latency_hops=None``: unbounded
+(offline). Hops before the first single detection get that first estimate,
+flagged ``extrapolated,before_start``.
+
+Output per hop: a dict ``receiver, time_s, hop_index, doppler_hz, flags
+(tuple of: single, averaged, interpolated, extrapolated, gated, reacquired,
+before_start, invalid, after_time_backwards), count (detections in the hop),
+snapshot (complex array of the chosen detection, the strongest one kept; None
+for a miss), magnitude`` (of the chosen detection, 0 for a miss).
+"""
+
+import logging
+import math
+
+import numpy as np
+import pmt
+from gnuradio import gr
+
+from . import detection
+
+log = logging.getLogger(__name__)
+
+
+class DopplerGapFiller:
+    """Plain per-receiver gap filler: ``push(Detections) -> [hop dicts]``.
+
+    alpha: weight of the previous estimate when several detections survive.
+    gate_hz: gate half-width one hop after an estimate, Hz.
+    max_rate_hz_per_s: growth of the gate per second without an estimate
+    (a drone's 3 m/s^2 gives up to 2a/lambda ~ 37 Hz/s at 1.85 GHz).
+    latency_hops: look-ahead bound for interpolation (None: unbounded).
+    """
+
+    def __init__(self, receiver="rx", alpha=0.5, gate_hz=4.0, max_rate_hz_per_s=40.0,
+                 latency_hops=10, reacquire_hops=10, use_gate=True):
+        if not 0.0 <= alpha <= 1.0:
+            raise ValueError(f"alpha must be in [0, 1], got {alpha}")
+        if not (gate_hz > 0 and math.isfinite(gate_hz)):
+            raise ValueError(f"gate_hz must be positive, got {gate_hz}")
+        if not (max_rate_hz_per_s >= 0 and math.isfinite(max_rate_hz_per_s)):
+            raise ValueError(f"max_rate_hz_per_s must be >= 0, got {max_rate_hz_per_s}")
+        if latency_hops is not None and int(latency_hops) < 0:
+            raise ValueError(f"latency_hops must be >= 0 or None, got {latency_hops}")
+        if int(reacquire_hops) < 1:
+            raise ValueError(f"reacquire_hops must be >= 1, got {reacquire_hops}")
+        self.receiver = str(receiver)
+        self.alpha = float(alpha)
+        self.gate_hz = float(gate_hz)
+        self.max_rate = float(max_rate_hz_per_s)
+        self.latency_hops = None if latency_hops is None else int(latency_hops)
+        self.reacquire_hops = int(reacquire_hops)
+        self.use_gate = bool(use_gate)
+        self._history = []      # (time_s, doppler_hz) of the recent estimates
+        self._pending = []      # hops waiting for the next single detection
+        self._prestart = []     # hops before the first single detection
+        self._rejected = []     # lone gated detections in a row: (time, f)
+        self._started = False
+        self._last_time = -math.inf
+        self._backwards_flag = False
+        self.num_backwards = 0
+        self.num_dropped = 0
+        self.eos = False
+
+    # -- prediction and gate -------------------------------------------------
+    def _slope(self):
+        h = self._history
+        if len(h) < 2:
+            return 0.0
+        (t0, f0), (t1, f1) = h[max(0, len(h) - 5)], h[-1]
+        s = (f1 - f0) / (t1 - t0) if t1 > t0 else 0.0
+        return float(np.clip(s, -self.max_rate, self.max_rate))
+
+    def _predict(self, t):
+        t1, f1 = self._history[-1]
+        return f1 + self._slope() * (t - t1)
+
+    def _gate(self, t, dets):
+        """Indices of detections inside the gate around the prediction at t."""
+        idx = list(range(len(dets["f"])))
+        if not self.use_gate or not self._history:
+            return idx, False
+        t1 = self._history[-1][0]
+        width = self.gate_hz + self.max_rate * max(0.0, t - t1)
+        pred = self._predict(t)
+        keep = [i for i in idx if abs(dets["f"][i] - pred) <= width]
+        return keep, len(keep) < len(idx)
+
+    # -- input ----------------------------------------------------------------
+    def push(self, det):
+        """Feed one hop's :class:`detection.Detections`; returns the hops now final."""
+        if "eos" in det.flags and not det.valid and not len(det.doppler_hz):
+            return self.flush()      # the detector's closing message, not a hop
+        t = float(det.time_s)
+        if not math.isfinite(t) or t <= self._last_time:
+            self.num_backwards += 1
+            self._backwards_flag = True
+            log.warning("%s: detections at time %.6f s not after %.6f s: ignored",
+                        self.receiver, t, self._last_time)
+            return []
+        self._last_time = t
+        f = np.asarray(det.doppler_hz, float)
+        mag = np.asarray(det.magnitude, float)
+        if len(mag) != len(f):
+            mag = np.ones(len(f))
+        ok = np.isfinite(f) & np.isfinite(mag)
+        snaps = det.snapshots if det.snapshots.shape[0] == len(f) else None
+        hop = {
+            "receiver": self.receiver, "time_s": t, "hop_index": int(det.hop_index),
+            "f": f[ok] if det.valid else np.zeros(0),
+            "mag": np.maximum(mag[ok], 0.0) if det.valid else np.zeros(0),
+            "snaps": (snaps[ok] if snaps is not None else None) if det.valid else None,
+            "flags": [], "count": int(ok.sum()) if det.valid else 0,
+        }
+        if not det.valid:
+            hop["flags"].append("invalid")
+        if self._backwards_flag:
+            hop["flags"].append("after_time_backwards")
+            self._backwards_flag = False
+        out = self._process(hop)
+        if "eos" in det.flags:
+            out += self.flush()
+        return out
+
+    def flush(self):
+        """End of stream: resolve everything still waiting (extrapolated)."""
+        self.eos = True
+        out = []
+        while self._pending:
+            out.append(self._extrapolate(self._pending.pop(0)))
+        if self._prestart:
+            self.num_dropped += len(self._prestart)
+            log.warning("%s: no hop with a single detection: %d hops dropped",
+                        self.receiver, len(self._prestart))
+            self._prestart = []
+        return out
+
+    # -- the steps --------------------------------------------------------------
+    def _emit(self, hop, f, flags, chosen=None):
+        snap = None
+        mag = 0.0
+        if chosen is not None:
+            mag = float(hop["mag"][chosen])
+            if hop["snaps"] is not None:
+                snap = np.asarray(hop["snaps"][chosen])
+        if not self._history or hop["time_s"] > self._history[-1][0]:
+            self._history.append((hop["time_s"], float(f)))
+            del self._history[:-8]
+        return {
+            "receiver": self.receiver, "time_s": hop["time_s"], "hop_index": hop["hop_index"],
+            "doppler_hz": float(f), "flags": tuple(hop["flags"] + flags),
+            "count": hop["count"], "snapshot": snap, "magnitude": mag,
+        }
+
+    def _classify(self, hop):
+        """(kept indices, gated?) for a hop: the gate applied to its detections."""
+        if self._history:
+            return self._gate(hop["time_s"], {"f": hop["f"]})
+        return list(range(len(hop["f"]))), False
+
+    def _resolve(self, hop, keep, gated):
+        """A hop with at least one kept detection and a previous estimate."""
+        extra = ["gated"] if gated else []
+        if len(keep) == 1:
+            return self._emit(hop, hop["f"][keep[0]], ["single"] + extra, keep[0])
+        p = hop["mag"][keep] ** 2
+        p = p / p.sum() if p.sum() > 0 else np.full(len(keep), 1.0 / len(keep))
+        prev = self._history[-1][1]
+        f = self.alpha * prev + (1.0 - self.alpha) * float(np.dot(p, hop["f"][keep]))
+        strongest = keep[int(np.argmax(hop["mag"][keep]))]
+        return self._emit(hop, f, ["averaged"] + extra, strongest)
+
+    def _interpolate_to(self, t_next, f_next):
+        """Resolve the pending hops toward the single detection f_next at t_next."""
+        out = []
+        for hop in self._pending:
+            keep, gated = self._classify(hop)
+            if keep:
+                out.append(self._resolve(hop, keep, gated))
+                continue
+            t0, f0 = self._history[-1]
+            f = f0 + (f_next - f0) * (hop["time_s"] - t0) / (t_next - t0)
+            out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if gated else [])))
+        self._pending = []
+        return out
+
+    def _extrapolate(self, hop):
+        keep, gated = self._classify(hop)
+        if keep:
+            return self._resolve(hop, keep, gated)
+        return self._emit(hop, self._predict(hop["time_s"]),
+                          ["extrapolated"] + (["gated"] if gated else []))
+
+    def _start(self, hop, f, chosen):
+        self._started = True
+        out = []
+        for h in self._prestart:
+            out.append(self._emit_before(h, f))
+        self._prestart = []
+        out.append(self._emit(hop, f, ["single"], chosen))
+        return out
+
+    def _emit_before(self, h, f):
+        return {
+            "receiver": self.receiver, "time_s": h["time_s"], "hop_index": h["hop_index"],
+            "doppler_hz": float(f), "flags": tuple(h["flags"] + ["extrapolated", "before_start"]),
+            "count": h["count"], "snapshot": None, "magnitude": 0.0,
+        }
+
+    def _process(self, hop):
+        if not self._started:
+            if len(hop["f"]) == 1:
+                return self._start(hop, hop["f"][0], 0)
+            self._prestart.append(hop)
+            if self.latency_hops is not None and len(self._prestart) > self.latency_hops:
+                self._prestart.pop(0)
+                self.num_dropped += 1
+            return []
+        keep, gated = self._classify(hop)
+        if gated and not keep and len(hop["f"]) == 1:
+            if self._track_moved(hop):
+                out = []
+                while self._pending:
+                    out.append(self._extrapolate(self._pending.pop(0)))
+                self._history = []
+                hop["flags"].append("reacquired")
+                return out + [self._emit(hop, hop["f"][0], ["single"], 0)]
+        elif keep:
+            self._rejected = []
+        out = []
+        if len(keep) == 1:
+            if self._pending:
+                out += self._interpolate_to(hop["time_s"], hop["f"][keep[0]])
+            out.append(self._resolve(hop, keep, gated))
+            return out
+        if len(keep) > 1 and not self._pending:
+            return [self._resolve(hop, keep, gated)]
+        # a miss, or several detections while earlier hops wait: wait too
+        self._pending.append(hop)
+        if self.latency_hops is not None:
+            while len(self._pending) > self.latency_hops:
+                out.append(self._extrapolate(self._pending.pop(0)))
+        return out
+
+    def _track_moved(self, hop):
+        """Lone gated detections that agree with each other for a while: re-acquire."""
+        f = float(hop["f"][0])
+        t = hop["time_s"]
+        if self._rejected:
+            tl, fl = self._rejected[-1]
+            if abs(f - fl) > self.gate_hz + self.max_rate * (t - tl):
+                self._rejected = []
+        self._rejected.append((t, f))
+        if len(self._rejected) >= self.reacquire_hops:
+            self._rejected = []
+            return True
+        return False
+
+
+def fill_all(dets, **kw):
+    """Gap-fill a whole list of Detections of one receiver (offline helper)."""
+    name = dets[0].receiver if dets else "rx"
+    g = DopplerGapFiller(name, **{"latency_hops": None, **kw})
+    out = []
+    for d in dets:
+        out += g.push(d)
+    return out + g.flush()
+
+
+def hop_to_pmt(h):
+    """Encode a gap-filled hop dict as a PMT dict (the block's output message)."""
+    d = pmt.make_dict()
+    d = pmt.dict_add(d, pmt.intern("receiver"), pmt.intern(h["receiver"]))
+    d = pmt.dict_add(d, pmt.intern("time_s"), pmt.from_double(h["time_s"]))
+    d = pmt.dict_add(d, pmt.intern("hop_index"), pmt.from_uint64(int(h["hop_index"])))
+    d = pmt.dict_add(d, pmt.intern("doppler_hz"), pmt.from_double(h["doppler_hz"]))
+    d = pmt.dict_add(d, pmt.intern("flags"), pmt.intern(",".join(h["flags"])))
+    d = pmt.dict_add(d, pmt.intern("count"), pmt.from_long(int(h["count"])))
+    d = pmt.dict_add(d, pmt.intern("magnitude"), pmt.from_double(float(h["magnitude"])))
+    snap = h["snapshot"] if h["snapshot"] is not None else np.zeros(0, np.complex64)
+    d = pmt.dict_add(d, pmt.intern("snapshot"),
+                     pmt.init_c32vector(len(snap), [complex(x) for x in snap]))
+    return d
+
+
+def hop_from_pmt(msg):
+    """Decode what :func:`hop_to_pmt` wrote."""
+    if not pmt.is_dict(msg):
+        raise ValueError("gap-filled Doppler message is not a PMT dict")
+    r = lambda k, default: pmt.to_python(pmt.dict_ref(msg, pmt.intern(k), pmt.from_bool(False))) \
+        if pmt.dict_has_key(msg, pmt.intern(k)) else default
+    snap = np.asarray(r("snapshot", np.zeros(0)), np.complex64)
+    return {
+        "receiver": str(r("receiver", "")), "time_s": float(r("time_s", math.nan)),
+        "hop_index": int(r("hop_index", 0)), "doppler_hz": float(r("doppler_hz", math.nan)),
+        "flags": tuple(f for f in str(r("flags", "")).split(",") if f),
+        "count": int(r("count", 0)), "magnitude": float(r("magnitude", 0.0)),
+        "snapshot": snap if len(snap) else None,
+    }
+
+
+class doppler_gapfill(gr.basic_block):
+    """GR block: message ``detections`` in, one message per hop on ``doppler`` out.
+
+    Each output is the PMT dict of :func:`hop_to_pmt`. A detections message of
+    another receiver (when ``receiver`` is set) is ignored with a warning.
+    """
+
+    def __init__(self, receiver="", alpha=0.5, gate_hz=4.0, max_rate_hz_per_s=40.0,
+                 latency_hops=10, reacquire_hops=10):
+        gr.basic_block.__init__(self, name="doppler_gapfill", in_sig=None, out_sig=None)
+        lat = None if latency_hops is None or int(latency_hops) < 0 else int(latency_hops)
+        self.filler = DopplerGapFiller(receiver or "rx", alpha, gate_hz, max_rate_hz_per_s,
+                                       lat, reacquire_hops)
+        self._receiver = receiver
+        self.num_ignored = 0
+        self.message_port_register_in(pmt.intern("detections"))
+        self.message_port_register_out(pmt.intern("doppler"))
+        self.set_msg_handler(pmt.intern("detections"), self.handle_detections)
+
+    def handle_detections(self, msg):
+        try:
+            det = detection.from_pmt(msg)
+        except ValueError as e:
+            self.num_ignored += 1
+            log.warning("doppler_gapfill: %s", e)
+            return
+        if self._receiver and det.receiver != self._receiver:
+            self.num_ignored += 1
+            log.warning("doppler_gapfill %s: ignoring detections of %r",
+                        self._receiver, det.receiver)
+            return
+        for h in self.filler.push(det):
+            self.message_port_pub(pmt.intern("doppler"), hop_to_pmt(h))

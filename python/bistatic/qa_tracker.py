@@ -1,0 +1,228 @@
+#!/usr/bin/env python3
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Trackers on known trajectories (U-shape, triangle at the paper's geometry).
+
+Receivers: rx1 (0, 0) with its eNB at (-140, 145) (201 m, 1.85 GHz), rx2 (40, 0)
+with its eNB at (230, -100) (215 m, 1.87 GHz), 8-element ULAs (0.081 m, axes 0
+and 10 deg); the drone 20-40 m from the receivers at 2-5 m/s; hop 0.05 s, rx2's
+hops 13 ms after rx1's (time alignment is exercised everywhere).
+"""
+
+import importlib
+import time
+
+import numpy as np
+import pmt
+from gnuradio import blocks, gr, gr_unittest
+
+from gnuradio.bistatic import detection
+
+T = importlib.import_module("gnuradio.bistatic.tracker")
+TS = importlib.import_module("gnuradio.bistatic.track_sink")
+
+REC = T.paper_receivers()
+TRAJ = {n: T.paper_trajectory(n) for n in ("u-shape", "triangle")}
+OFFS = {"rx2": 0.013}
+_cache = {}
+
+
+def dets(name, noisy, seed=0, rec=None):
+    key = (name, noisy, seed, id(rec))
+    if key not in _cache:
+        kw = dict(doppler_sigma_hz=0.2, p_false=0.05, p_miss=0.05, aoa_sigma_deg=1.5) if noisy else {}
+        _cache[key] = T.synthesize_detections(rec or REC, TRAJ[name], time_offsets_s=OFFS,
+                                              seed=seed, **kw)
+    return _cache[key]
+
+
+def errors(rows, name):
+    return T.position_errors_m(rows, TRAJ[name])
+
+
+def start(name):
+    return TRAJ[name].position(0.0)[0]
+
+
+class qa_tracker(gr_unittest.TestCase):
+
+    def test_noise_free_within_1cm(self):
+        for name in TRAJ:
+            for method in ("paper", "fusion"):
+                rows = T.Tracker(REC, method, start(name)).run(dets(name, False))
+                e = errors(rows, name)
+                self.assertGreater(len(rows), 250)
+                self.assertLess(e.max(), 0.01, (name, method, e.max()))
+
+    def test_noisy_known_start_and_baseline_fails(self):
+        for name in TRAJ:
+            d = dets(name, True, seed=1)
+            paper = errors(T.Tracker(REC, "paper", start(name)).run(d), name)
+            base = errors(T.Tracker(REC, "baseline", start(name)).run(d), name)
+            fusion = errors(T.Tracker(REC, "fusion", start(name)).run(d), name)
+            self.assertLess(np.percentile(paper, 90), 0.3, name)
+            self.assertLess(np.percentile(fusion, 90), 0.3, name)
+            self.assertGreater(np.percentile(base, 90), 1.0, name)        # visibly fails
+            self.assertGreater(np.percentile(base, 90), 5 * np.percentile(paper, 90), name)
+
+    def test_noisy_start_from_aoa(self):
+        for name in TRAJ:
+            d = dets(name, True, seed=2)
+            tr = T.Tracker(REC, "fusion", None)
+            rows = tr.run(d)
+            e = errors(rows, name)
+            self.assertLess(np.percentile(e, 90), 0.7, name)
+            self.assertIn("start_from_aoa", rows[0].flags)
+            self.assertEqual(tr.sides, [1, 1])
+            a = errors(T.Tracker(REC, "aoa", None).run(d), name)
+            self.assertGreater(np.percentile(a, 90), np.percentile(e, 90), name)
+            self.assertLess(np.percentile(a, 90), 4.0, name)
+
+    def test_fusion_converges_from_start_2m_off(self):
+        """Start 2 m off: fusion's final error < 0.3 m (and p90 < 0.3 m over the
+        second half); the paper's integration keeps about the offset (> 1 m)."""
+        for name in TRAJ:
+            d = dets(name, True, seed=3)
+            off = start(name) + np.array([1.2, -1.6])          # 2.0 m
+            rows = T.Tracker(REC, "fusion", off).run(d)
+            e = errors(rows, name)
+            self.assertLess(e[-1], 0.3, name)
+            self.assertLess(np.percentile(e[len(e) // 2:], 90), 0.3, name)
+            p = errors(T.Tracker(REC, "paper", off).run(d), name)
+            self.assertGreater(p[-1], 1.0, name)
+
+    def test_mirror_resolved_on_both_trajectories(self):
+        """The 4 pairings of array sides: the Doppler picks the true one, also when
+        the mirrored pairing is a perfectly consistent triangulation (both axes
+        along the baseline: the mirror image of the track below the x axis), and
+        when the true side is the 'minus' side (rx1's axis turned by 180 deg)."""
+        for axes, want in (((0.0, 10.0), [1, 1]), ((0.0, 0.0), [1, 1]), ((180.0, 0.0), [-1, 1])):
+            rec = T.paper_receivers(axes_deg=axes)
+            for name in TRAJ:
+                tr = T.Tracker(rec, "fusion", None)
+                rows = tr.run(dets(name, True, seed=4, rec=rec))
+                self.assertEqual(tr.sides, want, (axes, name, tr.mirror_scores))
+                scores = sorted(tr.mirror_scores.values())
+                self.assertLess(scores[0] * 2, scores[1], (axes, name, tr.mirror_scores))
+                self.assertLess(np.percentile(errors(rows, name), 90), 0.7)
+
+    def test_triangulation_track_exact_angles(self):
+        """AoA-only track with noise-free detections: only the snapshot noise
+        (30 dB) is left, a few cm."""
+        for name in TRAJ:
+            e = errors(T.Tracker(REC, "aoa", None).run(dets(name, False)), name)
+            self.assertLess(np.percentile(e, 90), 0.15, name)
+
+    def test_online_bounded_latency(self):
+        name = "triangle"
+        d = sorted(dets(name, True, seed=5), key=lambda x: x.time_s)
+        tr = T.Tracker(REC, "fusion", start(name), offline=False, latency_hops=10, lag_hops=20)
+        rows, lat = [], []
+        for x in d:
+            r = tr.push(x)
+            rows += r
+            lat += [x.time_s - q.time_s for q in r if q.time_s > 3.5]
+        rows += tr.finish()
+        t = np.array([r.time_s for r in rows])
+        self.assertTrue(np.all(np.diff(t) > 0))
+        self.assertLess(max(lat), (10 + 20 + 2) * 0.05)
+        self.assertLess(np.percentile(errors(rows, name), 90), 0.3)
+
+    def test_near_singular_D_flagged_not_blown_up(self):
+        # rows of D parallel: both links see the target straight "up"
+        links = T.make_links([
+            {"name": "a", "position_m": [0, 0], "illuminator_m": [0, -200], "carrier_hz": 1.85e9},
+            {"name": "b", "position_m": [5, 0], "illuminator_m": [5, -200], "carrier_hz": 1.85e9}])
+        v, cond, fl = T.velocity_from_doppler([2.5, 1000.0], [10.0, 10.5], links, [0.0, -0.8])
+        self.assertIn("singular_D", fl)
+        self.assertGreater(cond, 25)
+        self.assertTrue(np.all(np.isfinite(v)))
+        self.assertLess(np.linalg.norm(v), 5.0)
+        # through the tracker: a low threshold flags rows, the track stays finite and close
+        name = "u-shape"
+        rows = T.Tracker(REC, "paper", start(name), max_cond=2.0).run(dets(name, True, seed=6))
+        self.assertTrue(any("singular_D" in r.flags for r in rows))
+        vals = np.array([[r.x_m, r.y_m, r.vx_mps, r.vy_mps] for r in rows])
+        self.assertTrue(np.all(np.isfinite(vals)))
+        self.assertLess(np.max(errors(rows, name)), 3.0)
+
+    def test_bad_geometry_refused(self):
+        good = T.paper_receivers()
+        cases = {
+            "same place": [good[0], dict(good[1], position_m=[0.0, 0.0])],
+            "illuminator at the receiver": [good[0], dict(good[1], illuminator_m=[40.0, 0.0])],
+            "collinear": [dict(good[0], illuminator_m=[-200.0, 0.0]),
+                          dict(good[1], illuminator_m=[250.0, 0.0])],
+            "one receiver": [good[0]],
+            "bad carrier": [good[0], dict(good[1], carrier_hz=0.0)],
+            "duplicate names": [good[0], dict(good[1], name="rx1")],
+        }
+        for what, rec in cases.items():
+            with self.assertRaises(ValueError, msg=what):
+                T.Tracker(rec, "paper", [10.0, 20.0])
+        with self.assertRaises(ValueError):
+            T.Tracker(good, "kalman", [10.0, 20.0])
+        with self.assertRaises(ValueError):      # no arrays and no start: no AoA fix
+            T.Tracker(T.paper_receivers(num_elements=1), "paper", None)
+
+    def test_bad_input_flagged_never_nan(self):
+        name = "u-shape"
+        d = list(dets(name, True, seed=7))
+        extra = []
+        for x in d[:40]:
+            extra.append(detection.Detections("rx9", x.time_s, 0, True, (), np.array([1.0]),
+                                              np.array([1.0]), np.ones(1), np.ones(1),
+                                              np.zeros(1, np.int32), 1.0, 1.0,
+                                              np.ones((1, 8), np.complex64)))
+        back = detection.Detections("rx1", 1.0, 999, True, (), np.array([50.0]), np.array([1.0]),
+                                    np.ones(1), np.ones(1), np.zeros(1, np.int32), 50.0, 1.0,
+                                    np.ones((1, 8), np.complex64))
+        nanhop = detection.Detections("rx2", 0, 0, True, (), np.array([np.nan]), np.array([1.0]),
+                                      np.ones(1), np.ones(1), np.zeros(1, np.int32), np.nan, 1.0,
+                                      np.full((1, 8), np.nan, np.complex64))
+        rx1 = [x for x in d if x.receiver == "rx1"]
+        rx2 = [x for x in d if x.receiver == "rx2"]
+        nanhop.time_s = rx2[100].time_s + 0.001
+        seq = rx1[:100] + [back] + rx1[100:] + rx2[:101] + [nanhop] + rx2[101:] + extra
+        for method in T.METHODS:
+            tr = T.Tracker(REC, method, start(name))
+            rows = tr.run(seq)
+            vals = np.array([[r.x_m, r.y_m, r.vx_mps, r.vy_mps] + list(r.doppler_hz.values())
+                             for r in rows])
+            self.assertTrue(np.all(np.isfinite(vals)), method)
+            self.assertEqual(tr.unknown, {"rx9": 40})
+            self.assertGreaterEqual(tr.num_backwards, 1, method)
+            if method != "baseline":
+                self.assertTrue(any("rx1:after_time_backwards" in r.flags for r in rows), method)
+            bound = {"aoa": 3.0, "baseline": 10.0}.get(method, 0.5)
+            self.assertLess(np.percentile(errors(rows, name), 90), bound, method)
+
+    def test_block_through_message_ports(self):
+        name = "triangle"
+        d = dets(name, True, seed=8)
+        tb = gr.top_block()
+        blk = T.tracker(REC, "fusion", None, 0.05, True)
+        dbg = blocks.message_debug()
+        tb.msg_connect((blk, "track"), (dbg, "store"))
+        tb.start()
+        port = pmt.intern("detections")
+        for x in sorted(d, key=lambda x: x.time_s):
+            blk._post(port, detection.to_pmt(x))
+        blk._post(port, pmt.intern("not a dict"))
+        deadline = time.time() + 60
+        while dbg.num_messages() < 1 and time.time() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.2)
+        tb.stop()
+        tb.wait()
+        self.assertEqual(dbg.num_messages(), 1)       # offline: one batch at the end
+        rows = TS.rows_from_pmt(dbg.get_message(0))
+        self.assertGreater(len(rows), 250)
+        self.assertTrue(np.all(np.diff([r.time_s for r in rows]) > 0))
+        self.assertEqual(set(rows[0].doppler_hz), {"rx1", "rx2"})
+        self.assertLess(np.percentile(errors(rows, name), 90), 0.7)
+        self.assertEqual(blk.num_bad, 1)
+
+
+if __name__ == "__main__":
+    gr_unittest.run(qa_tracker)

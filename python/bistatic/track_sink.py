@@ -1,0 +1,235 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Track rows: the one place that defines them, encodes/decodes them as PMT,
+and writes/reads the track CSV.
+
+A track row: ``time_s, x_m, y_m, vx_mps, vy_mps``, the Doppler used for each
+receiver (``doppler_hz``: {receiver name: Hz}) and ``flags`` (tuple of str).
+
+CSV: header ``time_s,x_m,y_m,vx_mps,vy_mps,doppler_<name>_hz...,flags``, one
+row per line; flags joined by ``|`` (commas are the field separator). The
+writer is strict (finite numbers, exactly the receivers of its header); the
+reader is liberal (unknown columns are ignored with a warning).
+
+Track message (tracker output, track_sink input and output): a PMT vector of
+row dicts (a batch, in time order); a single row dict is accepted too. Row
+dict keys: time_s, x_m, y_m, vx_mps, vy_mps (double), doppler_hz (dict
+symbol -> double), flags (symbol, ``|`` separated).
+"""
+
+import csv
+import logging
+import math
+import os
+from dataclasses import dataclass, field
+
+import pmt
+from gnuradio import gr
+
+log = logging.getLogger(__name__)
+
+BASE_COLUMNS = ("time_s", "x_m", "y_m", "vx_mps", "vy_mps")
+
+
+@dataclass
+class TrackRow:
+    time_s: float
+    x_m: float
+    y_m: float
+    vx_mps: float
+    vy_mps: float
+    doppler_hz: dict = field(default_factory=dict)
+    flags: tuple = ()
+
+
+def header(receiver_names):
+    return list(BASE_COLUMNS) + [f"doppler_{n}_hz" for n in receiver_names] + ["flags"]
+
+
+# -- PMT ------------------------------------------------------------------------
+def row_to_pmt(row):
+    d = pmt.make_dict()
+    for k in BASE_COLUMNS:
+        d = pmt.dict_add(d, pmt.intern(k), pmt.from_double(float(getattr(row, k))))
+    dop = pmt.make_dict()
+    for n, f in row.doppler_hz.items():
+        dop = pmt.dict_add(dop, pmt.intern(str(n)), pmt.from_double(float(f)))
+    d = pmt.dict_add(d, pmt.intern("doppler_hz"), dop)
+    d = pmt.dict_add(d, pmt.intern("flags"), pmt.intern("|".join(row.flags)))
+    return d
+
+
+def rows_to_pmt(rows):
+    v = pmt.make_vector(len(rows), pmt.PMT_NIL)
+    for i, r in enumerate(rows):
+        pmt.vector_set(v, i, row_to_pmt(r))
+    return v
+
+
+def row_from_pmt(d):
+    if not pmt.is_dict(d):
+        raise ValueError("track row is not a PMT dict")
+    get = lambda k: pmt.dict_ref(d, pmt.intern(k), pmt.PMT_NIL)
+    vals = {}
+    for k in BASE_COLUMNS:
+        v = get(k)
+        if v == pmt.PMT_NIL or not pmt.is_number(v):
+            raise ValueError(f"track row lacks number {k!r}")
+        vals[k] = pmt.to_double(v)
+    dop = {}
+    dd = get("doppler_hz")
+    if pmt.is_dict(dd):
+        keys = pmt.dict_keys(dd)
+        for i in range(pmt.length(keys)):
+            k = pmt.nth(i, keys)
+            dop[pmt.symbol_to_string(k)] = pmt.to_double(pmt.dict_ref(dd, k, pmt.PMT_NIL))
+    fl = get("flags")
+    flags = tuple(f for f in pmt.symbol_to_string(fl).split("|") if f) \
+        if pmt.is_symbol(fl) and fl != pmt.PMT_NIL else ()
+    return TrackRow(doppler_hz=dop, flags=flags, **vals)
+
+
+def rows_from_pmt(msg):
+    """A track message (vector of row dicts, or one row dict) -> [TrackRow]."""
+    if pmt.is_dict(msg):
+        return [row_from_pmt(msg)]
+    if pmt.is_vector(msg):
+        return [row_from_pmt(pmt.vector_ref(msg, i)) for i in range(pmt.length(msg))]
+    raise ValueError("track message is neither a row dict nor a vector of them")
+
+
+# -- CSV ------------------------------------------------------------------------
+def _fmt(x, what):
+    x = float(x)
+    if not math.isfinite(x):
+        raise ValueError(f"track row: {what} is not finite ({x})")
+    return repr(round(x, 6)) if abs(x) < 1e12 else repr(x)
+
+
+class TrackCsvWriter:
+    """Strict CSV writer; ``write(rows)`` writes and flushes one batch."""
+
+    def __init__(self, path, receiver_names):
+        names = [str(n) for n in receiver_names]
+        if len(set(names)) != len(names) or not names:
+            raise ValueError(f"receiver names must be unique and non-empty: {names}")
+        for n in names:
+            if not n or any(c in n for c in ",\n\r\"|"):
+                raise ValueError(f"receiver name {n!r} cannot be a CSV column")
+        self.names = names
+        self.path = path
+        self._f = open(path, "w", newline="")
+        self._w = csv.writer(self._f, lineterminator="\n")
+        self._w.writerow(header(names))
+        self._f.flush()
+        self.rows_written = 0
+
+    def write(self, rows):
+        lines = []
+        for r in rows:
+            if set(r.doppler_hz) != set(self.names):
+                raise ValueError(f"track row receivers {sorted(r.doppler_hz)} != "
+                                 f"columns {self.names}")
+            flags = "|".join(str(f) for f in r.flags)
+            if any(c in flags for c in ",\n\r\""):
+                raise ValueError(f"track row flag {flags!r} contains a separator")
+            lines.append([_fmt(getattr(r, k), k) for k in BASE_COLUMNS]
+                         + [_fmt(r.doppler_hz[n], f"doppler_{n}_hz") for n in self.names]
+                         + [flags])
+        self._w.writerows(lines)
+        self._f.flush()
+        self.rows_written += len(lines)
+
+    def close(self):
+        if not self._f.closed:
+            self._f.flush()
+            os.fsync(self._f.fileno())
+            self._f.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *a):
+        self.close()
+
+
+def write_csv(path, rows, receiver_names):
+    with TrackCsvWriter(path, receiver_names) as w:
+        w.write(rows)
+
+
+def read_csv(path):
+    """Liberal reader: returns [TrackRow]; unknown columns ignored (warning);
+    rows with unparsable numbers skipped (warning)."""
+    rows = []
+    with open(path, newline="") as f:
+        rd = csv.reader(f)
+        try:
+            head = next(rd)
+        except StopIteration:
+            raise ValueError(f"{path}: empty track file") from None
+        head = [h.strip() for h in head]
+        missing = [c for c in BASE_COLUMNS if c not in head]
+        if missing:
+            raise ValueError(f"{path}: track CSV lacks columns {missing}")
+        idx = {c: head.index(c) for c in BASE_COLUMNS}
+        dop = {h[len("doppler_"):-len("_hz")]: i for i, h in enumerate(head)
+               if h.startswith("doppler_") and h.endswith("_hz") and len(h) > 11}
+        fl = head.index("flags") if "flags" in head else None
+        known = set(idx.values()) | set(dop.values()) | ({fl} if fl is not None else set())
+        unknown = [h for i, h in enumerate(head) if i not in known]
+        if unknown:
+            log.warning("%s: ignoring unknown track columns %s", path, unknown)
+        for ln, rec in enumerate(rd, start=2):
+            if not rec:
+                continue
+            try:
+                vals = {c: float(rec[i]) for c, i in idx.items()}
+                d = {n: float(rec[i]) for n, i in dop.items()}
+            except (ValueError, IndexError):
+                log.warning("%s:%d: unparsable track row skipped", path, ln)
+                continue
+            flags = tuple(x for x in rec[fl].split("|") if x) if fl is not None and fl < len(rec) \
+                else ()
+            rows.append(TrackRow(doppler_hz=d, flags=flags, **vals))
+    return rows
+
+
+class track_sink(gr.basic_block):
+    """GR block: track messages in on ``track``; written to ``filename`` (CSV,
+    flushed per batch) and republished unchanged on ``track``.
+
+    receivers: list of receiver names (or receiver dicts with "name"), the
+    Doppler columns. filename "" : no file, only republish.
+    """
+
+    def __init__(self, filename="track.csv", receivers=("rx1", "rx2")):
+        gr.basic_block.__init__(self, name="track_sink", in_sig=None, out_sig=None)
+        names = [r["name"] if isinstance(r, dict) else str(r) for r in receivers]
+        self.writer = TrackCsvWriter(filename, names) if filename else None
+        self.rows = 0
+        self.num_rejected = 0
+        self.message_port_register_in(pmt.intern("track"))
+        self.message_port_register_out(pmt.intern("track"))
+        self.set_msg_handler(pmt.intern("track"), self.handle_track)
+
+    def handle_track(self, msg):
+        try:
+            rows = rows_from_pmt(msg)
+            if self.writer is not None:
+                self.writer.write(rows)
+        except ValueError as e:
+            self.num_rejected += 1
+            log.warning("track_sink: batch rejected: %s", e)
+            return
+        self.rows += len(rows)
+        self.message_port_pub(pmt.intern("track"), msg)
+
+    def stop(self):
+        if self.writer is not None:
+            self.writer._f.flush()
+        return True
+
+    def close(self):
+        if self.writer is not None:
+            self.writer.close()

@@ -1,0 +1,967 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Multi-receiver trackers: detections of every receiver in, track rows out.
+
+Methods (docs/tracking.md explains the choices):
+
+* ``paper``: per receiver gap-filling (gapfill.py) and Kalman smoothing
+  (doppler_kalman.py), then v_k = D_k^-1 f_k (least squares for more than two
+  receivers) integrated from the start, the time of each velocity being its
+  CAF window centre. The integration is the trapezoid rule between window
+  centres (second order; ``integration="euler"`` is the paper's literal
+  p_{k+1} = p_k + v_k T_d, which leaves T_d/2 * (velocity change) behind).
+* ``baseline``: the same integration of the highest CAF peak of each hop
+  (``baseline_doppler_hz``), no gap-filling, no Kalman.
+* ``aoa``: triangulation of the receivers' AoA at every hop (paper's
+  comparison method).
+* ``fusion``: EKF on [x, y, vx, vy] (constant velocity, white acceleration)
+  with every receiver's gap-filled Doppler and every AoA as measurements,
+  Huber-weighted and gated innovations, RTS-smoothed (whole record offline,
+  fixed lag online), so that a wrong start converges.
+
+Without a known start, the start is triangulated from the AoA of the first
+``aoa_window_s`` seconds; the ULA mirror ambiguity (each receiver sees axis +-
+angle) is resolved by keeping, of all side pairings, the one whose
+triangulated positions fit the track integrated from the measured Doppler
+(:func:`resolve_mirror`).
+
+Receivers are dicts ``{"name", "position_m", "illuminator_m", "carrier_hz",
+"num_elements", "array": {"spacing_m", "axis_deg"} or None}``.
+"""
+
+import bisect
+import itertools
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pmt
+from gnuradio import gr
+
+from . import aoa, detection, doppler_kalman, gapfill, geometry
+from .track_sink import TrackRow, rows_to_pmt
+
+log = logging.getLogger(__name__)
+
+METHODS = ("fusion", "paper", "baseline", "aoa")
+
+
+# -- receivers and geometry checks ------------------------------------------------
+@dataclass
+class Link:
+    name: str
+    rx: np.ndarray
+    tx: np.ndarray
+    carrier_hz: float
+    wavelength: float
+    estimator: object = None      # aoa.AoaEstimator or None
+    axis_deg: float = 0.0
+
+
+def _point(v, what):
+    try:
+        p = np.asarray(v, float).reshape(2)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be [x, y] in metres, got {v!r}") from None
+    if not np.all(np.isfinite(p)):
+        raise ValueError(f"{what} must be finite, got {v!r}")
+    return p
+
+
+def make_links(receivers, aoa_method="beamscan"):
+    """Validate the receiver configuration; ValueError with a one-line reason."""
+    if receivers is None or len(receivers) < 2:
+        raise ValueError(f"need at least 2 receivers, got {0 if receivers is None else len(receivers)}")
+    links = []
+    for r in receivers:
+        if not isinstance(r, dict) or "name" not in r:
+            raise ValueError(f"receiver must be a dict with a 'name', got {r!r}")
+        name = str(r["name"])
+        rx = _point(r.get("position_m"), f"receiver {name}: position_m")
+        tx = _point(r.get("illuminator_m"), f"receiver {name}: illuminator_m")
+        carrier = float(r.get("carrier_hz", math.nan))
+        if not (math.isfinite(carrier) and carrier > 0):
+            raise ValueError(f"receiver {name}: carrier_hz must be positive, got {r.get('carrier_hz')!r}")
+        if np.linalg.norm(tx - rx) < 1.0:
+            raise ValueError(f"receiver {name}: illuminator at the receiver (no bistatic geometry)")
+        m = int(r.get("num_elements", 1) or 1)
+        arr = r.get("array")
+        est, axis = None, 0.0
+        if m >= 2 and arr:
+            axis = float(arr.get("axis_deg", 0.0))
+            est = aoa.AoaEstimator(m, float(arr["spacing_m"]), axis, carrier, aoa_method)
+        links.append(Link(name, rx, tx, carrier, geometry.wavelength_m(carrier), est, axis))
+    names = [l.name for l in links]
+    if len(set(names)) != len(names):
+        raise ValueError(f"receiver names must be unique, got {names}")
+    for a, b in itertools.combinations(links, 2):
+        if np.linalg.norm(a.rx - b.rx) < 0.1:
+            raise ValueError(f"receivers {a.name} and {b.name} are at the same place")
+    pts = np.concatenate([[l.rx, l.tx] for l in links])
+    c = pts - pts.mean(axis=0)
+    s = np.linalg.svd(c, compute_uv=False)
+    # spread across the best line, metres: below 1 m every bisector pair is symmetric
+    if s[1] / math.sqrt(len(pts)) < 1.0:
+        raise ValueError("receivers and illuminators are collinear: the two sides of "
+                         "that line give the same Doppler")
+    return links
+
+
+def link_tuples(links):
+    return [(l.tx, l.rx, l.wavelength) for l in links]
+
+
+def velocity_from_doppler(p, f_hz, links, v_prev=None, max_cond=25.0):
+    """v with D(p) v = f (least squares for > 2 receivers); (v, cond, flags).
+
+    cond(D) > max_cond (bisectors nearly parallel): ridge-regularised toward
+    v_prev (the previous velocity) instead of blowing up; flag ``singular_D``.
+    """
+    f = np.asarray(f_hz, float)
+    v_prev = np.zeros(2) if v_prev is None else np.asarray(v_prev, float)
+    try:
+        D = geometry.doppler_matrix(np.asarray(p, float), link_tuples(links))
+    except ValueError:
+        return v_prev.copy(), math.inf, ["at_node"]
+    s = np.linalg.svd(D, compute_uv=False)
+    cond = s[0] / s[-1] if s[-1] > 0 else math.inf
+    if cond <= max_cond:
+        return np.linalg.lstsq(D, f, rcond=None)[0], cond, []
+    mu = (s[0] / max_cond) ** 2
+    v = np.linalg.solve(D.T @ D + mu * np.eye(2), D.T @ f + mu * v_prev)
+    return v, cond, ["singular_D"]
+
+
+def integrate_doppler(times_s, doppler_hz, p0, t0, links, max_cond=25.0,
+                      integration="trapezoid"):
+    """Positions and velocities at times_s from the Doppler matrix (N x receivers).
+
+    p0 is the position at t0 (<= times_s[0]); the first velocity is held over
+    [t0, times_s[0]]. Returns (P, V, flags list).
+    """
+    t = np.asarray(times_s, float)
+    F = np.asarray(doppler_hz, float).reshape(len(t), len(links))
+    P = np.zeros((len(t), 2))
+    V = np.zeros((len(t), 2))
+    flags = [[] for _ in t]
+    base, vb, tb = np.asarray(p0, float), None, float(t0)
+    for k in range(len(t)):
+        dt = t[k] - tb
+        if integration == "euler" and vb is not None:
+            pk = base + vb * dt
+            vk, _, fl = velocity_from_doppler(pk, F[k], links, vb, max_cond)
+        else:
+            guess = base + (vb if vb is not None else np.zeros(2)) * dt
+            for _ in range(3):      # fixed point: v at the new position
+                vk, _, fl = velocity_from_doppler(guess, F[k], links, vb, max_cond)
+                guess = base + dt * (vk if vb is None else 0.5 * (vb + vk))
+            pk = guess
+        P[k], V[k], flags[k] = pk, vk, fl
+        base, vb, tb = pk, vk, t[k]
+    return P, V, flags
+
+
+# -- mirror ambiguity and the start from AoA --------------------------------------
+def triangulate_sides(links, theta_deg, sides):
+    """Triangulate one hop: theta (deg from each array axis) and a side (+1/-1) each."""
+    use = [i for i, l in enumerate(links) if l.estimator is not None and math.isfinite(theta_deg[i])]
+    if len(use) < 2:
+        return None
+    b = [links[i].axis_deg + sides[i] * theta_deg[i] for i in use]
+    return aoa.triangulate([links[i].rx for i in use], b)
+
+
+def resolve_mirror(links, times_s, theta_deg, doppler_hz, max_cond=25.0):
+    """Pick the side of every array and the start from AoA + Doppler together.
+
+    For every pairing of sides, the hops are triangulated; the track integrated
+    from the measured Doppler is fitted to those positions (its start moved by
+    the median residual, three times); the pairing with the smallest median
+    residual wins. Returns (sides, start position at times_s[0], score_m,
+    {sides: score}) or raises ValueError if no pairing triangulates.
+    """
+    t = np.asarray(times_s, float)
+    th = np.asarray(theta_deg, float).reshape(len(t), len(links))
+    F = np.asarray(doppler_hz, float).reshape(len(t), len(links))
+    arrays = [i for i, l in enumerate(links) if l.estimator is not None]
+    scores = {}
+    best = None
+    for combo in itertools.product((1, -1), repeat=len(arrays)):
+        sides = [1] * len(links)
+        for i, s in zip(arrays, combo):
+            sides[i] = s
+        pos = [triangulate_sides(links, th[k], sides) for k in range(len(t))]
+        ok = np.array([p is not None for p in pos])
+        if ok.sum() < max(3, 0.3 * len(t)):
+            continue
+        pc = np.array([p if p is not None else (np.nan, np.nan) for p in pos])
+        start = np.nanmedian(pc[ok][:max(3, ok.sum() // 5)], axis=0)
+        for _ in range(4):
+            try:
+                Q, _, _ = integrate_doppler(t, F, start, t[0], links, max_cond)
+            except ValueError:
+                break
+            res = pc[ok] - Q[ok]
+            start = start + np.median(res, axis=0)
+        Q, _, _ = integrate_doppler(t, F, start, t[0], links, max_cond)
+        # residual averaged over blocks of 10 hops: the AoA noise averages out,
+        # a track that does not fit the Doppler does not
+        res = np.where(ok[:, None], pc - Q, np.nan)
+        nb = max(1, len(t) // 10)
+        blocks = [np.nanmean(b, axis=0) for b in np.array_split(res, nb)
+                  if np.any(np.isfinite(b[:, 0]))]
+        err = np.linalg.norm(np.array(blocks), axis=1)
+        # unresolved hops count against a pairing: mirrored rays often miss
+        score = float(np.median(err)) / max(ok.mean(), 1e-3)
+        scores[tuple(combo)] = score
+        if best is None or score < best[2]:
+            best = (sides, start, score)
+    if best is None:
+        raise ValueError("AoA: no pairing of array sides triangulates the first hops")
+    return best[0], best[1], best[2], scores
+
+
+# -- fusion EKF -------------------------------------------------------------------
+class FusionEKF:
+    """EKF on [x, y, vx, vy], measurements: bistatic Doppler and AoA bearings."""
+
+    def __init__(self, links, sides, accel_mps2=1.0, doppler_sigma_hz=0.5, aoa_sigma_deg=2.0,
+                 huber_k=2.0, gate_sigma=6.0):
+        self.links = links
+        self.sides = sides
+        self.q = float(accel_mps2) ** 2
+        self.r_dop = float(doppler_sigma_hz) ** 2
+        self.r_aoa = math.radians(aoa_sigma_deg) ** 2
+        self.huber_k = float(huber_k)
+        self.gate = float(gate_sigma)
+        self.hist = []          # (t, x_pred, P_pred, x_filt, P_filt, F)
+        self.x = None
+        self.P = None
+        self.t = None
+        self.num_rejected = 0
+
+    def start(self, t, p, p_sigma, v, v_sigma):
+        self.x = np.array([p[0], p[1], v[0], v[1]], float)
+        self.P = np.diag([p_sigma ** 2] * 2 + [v_sigma ** 2] * 2)
+        self.t = float(t)
+        self.hist = []
+
+    def _FQ(self, dt):
+        F = np.eye(4)
+        F[0, 2] = F[1, 3] = dt
+        q = self.q
+        Q = np.zeros((4, 4))
+        Q[:2, :2] = np.eye(2) * q * dt ** 3 / 3
+        Q[:2, 2:] = Q[2:, :2] = np.eye(2) * q * dt ** 2 / 2
+        Q[2:, 2:] = np.eye(2) * q * dt
+        return F, Q
+
+    def _update(self, z, h, H, R, angle=False):
+        nu = z - h
+        if angle:
+            nu = (nu + math.pi) % (2 * math.pi) - math.pi
+        S = float(H @ self.P @ H + R)
+        zn = abs(nu) / math.sqrt(S)
+        if zn > self.gate:
+            self.num_rejected += 1
+            return False
+        if zn > self.huber_k:          # Huber: inflate R for large residuals
+            R = R * zn / self.huber_k
+            S = float(H @ self.P @ H + R)
+        K = self.P @ H / S
+        self.x = self.x + K * nu
+        self.P = self.P - np.outer(K, H @ self.P)
+        self.P = 0.5 * (self.P + self.P.T)
+        return True
+
+    def step(self, t, meas):
+        """Predict to t, update with meas = [("doppler", i, f_hz, weight, dt_offset),
+        ("aoa", i, theta_deg, dt_offset)]. Returns the flags of the step."""
+        dt = max(t - self.t, 0.0)
+        F, Q = self._FQ(dt)
+        self.x = F @ self.x
+        self.P = F @ self.P @ F.T + Q
+        xp, Pp = self.x.copy(), self.P.copy()
+        self.t = t
+        flags = []
+        for m in meas:
+            if m[0] == "doppler":
+                _, i, f, w, off = m
+                if not (math.isfinite(f) and w > 0):
+                    continue
+                l = self.links[i]
+                p = self.x[:2] + self.x[2:] * off
+                v = self.x[2:]
+                dt_, dr = p - l.tx, p - l.rx
+                rt, rr = np.linalg.norm(dt_), np.linalg.norm(dr)
+                if rt < 1e-6 or rr < 1e-6:
+                    continue
+                ut, ur = dt_ / rt, dr / rr
+                row = -(ut + ur) / l.wavelength
+                hp = -((v - ut * (ut @ v)) / rt + (v - ur * (ur @ v)) / rr) / l.wavelength
+                H = np.concatenate([hp, row + hp * off])
+                if not self._update(f, float(row @ v), H, self.r_dop / w):
+                    flags.append(f"{l.name}:doppler_outlier")
+            else:
+                _, i, theta, off = m
+                l = self.links[i]
+                if not math.isfinite(theta) or self.sides[i] == 0:
+                    continue
+                p = self.x[:2] + self.x[2:] * off
+                d = p - l.rx
+                r2 = float(d @ d)
+                if r2 < 1e-6:
+                    continue
+                z = math.radians(l.axis_deg + self.sides[i] * theta)
+                h = math.atan2(d[1], d[0])
+                Hp = np.array([-d[1], d[0]]) / r2
+                H = np.concatenate([Hp, Hp * off])
+                # a ULA's angle error grows as 1/sin(theta) toward endfire
+                R = self.r_aoa / max(math.sin(math.radians(theta)), 0.25) ** 2
+                if not self._update(z, h, H, R, angle=True):
+                    flags.append(f"{l.name}:aoa_outlier")
+        self.hist.append((t, xp, Pp, self.x.copy(), self.P.copy(), F))
+        return flags
+
+    @staticmethod
+    def rts(hist):
+        """RTS over stored steps; returns smoothed states (len(hist) x 4)."""
+        n = len(hist)
+        xs = np.array([h[3] for h in hist])
+        Ps = np.array([h[4] for h in hist])
+        for k in range(n - 2, -1, -1):
+            Fn, xp, Pp = hist[k + 1][5], hist[k + 1][1], hist[k + 1][2]
+            C = Ps[k] @ Fn.T @ np.linalg.inv(Pp)
+            xs[k] = xs[k] + C @ (xs[k + 1] - xp)
+            Ps[k] = Ps[k] + C @ (Ps[k + 1] - Pp) @ C.T
+        return xs
+
+
+# -- the tracker --------------------------------------------------------------------
+class Tracker:
+    """Plain tracker: ``push(Detections) -> [TrackRow]``, ``finish() -> [TrackRow]``.
+
+    offline=True: nothing comes out until every receiver sent "eos" (or finish()
+    is called); then all rows, whole-record smoothing. offline=False: rows come
+    out as soon as every receiver's Doppler covers them, delayed by at most
+    latency_hops (gap-fill look-ahead) + lag_hops (fixed-lag smoothing) hops,
+    plus aoa_window_s at the start when AoA is needed (start from AoA, or the
+    array sides for the aoa and fusion methods). Offline, the sides and the AoA
+    start use the first max(aoa_window_s, mirror_window_s) seconds.
+    """
+
+    def __init__(self, receivers, method="fusion", initial_position_m=None, hop_s=0.05,
+                 offline=True, initial_time_s=0.0, alpha=0.5, gate_hz=4.0,
+                 max_rate_hz_per_s=40.0, latency_hops=10, lag_hops=20,
+                 doppler_sigma_hz=0.5, doppler_accel_hz_per_s2=100.0,
+                 fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=2.0, accel_mps2=3.0,
+                 start_sigma_m=1.0, max_cond=25.0, aoa_window_s=3.0, mirror_window_s=8.0,
+                 integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0):
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        if not (hop_s > 0 and math.isfinite(hop_s)):
+            raise ValueError(f"hop_s must be positive, got {hop_s}")
+        if integration not in ("trapezoid", "euler"):
+            raise ValueError(f"integration must be 'trapezoid' or 'euler', got {integration!r}")
+        if not (max_cond > 1):
+            raise ValueError(f"max_cond must be > 1, got {max_cond}")
+        if not (aoa_window_s > 0):
+            raise ValueError(f"aoa_window_s must be positive, got {aoa_window_s}")
+        if int(lag_hops) < 0:
+            raise ValueError(f"lag_hops must be >= 0, got {lag_hops}")
+        self.links = make_links(receivers, aoa_method)
+        self.names = [l.name for l in self.links]
+        self.index = {n: i for i, n in enumerate(self.names)}
+        n_arrays = sum(l.estimator is not None for l in self.links)
+        self.p_init = None
+        if initial_position_m is not None:
+            self.p_init = _point(initial_position_m, "initial_position_m")
+            for l in self.links:
+                if np.linalg.norm(self.p_init - l.rx) < 0.1 or np.linalg.norm(self.p_init - l.tx) < 0.1:
+                    raise ValueError(f"initial_position_m is at {l.name}'s receiver or illuminator")
+        if (self.p_init is None or method in ("aoa", "fusion")) and n_arrays < 2:
+            if method == "fusion" and self.p_init is not None:
+                pass            # fusion then runs on Doppler alone
+            else:
+                raise ValueError(f"method {method!r} without initial_position_m needs AoA: "
+                                 f"fewer than 2 receivers have an array")
+        self.method = method
+        self.hop_s = float(hop_s)
+        self.offline = bool(offline)
+        self.t_init = float(initial_time_s)
+        self.max_cond = float(max_cond)
+        # offline there is no latency to save: a longer window separates the pairings better
+        self.aoa_window_s = float(max(aoa_window_s, mirror_window_s) if offline else aoa_window_s)
+        self.integration = integration
+        self.max_speed_mps = float(max_speed_mps)
+        self.start_sigma_m = float(start_sigma_m)
+        self.lag = None if offline else int(lag_hops)
+        lat = None if offline else int(latency_hops)
+        self.fillers = [gapfill.DopplerGapFiller(n, alpha, gate_hz, max_rate_hz_per_s, lat)
+                        for n in self.names]
+        self.smoothers = [doppler_kalman.DopplerSmoother(doppler_sigma_hz, doppler_accel_hz_per_s2,
+                                                         self.lag if self.lag is not None else 0)
+                          for _ in self.names]
+        self._offline_smooth = (doppler_sigma_hz, doppler_accel_hz_per_s2)
+        self.need_aoa = method in ("aoa", "fusion") or self.p_init is None
+        self.ekf_args = dict(accel_mps2=accel_mps2, doppler_sigma_hz=fusion_doppler_sigma_hz,
+                             aoa_sigma_deg=aoa_sigma_deg)
+        self._hops = [[] for _ in self.names]     # finalized per-receiver hops (time order)
+        self._times = [[] for _ in self.names]    # their time_s, for bisection
+        self._eos = [False] * len(self.names)
+        self._baseline_prev = [None] * len(self.names)
+        self._grid_t0 = None
+        self._next_grid = 0
+        self._steps = []         # grid steps not yet used (before the start is known)
+        self._started = False
+        self._done = False
+        self.sides = [1] * len(self.names)
+        self.start_m = None
+        self.unknown = {}
+        self.num_backwards = 0
+        self._rows_out = []
+        self._state = {}
+
+    # ---- input --------------------------------------------------------------
+    def push(self, det):
+        """One detections message (detection.Detections); returns rows ready now."""
+        i = self.index.get(det.receiver)
+        if i is None:
+            if det.receiver not in self.unknown:
+                log.warning("tracker: detections of unknown receiver %r ignored "
+                            "(known: %s)", det.receiver, self.names)
+            self.unknown[det.receiver] = self.unknown.get(det.receiver, 0) + 1
+            return []
+        if self._eos[i] or self._done:
+            return []
+        if self.method == "baseline":
+            hops = self._baseline_hop(i, det)
+        else:
+            before = self.fillers[i].num_backwards
+            hops = self.fillers[i].push(det)
+            self.num_backwards += self.fillers[i].num_backwards - before
+            if self.method == "paper" and not self.offline:
+                hops = [h2 for h in hops for h2 in self.smoothers[i].push(h)]
+        self._add_hops(i, hops)
+        if "eos" in det.flags:
+            self._end_receiver(i)
+        if all(self._eos):
+            return self.finish()
+        if self.offline:
+            return []
+        self._advance()
+        return self._take_rows()
+
+    def _baseline_hop(self, i, det):
+        if "eos" in det.flags and not det.valid:
+            return []
+        t = float(det.time_s)
+        last = self._hops[i][-1]["time_s"] if self._hops[i] else -math.inf
+        if not math.isfinite(t) or t <= last:
+            self.num_backwards += 1
+            log.warning("tracker: %s time %.6f s not after %.6f s: ignored", det.receiver, t, last)
+            return []
+        f = float(det.baseline_doppler_hz)
+        flags = []
+        if not (det.valid and math.isfinite(f)):
+            if self._baseline_prev[i] is None:
+                return []
+            f = self._baseline_prev[i]
+            flags.append("baseline_held")
+        self._baseline_prev[i] = f
+        snap = None
+        if det.valid and det.count and det.snapshots.shape[0] == det.count:
+            mag = np.nan_to_num(np.asarray(det.magnitude, float), nan=-1.0)
+            snap = det.snapshots[int(np.argmax(mag))] if len(mag) == det.count else None
+        return [{"receiver": det.receiver, "time_s": t, "hop_index": det.hop_index,
+                 "doppler_hz": f, "flags": tuple(flags), "count": det.count,
+                 "snapshot": snap, "magnitude": 0.0}]
+
+    def _add_hops(self, i, hops):
+        l = self.links[i]
+        for h in hops:
+            th = math.nan
+            if self.need_aoa and l.estimator is not None and h.get("snapshot") is not None \
+                    and len(h["snapshot"]) == l.estimator.num_elements:
+                th = l.estimator.estimate(h["snapshot"])
+            h["aoa_deg"] = th
+            self._hops[i].append(h)
+            self._times[i].append(h["time_s"])
+
+    def _end_receiver(self, i):
+        self._eos[i] = True
+        if self.method == "baseline":
+            return
+        hops = self.fillers[i].flush()
+        if self.method == "paper" and not self.offline:
+            hops = [h2 for h in hops for h2 in self.smoothers[i].push(h)] + self.smoothers[i].flush()
+        self._add_hops(i, hops)
+
+    def finish(self):
+        """End of all streams (or forced): resolve and return the remaining rows."""
+        if self._done:
+            return self._take_rows()
+        for i in range(len(self.names)):
+            if not self._eos[i]:
+                self._end_receiver(i)
+        if self.method == "paper" and self.offline:
+            self._smooth_offline()
+        self._advance(final=True)
+        if not self._started and self._steps:
+            self._try_start(force=True)
+            if self._started:
+                self._run_steps()
+        self._finalize()
+        self._done = True
+        return self._take_rows()
+
+    def run(self, detections):
+        """Convenience: push a list of Detections (any order of receivers), then finish."""
+        rows = []
+        for d in detections:
+            rows += self.push(d)
+        return rows + self.finish()
+
+    # ---- grid alignment ----------------------------------------------------------
+    def _smooth_offline(self):
+        for i, hops in enumerate(self._hops):
+            if not hops:
+                continue
+            f, _ = doppler_kalman.smooth([h["time_s"] for h in hops], [h["doppler_hz"] for h in hops],
+                                         [h["flags"] for h in hops], *self._offline_smooth)
+            for h, fs in zip(hops, f):
+                h["doppler_raw_hz"] = h["doppler_hz"]
+                h["doppler_hz"] = float(fs)
+                h["flags"] = tuple(h["flags"]) + ("smoothed",)
+
+    def _interp(self, i, t):
+        """(doppler, flags, theta) of receiver i at grid time t, or None if not covered."""
+        hops = self._hops[i]
+        if not hops or hops[-1]["time_s"] < t - 1e-9 or hops[0]["time_s"] > t + 1e-9:
+            return None
+        times = self._times[i]
+        j = bisect.bisect_left(times, t - 1e-9)
+        if times[j] <= t + 1e-9:
+            h = hops[j]
+            return h["doppler_hz"], set(h["flags"]), h["aoa_deg"], 0.0
+        a, b = hops[j - 1], hops[j]
+        w = (t - a["time_s"]) / (b["time_s"] - a["time_s"])
+        f = (1 - w) * a["doppler_hz"] + w * b["doppler_hz"]
+        flags = set(a["flags"]) | set(b["flags"])
+        ta, tb = a["aoa_deg"], b["aoa_deg"]
+        if math.isfinite(ta) and math.isfinite(tb) and b["time_s"] - a["time_s"] < 2.5 * self.hop_s:
+            th = (1 - w) * ta + w * tb
+        else:
+            near = a if w < 0.5 else b
+            th = near["aoa_deg"] if abs(near["time_s"] - t) <= 0.5 * self.hop_s else math.nan
+        return f, flags, th, 0.0
+
+    def _advance(self, final=False):
+        if self._grid_t0 is None:
+            if not all(self._hops):
+                return
+            self._grid_t0 = max(h[0]["time_s"] for h in self._hops)
+        while True:
+            t = self._grid_t0 + self._next_grid * self.hop_s
+            vals = [self._interp(i, t) for i in range(len(self.names))]
+            if any(v is None for v in vals):
+                break
+            self._next_grid += 1
+            self._steps.append((t, vals))
+            if not final:
+                self._prune(t)
+            if not self._started:
+                self._try_start()
+            if self._started:
+                self._run_steps()
+
+    def _prune(self, t):
+        for hops, times in zip(self._hops, self._times):
+            j = 0
+            while j + 2 < len(hops) and times[j + 1] <= t - 3 * self.hop_s:
+                j += 1
+            if j:
+                del hops[:j]
+                del times[:j]
+
+    # ---- start --------------------------------------------------------------------
+    def _try_start(self, force=False):
+        if self.p_init is not None:
+            self.start_m, self._start_t = self.p_init, self.t_init
+            if self.need_aoa and sum(l.estimator is not None for l in self.links) >= 2:
+                if not self._resolve_sides(force):
+                    return
+            self._started = True
+            return
+        if self._resolve_sides(force):
+            self._started = True
+
+    def _resolve_sides(self, force):
+        span = self._steps[-1][0] - self._steps[0][0] if self._steps else 0.0
+        if span < self.aoa_window_s and not force:
+            return False
+        t = np.array([s[0] for s in self._steps])
+        th = np.array([[v[2] for v in s[1]] for s in self._steps])
+        F = np.array([[v[0] for v in s[1]] for s in self._steps])
+        try:
+            sides, start, score, scores = resolve_mirror(self.links, t, th, F, self.max_cond)
+        except ValueError as e:
+            if force:
+                log.warning("tracker: %s; no track", e)
+                self._steps = []
+            return False
+        self.sides = sides
+        self.mirror_scores = scores
+        log.info("tracker: array sides %s (scores %s)", sides, scores)
+        if self.p_init is None:
+            self.start_m, self._start_t = start, float(t[0])
+            self._start_from_aoa = True
+        return True
+
+    # ---- the methods, step by step ------------------------------------------------------
+    def _row_flags(self, vals):
+        fl = []
+        for n, v in zip(self.names, vals):
+            for f in sorted(v[1]):
+                if f not in ("single", "smoothed"):
+                    fl.append(f"{n}:{f}")
+        return fl
+
+    def _run_steps(self):
+        steps, self._steps = self._steps, []
+        for t, vals in steps:
+            self._step(t, vals)
+
+    def _step(self, t, vals):
+        st = self._state
+        f = np.array([v[0] for v in vals])
+        theta = np.array([v[2] for v in vals])
+        flags = self._row_flags(vals)
+        if not st:
+            st.update(p=np.asarray(self.start_m, float), v=None, t=self._start_t, rows=[],
+                      first=True, hist_t=[])
+            if getattr(self, "_start_from_aoa", False):
+                flags.append("start_from_aoa")
+        if self.method in ("paper", "baseline"):
+            if st["v"] is None:
+                # first velocity: held from the start time to the first window centre;
+                # corrected below with the acceleration seen at the second step
+                P, V, fl = integrate_doppler([t], f[None, :], st["p"], st["t"], self.links,
+                                             self.max_cond, self.integration)
+                st.update(p0_time=st["t"], held=(t, f, flags + fl[0]))
+                st["p"], st["v"], st["t"] = P[0], V[0], t
+                return
+            P, V, fl = self._integrate_one(t, f)
+            if "held" in st:
+                t0, f0, fl0 = st.pop("held")
+                acc = (V[0] - st["v"]) / (t - t0)
+                shift = -0.5 * acc * (t0 - st["p0_time"]) ** 2
+                self._emit(t0, st["p"] + shift, st["v"], f0, fl0)
+                P[0] = P[0] + shift
+            st["p"], st["v"], st["t"] = P[0], V[0], t
+            self._emit(t, P[0], V[0], f, flags + fl[0])
+        elif self.method == "aoa":
+            p = triangulate_sides(self.links, theta, self.sides)
+            if p is None:
+                p = st["p"]
+                flags.append("aoa_failed")
+            elif not st["first"] and st.get("aoa_held", 0) < 20 and np.linalg.norm(p - st["p"]) > \
+                    self.max_speed_mps * (t - st["t"]) * (1 + st.get("aoa_held", 0)) + 5.0:
+                # nearly parallel rays plus noise can cross far away: a drone cannot jump there
+                p = st["p"]
+                st["aoa_held"] = st.get("aoa_held", 0) + 1
+                flags.append("aoa_implausible")
+            else:
+                st["aoa_held"] = 0
+            v = (p - st["p"]) / (t - st["t"]) if t > st["t"] and not st["first"] else np.zeros(2)
+            st["p"], st["t"], st["first"] = p, t, False
+            self._emit(t, p, v, f, flags)
+        else:
+            self._fusion_step(t, f, theta, vals, flags)
+
+    def _integrate_one(self, t, f):
+        st = self._state
+        dt = t - st["t"]
+        if self.integration == "euler":
+            pk = st["p"] + st["v"] * dt
+            vk, _, fl = velocity_from_doppler(pk, f, self.links, st["v"], self.max_cond)
+        else:
+            guess = st["p"] + st["v"] * dt
+            for _ in range(3):
+                vk, _, fl = velocity_from_doppler(guess, f, self.links, st["v"], self.max_cond)
+                guess = st["p"] + dt * 0.5 * (st["v"] + vk)
+            pk = guess
+        return [pk], [vk], [fl]
+
+    def _fusion_step(self, t, f, theta, vals, flags):
+        st = self._state
+        if "ekf" not in st:
+            ekf = FusionEKF(self.links, self.sides, **self.ekf_args)
+            v0, _, _ = velocity_from_doppler(st["p"], f, self.links, None, self.max_cond)
+            ekf.start(st["t"], st["p"], self.start_sigma_m, v0, 1.0)
+            st["ekf"], st["pending"] = ekf, []
+        ekf = st["ekf"]
+        meas = []
+        for i, v in enumerate(vals):
+            meas.append(("doppler", i, v[0], doppler_kalman.weight_of(v[1]), 0.0))
+            if self.links[i].estimator is not None:
+                meas.append(("aoa", i, v[2], 0.0))
+        flags = flags + ekf.step(t, meas)
+        st["pending"].append((t, f, flags))
+        if self.lag is not None and len(ekf.hist) > self.lag:
+            xs = FusionEKF.rts(ekf.hist)
+            t0, f0, fl0 = st["pending"].pop(0)
+            x = xs[0]
+            ekf.hist.pop(0)
+            self._emit(t0, x[:2], x[2:], f0, fl0)
+
+    def _finalize(self):
+        st = self._state
+        if "held" in st:
+            t0, f0, fl0 = st.pop("held")
+            self._emit(t0, st["p"], st["v"], f0, fl0)
+        if self.method == "fusion" and "ekf" in st and st["pending"]:
+            ekf = st["ekf"]
+            xs = FusionEKF.rts(ekf.hist)
+            for (t, f, fl), x in zip(st["pending"], xs[-len(st["pending"]):]):
+                self._emit(t, x[:2], x[2:], f, fl)
+            st["pending"] = []
+
+    def _emit(self, t, p, v, f, flags):
+        prev = self._rows_out[-1] if self._rows_out else getattr(self, "_last_row", None)
+        vals = np.array([p[0], p[1], v[0], v[1]], float)
+        fd = np.asarray(f, float)
+        if not np.all(np.isfinite(vals)) or not np.all(np.isfinite(fd)):
+            flags = list(flags) + ["nonfinite_held"]
+            if prev is not None:
+                old = np.array([prev.x_m, prev.y_m, prev.vx_mps, prev.vy_mps])
+                vals = np.where(np.isfinite(vals), vals, old)
+                fd = np.where(np.isfinite(fd), fd, [prev.doppler_hz[n] for n in self.names])
+            vals = np.nan_to_num(vals, nan=0.0, posinf=0.0, neginf=0.0)
+            fd = np.nan_to_num(fd, nan=0.0, posinf=0.0, neginf=0.0)
+            if self.method in ("paper", "baseline", "aoa"):
+                self._state["p"] = vals[:2]
+                self._state["v"] = vals[2:]
+        seen = set()
+        fl = tuple(x for x in flags if not (x in seen or seen.add(x)))
+        row = TrackRow(float(t), *map(float, vals), dict(zip(self.names, map(float, fd))), fl)
+        self._rows_out.append(row)
+
+    def _take_rows(self):
+        rows, self._rows_out = self._rows_out, []
+        if rows:
+            self._last_row = rows[-1]
+        return rows
+
+
+# -- the GR block -----------------------------------------------------------------------
+class tracker(gr.basic_block):
+    """GR block: message ``detections`` in (every receiver's detector connects
+    here), track row batches out on ``track`` (track_sink's message schema)."""
+
+    def __init__(self, receivers, method="fusion", initial_position_m=None, hop_s=0.05,
+                 offline=True, **kwargs):
+        gr.basic_block.__init__(self, name="tracker", in_sig=None, out_sig=None)
+        self.engine = Tracker(receivers, method, initial_position_m, hop_s, offline, **kwargs)
+        self.num_bad = 0
+        self.message_port_register_in(pmt.intern("detections"))
+        self.message_port_register_out(pmt.intern("track"))
+        self.set_msg_handler(pmt.intern("detections"), self.handle_detections)
+
+    @property
+    def num_unknown(self):
+        return sum(self.engine.unknown.values())
+
+    def handle_detections(self, msg):
+        try:
+            det = detection.from_pmt(msg)
+        except ValueError as e:
+            self.num_bad += 1
+            log.warning("tracker: %s", e)
+            return
+        self._publish(self.engine.push(det))
+
+    def _publish(self, rows):
+        if rows:
+            self.message_port_pub(pmt.intern("track"), rows_to_pmt(rows))
+
+    def finish(self):
+        """Force the end (e.g. a flowgraph stopped without eos): publish what remains."""
+        self._publish(self.engine.finish())
+
+
+# -- synthetic scenes (tests, measurements) ---------------------------------------------------
+def paper_receivers(num_elements=8, spacing_m=0.081, axes_deg=(0.0, 10.0)):
+    """The paper's geometry as we model it: eNBs ~200 m and ~220 m from their receivers."""
+    return [
+        {"name": "rx1", "position_m": [0.0, 0.0], "illuminator_m": [-140.0, 145.0],
+         "carrier_hz": 1.85e9, "num_elements": num_elements,
+         "array": {"spacing_m": spacing_m, "axis_deg": axes_deg[0]} if num_elements > 1 else None},
+        {"name": "rx2", "position_m": [40.0, 0.0], "illuminator_m": [230.0, -100.0],
+         "carrier_hz": 1.87e9, "num_elements": num_elements,
+         "array": {"spacing_m": spacing_m, "axis_deg": axes_deg[1]} if num_elements > 1 else None},
+    ]
+
+
+class Trajectory:
+    """Waypoints joined by straight lines with circular fillets (radius_m), flown at
+    speed(t) = mean + amp * sin(2 pi t / period): smooth velocity, known everywhere."""
+
+    def __init__(self, waypoints, radius_m=4.0, speed_mean=3.0, speed_amp=1.0, period_s=7.0):
+        w = np.asarray(waypoints, float)
+        segs = []          # ("line", a, b) / ("arc", centre, r, a0, dir)
+        cur = w[0]
+        for k in range(1, len(w) - 1):
+            a, b, c = w[k - 1], w[k], w[k + 1]
+            d1, d2 = (b - a) / np.linalg.norm(b - a), (c - b) / np.linalg.norm(c - b)
+            turn = math.atan2(d1[0] * d2[1] - d1[1] * d2[0], d1 @ d2)
+            tl = radius_m * math.tan(abs(turn) / 2)
+            p1, p2 = b - d1 * tl, b + d2 * tl
+            segs.append(("line", cur, p1))
+            sgn = 1.0 if turn > 0 else -1.0
+            centre = p1 + sgn * radius_m * np.array([-d1[1], d1[0]])
+            a0 = math.atan2(p1[1] - centre[1], p1[0] - centre[0])
+            segs.append(("arc", centre, radius_m, a0, sgn, abs(turn)))
+            cur = p2
+        segs.append(("line", cur, w[-1]))
+        self.segs = segs
+        self.lengths = np.array([np.linalg.norm(s[2] - s[1]) if s[0] == "line" else s[2] * s[5]
+                                 for s in segs])
+        self.cum = np.concatenate([[0], np.cumsum(self.lengths)])
+        self.mean, self.amp, self.period = speed_mean, speed_amp, period_s
+        # duration: solve s(T) = total length
+        ts = np.linspace(0, 10 * self.cum[-1] / max(speed_mean - speed_amp, 0.5), 200001)
+        self.duration_s = float(ts[np.searchsorted(self._s(ts), self.cum[-1]) - 1])
+
+    def _s(self, t):
+        w = 2 * np.pi / self.period
+        return self.mean * t - self.amp / w * (np.cos(w * t) - 1)
+
+    def _speed(self, t):
+        return self.mean + self.amp * np.sin(2 * np.pi * t / self.period)
+
+    def _at(self, s):
+        k = min(int(np.searchsorted(self.cum, s, side="right")) - 1, len(self.segs) - 1)
+        k = max(k, 0)
+        u = s - self.cum[k]
+        seg = self.segs[k]
+        if seg[0] == "line":
+            d = (seg[2] - seg[1]) / self.lengths[k]
+            return seg[1] + d * u, d
+        _, c, r, a0, sgn, _ = seg
+        ang = a0 + sgn * u / r
+        pos = c + r * np.array([math.cos(ang), math.sin(ang)])
+        tang = sgn * np.array([-math.sin(ang), math.cos(ang)])
+        return pos, tang
+
+    def position(self, t):
+        t = np.atleast_1d(np.asarray(t, float))
+        return np.array([self._at(min(s, self.cum[-1]))[0] for s in self._s(t)])
+
+    def velocity(self, t):
+        t = np.atleast_1d(np.asarray(t, float))
+        return np.array([self._at(min(s, self.cum[-1]))[1] * v for s, v in zip(self._s(t), self._speed(t))])
+
+
+def paper_trajectory(name):
+    """'u-shape' or 'triangle' about 30 m from the receivers of paper_receivers()."""
+    if name == "u-shape":
+        return Trajectory([(8, 34), (8, 20), (32, 20), (32, 34)], 4.0, 3.0, 1.0, 7.0)
+    if name == "triangle":
+        return Trajectory([(20, 18), (32, 18), (20, 36), (8, 18), (20, 18)], 3.0, 3.5, 1.0, 6.0)
+    raise ValueError(f"trajectory must be 'u-shape' or 'triangle', got {name!r}")
+
+
+def synthesize_detections(receivers, traj, hop_s=0.05, window_s=0.5, doppler_sigma_hz=0.0,
+                          p_false=0.0, p_miss=0.0, aoa_sigma_deg=0.0, snr_db=30.0,
+                          time_offsets_s=None, seed=0, span_hz=80.0, eos=True):
+    """Detections of every receiver along traj (exact Doppler at each window centre,
+    plus the requested impairments), time-ordered by receiver then hop."""
+    rng = np.random.default_rng(seed)
+    links = make_links(receivers)
+    offs = time_offsets_s or {}
+    out = []
+    for r, l in zip(receivers, links):
+        m = int(r.get("num_elements", 1) or 1)
+        t = np.arange(window_s / 2 + offs.get(l.name, 0.0), traj.duration_s - window_s / 2, hop_s)
+        P, V = traj.position(t), traj.velocity(t)
+        f_true = geometry.bistatic_doppler_hz(P, V, l.tx, l.rx, l.wavelength)
+        theta = aoa.true_angle_from_axis_deg(P, l.rx, l.axis_deg)
+        for k in range(len(t)):
+            dets = []        # (f, magnitude, snapshot)
+
+            def snap(th, amp):
+                if m < 2:
+                    return np.ones(1, np.complex64) * amp
+                a = geometry.steering_vector(th, m, r["array"]["spacing_m"], l.wavelength)
+                noise = (rng.normal(size=m) + 1j * rng.normal(size=m)) * amp * 10 ** (-snr_db / 20) / math.sqrt(2)
+                return (amp * a * np.exp(1j * rng.uniform(0, 2 * np.pi)) + noise).astype(np.complex64)
+            if rng.uniform() >= p_miss:
+                amp = 10.0 * (1 + 0.1 * rng.normal())
+                th = float(np.clip(theta[k] + aoa_sigma_deg * rng.normal(), 0.0, 180.0))
+                dets.append((f_true[k] + doppler_sigma_hz * rng.normal(), amp, snap(th, amp)))
+            if rng.uniform() < p_false:
+                amp = 10.0 * rng.uniform(0.5, 1.5)
+                dets.append((rng.uniform(-span_hz, span_hz), amp, snap(rng.uniform(0, 180), amp)))
+            order = rng.permutation(len(dets))
+            dets = [dets[j] for j in order]
+            if dets:
+                best = max(dets, key=lambda d: d[1])
+                base_f, base_m = best[0], best[1]
+            else:
+                base_f, base_m = rng.uniform(-span_hz, span_hz), 1.0
+            out.append(detection.Detections(
+                receiver=l.name, time_s=float(t[k]), hop_index=k, valid=True, flags=(),
+                doppler_hz=np.array([d[0] for d in dets]), magnitude=np.array([d[1] for d in dets]),
+                threshold=np.full(len(dets), 3.0), snr_db=np.full(len(dets), 20.0),
+                delay_samples=np.zeros(len(dets), np.int32), baseline_doppler_hz=float(base_f),
+                baseline_magnitude=float(base_m),
+                snapshots=np.array([d[2] for d in dets], np.complex64).reshape(len(dets), max(m, 1))))
+        if eos:
+            out.append(detection.Detections(receiver=l.name, time_s=float(t[-1] + hop_s),
+                                            hop_index=len(t), valid=False, flags=("eos",),
+                                            snapshots=np.zeros((0, max(m, 1)), np.complex64)))
+    return out
+
+
+def position_errors_m(rows, traj):
+    """|track - truth| at each row time."""
+    if not rows:
+        return np.array([np.inf])
+    t = np.array([r.time_s for r in rows])
+    p = np.array([[r.x_m, r.y_m] for r in rows])
+    return np.linalg.norm(p - traj.position(t), axis=1)
+
+
+def measure(seeds=(0, 1, 2), doppler_sigma_hz=0.2, p_false=0.05, p_miss=0.05, aoa_sigma_deg=1.5):
+    """The error table of docs/tracking.md: p50/p90 (m) per method and trajectory."""
+    cases = [("paper, known start", "paper", True), ("paper, AoA start", "paper", False),
+             ("baseline, known start", "baseline", True), ("aoa triangulation", "aoa", False),
+             ("fusion, known start", "fusion", True), ("fusion, AoA start", "fusion", False)]
+    rec = paper_receivers()
+    table = []
+    for name in ("u-shape", "triangle"):
+        traj = paper_trajectory(name)
+        dets = [synthesize_detections(rec, traj, doppler_sigma_hz=doppler_sigma_hz, p_false=p_false,
+                                      p_miss=p_miss, aoa_sigma_deg=aoa_sigma_deg,
+                                      time_offsets_s={"rx2": 0.013}, seed=s) for s in seeds]
+        for label, method, known in cases:
+            errs = []
+            for d in dets:
+                tr = Tracker(rec, method, traj.position(0.0)[0] if known else None)
+                errs.append(position_errors_m(tr.run(d), traj))
+            e = np.concatenate(errs)
+            table.append((name, label, float(np.percentile(e, 50)), float(np.percentile(e, 90)),
+                          float(e.max())))
+    return table
+
+
+def main(argv=()):
+    """Print the error table: main(["sigma=0.2"]) (Doppler noise in Hz)."""
+    logging.basicConfig(level=logging.ERROR)
+    args = dict(a.split("=") for a in argv)
+    tab = measure(doppler_sigma_hz=float(args.get("sigma", 0.2)))
+    print(f"{'trajectory':10s} {'case':24s} {'p50 m':>7s} {'p90 m':>7s} {'max m':>7s}")
+    for name, label, p50, p90, mx in tab:
+        print(f"{name:10s} {label:24s} {p50:7.3f} {p90:7.3f} {mx:7.3f}")
