@@ -5,65 +5,289 @@
  * SPDX-License-Identifier: GPL-3.0-or-later
  */
 
-#include <gnuradio/io_signature.h>
 #include "caf_detector_impl.h"
+#include <gnuradio/io_signature.h>
+#include <algorithm>
+#include <cmath>
+#include <limits>
 
 namespace gr {
-  namespace bistatic {
+namespace bistatic {
 
-    #pragma message("set the following appropriately and remove this warning")
-    using input_type = float;
-    #pragma message("set the following appropriately and remove this warning")
-    using output_type = float;
-    caf_detector::sptr
-    caf_detector::make()
-    {
-      return gnuradio::make_block_sptr<caf_detector_impl>(
-        );
+namespace {
+constexpr float floor_db = -150.0f; // vector value of invalid windows, and lower clamp
+
+int checked_elements(int m)
+{
+    if (m < 1)
+        throw std::invalid_argument(
+            "caf_detector: num_surveillance must be >= 1 (M surveillance elements)");
+    return m;
+}
+int checked_vlen(double max_doppler_hz, double window_s)
+{
+    if (!(max_doppler_hz > 0 && window_s > 0 && max_doppler_hz * window_s >= 1.0))
+        throw std::invalid_argument("caf_detector: max_doppler_hz must be at least one "
+                                    "Doppler bin (1/window_s), window_s positive");
+    return 2 * (int)std::floor(max_doppler_hz * window_s + 1e-9) + 1;
+}
+int checked_hop(double sample_rate_hz, double hop_s)
+{
+    const double n = hop_s * sample_rate_hz;
+    const double r = std::round(n);
+    if (!(std::isfinite(n) && r >= 1 && std::abs(n - r) <= 1e-6 * std::max(1.0, r)))
+        throw std::invalid_argument(
+            "caf_detector: hop_s times sample_rate_hz must be an integer number of samples");
+    if (r > (double)std::numeric_limits<int>::max())
+        throw std::invalid_argument("caf_detector: hop_s too long");
+    return (int)r;
+}
+} // namespace
+
+caf_detector::sptr caf_detector::make(double sample_rate_hz,
+                                      int num_surveillance,
+                                      double window_s,
+                                      double hop_s,
+                                      double max_doppler_hz,
+                                      int delay_bins,
+                                      double gamma,
+                                      int cfar_cells,
+                                      int guard_cells,
+                                      double min_doppler_hz,
+                                      const std::string& receiver)
+{
+    return gnuradio::make_block_sptr<caf_detector_impl>(sample_rate_hz,
+                                                        num_surveillance,
+                                                        window_s,
+                                                        hop_s,
+                                                        max_doppler_hz,
+                                                        delay_bins,
+                                                        gamma,
+                                                        cfar_cells,
+                                                        guard_cells,
+                                                        min_doppler_hz,
+                                                        receiver);
+}
+
+caf_detector_impl::caf_detector_impl(double sample_rate_hz,
+                                     int num_surveillance,
+                                     double window_s,
+                                     double hop_s,
+                                     double max_doppler_hz,
+                                     int delay_bins,
+                                     double gamma,
+                                     int cfar_cells,
+                                     int guard_cells,
+                                     double min_doppler_hz,
+                                     const std::string& receiver)
+    : gr::sync_decimator(
+          "caf_detector",
+          gr::io_signature::make(1 + checked_elements(num_surveillance),
+                                 1 + num_surveillance,
+                                 sizeof(gr_complex)),
+          gr::io_signature::make(
+              1, 1, sizeof(float) * checked_vlen(max_doppler_hz, window_s)),
+          checked_hop(sample_rate_hz, hop_s)),
+      d_kernel(sample_rate_hz,
+               num_surveillance,
+               window_s,
+               hop_s,
+               max_doppler_hz,
+               delay_bins),
+      d_cfar(d_kernel.half_bins(),
+             d_kernel.bin_hz(),
+             caf_kernel::oversample,
+             gamma,
+             cfar_cells,
+             guard_cells,
+             min_doppler_hz),
+      d_nbins(d_kernel.doppler_bins()),
+      d_max_doppler_hz(max_doppler_hz),
+      d_receiver(pmt::intern(receiver)),
+      d_port(pmt::mp("detections")),
+      d_rx_time(pmt::mp("rx_time")),
+      d_coarse(d_nbins),
+      d_coarse_delay(d_nbins),
+      d_fine(d_nbins)
+{
+    message_port_register_out(d_port);
+    // time is ours to interpret; downstream vectors are per hop
+    set_tag_propagation_policy(TPP_DONT);
+}
+
+caf_detector_impl::~caf_detector_impl() {}
+
+void caf_detector_impl::set_gamma(double gamma)
+{
+    gr::thread::scoped_lock guard(d_setlock);
+    d_cfar.set_gamma(gamma);
+}
+double caf_detector_impl::gamma() const { return d_cfar.gamma(); }
+
+void caf_detector_impl::set_min_doppler_hz(double min_doppler_hz)
+{
+    gr::thread::scoped_lock guard(d_setlock);
+    d_cfar.set_min_doppler_hz(min_doppler_hz);
+}
+double caf_detector_impl::min_doppler_hz() const { return d_cfar.min_doppler_hz(); }
+
+void caf_detector_impl::handle_rx_time(uint64_t offset, const pmt::pmt_t& value)
+{
+    if (!pmt::is_tuple(value) || pmt::length(value) < 2) {
+        d_logger->warn("rx_time tag at {} is not a (secs, frac) tuple: ignored", offset);
+        return;
+    }
+    const pmt::pmt_t s = pmt::tuple_ref(value, 0), f = pmt::tuple_ref(value, 1);
+    uint64_t secs;
+    if (pmt::is_uint64(s))
+        secs = pmt::to_uint64(s);
+    else if (pmt::is_integer(s))
+        secs = (uint64_t)std::max<long>(0, pmt::to_long(s));
+    else {
+        d_logger->warn("rx_time tag at {}: seconds not an integer: ignored", offset);
+        return;
+    }
+    if (!pmt::is_real(f) && !pmt::is_integer(f)) {
+        d_logger->warn("rx_time tag at {}: fraction not a number: ignored", offset);
+        return;
+    }
+    const double frac = pmt::to_double(f);
+    const double fs = d_kernel.sample_rate_hz();
+    if (d_have_tag) {
+        // predicted minus tagged time, in seconds (secs parts subtracted exactly)
+        const double predicted = ((double)d_base_secs - (double)secs) + d_base_frac +
+                                 (double)(offset - d_base_n) / fs;
+        const double err = predicted - frac;
+        if (std::abs(err) > 1.0 / fs) {
+            d_logger->info("rx_time jump of {:.9f} s at sample {}: gap", -err, offset);
+            d_kernel.mark_gap();
+        }
+    }
+    d_have_tag = true;
+    d_base_n = offset;
+    d_base_secs = secs;
+    d_base_frac = frac;
+}
+
+void caf_detector_impl::on_hop(const caf_kernel& k, float* out_vec)
+{
+    const double fs = k.sample_rate_hz();
+    const double centre = k.window_centre_sample();
+    const double time_s = (double)d_base_secs +
+                          (d_base_frac + (centre - (double)d_base_n) / fs);
+    const bool valid = k.window_valid();
+    const int nb = d_nbins, q = caf_kernel::oversample, m = k.num_elements();
+
+    cfar_detection baseline;
+    d_dets.clear();
+    bool have_baseline = false;
+    if (valid) {
+        for (int b = 0; b < nb; b++) {
+            int best = 0;
+            float v = k.fine_stat(0)[b * q];
+            for (int tau = 1; tau < k.delay_bins(); tau++) {
+                const float x = k.fine_stat(tau)[b * q];
+                if (x > v) {
+                    v = x;
+                    best = tau;
+                }
+            }
+            d_coarse[b] = v;
+            d_coarse_delay[b] = best;
+            d_fine[b] = k.fine_stat(best);
+            out_vec[b] = std::max(floor_db, 20.0f * std::log10(std::max(v, 1e-30f)));
+        }
+        // the setters change gamma / the notch from other threads
+        gr::thread::scoped_lock guard(d_setlock);
+        have_baseline = d_cfar.detect(d_coarse.data(), d_fine, d_dets, baseline);
+    } else {
+        std::fill(out_vec, out_vec + nb, floor_db);
     }
 
-
-    /*
-     * The private constructor
-     */
-    caf_detector_impl::caf_detector_impl()
-      : gr::block("caf_detector",
-              gr::io_signature::make(1 /* min inputs */, 1 /* max inputs */, sizeof(input_type)),
-              gr::io_signature::make(1 /* min outputs */, 1 /*max outputs */, sizeof(output_type)))
-    {}
-
-    /*
-     * Our virtual destructor.
-     */
-    caf_detector_impl::~caf_detector_impl()
-    {
+    const size_t n = d_dets.size();
+    std::vector<double> dop(n), mag(n), thr(n), snr(n);
+    std::vector<int32_t> delay(n);
+    std::vector<gr_complex> snaps(n * m);
+    for (size_t i = 0; i < n; i++) {
+        const auto& d = d_dets[i];
+        dop[i] = d.doppler_hz;
+        mag[i] = d.magnitude;
+        thr[i] = d.threshold;
+        snr[i] = d.snr_db;
+        delay[i] = d_coarse_delay[d.bin];
+        for (int e = 0; e < m; e++)
+            snaps[i * m + e] = k.fine_value(delay[i], e, d.fine_index);
     }
 
-    void
-    caf_detector_impl::forecast (int noutput_items, gr_vector_int &ninput_items_required)
-    {
-    #pragma message("implement a forecast that fills in how many items on each input you need to produce noutput_items and remove this warning")
-      /* <+forecast+> e.g. ninput_items_required[0] = noutput_items */
+    pmt::pmt_t d = pmt::make_dict();
+    d = pmt::dict_add(d, pmt::mp("receiver"), d_receiver);
+    d = pmt::dict_add(d, pmt::mp("time_s"), pmt::from_double(time_s));
+    d = pmt::dict_add(d, pmt::mp("hop_index"), pmt::from_uint64(k.hop_index()));
+    d = pmt::dict_add(d, pmt::mp("valid"), pmt::from_bool(valid));
+    d = pmt::dict_add(
+        d, pmt::mp("flags"), pmt::intern(caf_flags_to_string(k.window_flags())));
+    d = pmt::dict_add(d, pmt::mp("doppler_hz"), pmt::init_f64vector(n, dop));
+    d = pmt::dict_add(d, pmt::mp("magnitude"), pmt::init_f64vector(n, mag));
+    d = pmt::dict_add(d, pmt::mp("threshold"), pmt::init_f64vector(n, thr));
+    d = pmt::dict_add(d, pmt::mp("snr_db"), pmt::init_f64vector(n, snr));
+    d = pmt::dict_add(d, pmt::mp("delay_samples"), pmt::init_s32vector(n, delay));
+    d = pmt::dict_add(d,
+                      pmt::mp("baseline_doppler_hz"),
+                      pmt::from_double(have_baseline ? baseline.doppler_hz
+                                                     : std::nan("")));
+    d = pmt::dict_add(d,
+                      pmt::mp("baseline_magnitude"),
+                      pmt::from_double(have_baseline ? baseline.magnitude : 0.0));
+    d = pmt::dict_add(d, pmt::mp("num_elements"), pmt::from_uint64((uint64_t)m));
+    d = pmt::dict_add(d, pmt::mp("snapshots"), pmt::init_c32vector(n * m, snaps));
+    message_port_pub(d_port, d);
+}
+
+int caf_detector_impl::work(int noutput_items,
+                            gr_vector_const_void_star& input_items,
+                            gr_vector_void_star& output_items)
+{
+    const int m = d_kernel.num_elements();
+    const size_t hop = d_kernel.hop_samples();
+    const size_t n_in = (size_t)noutput_items * hop;
+    const uint64_t start = nitems_read(0);
+    float* out = static_cast<float*>(output_items[0]);
+
+    std::vector<tag_t> tags;
+    get_tags_in_range(tags, 0, start, start + n_in, d_rx_time);
+    std::sort(tags.begin(), tags.end(), [](const tag_t& a, const tag_t& b) {
+        return a.offset < b.offset;
+    });
+
+    const gr_complex* ref = static_cast<const gr_complex*>(input_items[0]);
+    std::vector<const gr_complex*> surv(m);
+    for (int e = 0; e < m; e++)
+        surv[e] = static_cast<const gr_complex*>(input_items[1 + e]);
+
+    int produced = 0;
+    const auto cb = [&](const caf_kernel& k) {
+        on_hop(k, out + (size_t)produced * d_nbins);
+        produced++;
+    };
+    size_t pos = 0;
+    const auto feed = [&](size_t upto) {
+        if (upto <= pos)
+            return;
+        std::vector<const gr_complex*> sp(m);
+        for (int e = 0; e < m; e++)
+            sp[e] = surv[e] + pos;
+        d_kernel.process(ref + pos, sp.data(), upto - pos, cb);
+        pos = upto;
+    };
+    for (const auto& t : tags) {
+        feed((size_t)(t.offset - start));
+        handle_rx_time(t.offset, t.value);
     }
+    feed(n_in);
+    if (produced != noutput_items)
+        d_logger->error("produced {} hops for {} output items", produced, noutput_items);
+    return produced;
+}
 
-    int
-    caf_detector_impl::general_work (int noutput_items,
-                       gr_vector_int &ninput_items,
-                       gr_vector_const_void_star &input_items,
-                       gr_vector_void_star &output_items)
-    {
-      auto in = static_cast<const input_type*>(input_items[0]);
-      auto out = static_cast<output_type*>(output_items[0]);
-
-      #pragma message("Implement the signal processing in your block and remove this warning")
-      // Do <+signal processing+>
-      // Tell runtime system how many input items we consumed on
-      // each input stream.
-      consume_each (noutput_items);
-
-      // Tell runtime system how many output items we produced.
-      return noutput_items;
-    }
-
-  } /* namespace bistatic */
+} /* namespace bistatic */
 } /* namespace gr */

@@ -9,33 +9,85 @@
 #define INCLUDED_BISTATIC_CAF_DETECTOR_H
 
 #include <gnuradio/bistatic/api.h>
-#include <gnuradio/block.h>
+#include <gnuradio/sync_decimator.h>
+#include <string>
 
 namespace gr {
-  namespace bistatic {
+namespace bistatic {
+
+/*!
+ * \brief CAF + adaptive-threshold (CFAR) bistatic Doppler detector.
+ * \ingroup bistatic
+ *
+ * Inputs: in0 = reference, in1..inM = cleaned surveillance elements (gr_complex,
+ * aligned sample for sample). Every hop (hop_s) it evaluates the cross-ambiguity
+ * function R(f, tau) = mean over the last window_s of surv[n] conj(ref[n-tau])
+ * exp(-j 2 pi f n Ts) (Hann taper), tau = 0..delay_bins-1, |f| <= max_doppler_hz,
+ * reusing per-hop decimated partial products, and applies the paper's adaptive
+ * threshold beta = gamma/(2P+1) sum_{p=-P..P} |R(f + p df)| (guard cells and
+ * the |f| < min_doppler_hz notch excluded from the sum and from detection).
+ *
+ * Output 0: float vector of doppler_bins() = 2*floor(max_doppler_hz*window_s)+1,
+ * bins 1/window_s apart centred on 0 Hz: 20 log10 of the detection statistic
+ * max_tau sqrt(mean_m |R_m(f, tau)|^2), one vector per hop (decimation = hop
+ * samples). Invalid windows (warm-up, gap, NaN/Inf, zeros, bursts) carry -150 dB.
+ *
+ * Message output "detections": one PMT dict per hop with exactly the keys of
+ * python/bistatic/detection.py (see grc/bistatic_caf_detector.block.yml).
+ *
+ * Time: rx_time tags (tuple(uint64 secs, double frac)) when present, else
+ * sample count / sample_rate_hz from the stream start; a tag disagreeing with
+ * the extrapolated time by more than one sample marks a gap.
+ */
+class BISTATIC_API caf_detector : virtual public gr::sync_decimator
+{
+public:
+    typedef std::shared_ptr<caf_detector> sptr;
 
     /*!
-     * \brief <+description of block+>
-     * \ingroup bistatic
-     *
+     * \param sample_rate_hz  input sample rate, Hz
+     * \param num_surveillance M surveillance elements (inputs 1..M)
+     * \param window_s        CAF window, s (an integer multiple of hop_s)
+     * \param hop_s           hop between windows, s (hop_s*sample_rate_hz integer)
+     * \param max_doppler_hz  Doppler span +-max_doppler_hz (<= sample_rate_hz/6)
+     * \param delay_bins      delays 0..delay_bins-1 samples searched (max over delay)
+     * \param gamma           threshold scale, 1 < gamma < 1 + 2*(cfar_cells - guard_cells)
+     * \param cfar_cells      P: cells each side in the threshold sum
+     * \param guard_cells     cells each side next to the cell left out of the sum
+     * \param min_doppler_hz  |f| below this is not detected (canceller notch), Hz
+     * \param receiver        receiver name put in every message
      */
-    class BISTATIC_API caf_detector : virtual public gr::block
-    {
-     public:
-      typedef std::shared_ptr<caf_detector> sptr;
+    static sptr make(double sample_rate_hz,
+                     int num_surveillance = 1,
+                     double window_s = 0.5,
+                     double hop_s = 0.05,
+                     double max_doppler_hz = 200.0,
+                     int delay_bins = 4,
+                     double gamma = 2.5,
+                     int cfar_cells = 8,
+                     int guard_cells = 2,
+                     double min_doppler_hz = 4.0,
+                     const std::string& receiver = "rx1");
 
-      /*!
-       * \brief Return a shared_ptr to a new instance of bistatic::caf_detector.
-       *
-       * To avoid accidental use of raw pointers, bistatic::caf_detector's
-       * constructor is in a private implementation
-       * class. bistatic::caf_detector::make is the public interface for
-       * creating new instances.
-       */
-      static sptr make();
-    };
+    virtual void set_gamma(double gamma) = 0;
+    virtual double gamma() const = 0;
+    virtual void set_min_doppler_hz(double min_doppler_hz) = 0;
+    virtual double min_doppler_hz() const = 0;
+    //! Length of the output vector: 2*floor(max_doppler_hz*window_s)+1.
+    virtual int doppler_bins() const = 0;
+    virtual double window_s() const = 0;
+    virtual double hop_s() const = 0;
+    virtual double max_doppler_hz() const = 0;
+    virtual int delay_bins() const = 0;
+    virtual int cfar_cells() const = 0;
+    virtual int guard_cells() const = 0;
+    //! Rate of the decimated products the window FFT sees, Hz.
+    virtual double decimated_rate_hz() const = 0;
+    //! Decimation filter delay included in time_s, s.
+    virtual double group_delay_s() const = 0;
+};
 
-  } // namespace bistatic
+} // namespace bistatic
 } // namespace gr
 
 #endif /* INCLUDED_BISTATIC_CAF_DETECTOR_H */

@@ -1,7 +1,5 @@
 /*
- * Copyright 2026 Free Software Foundation, Inc.
- *
- * This file is part of GNU Radio
+ * Copyright 2026 gr-bistatic authors.
  *
  * SPDX-License-Identifier: GPL-3.0-or-later
  *
@@ -14,8 +12,10 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(caf_detector.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(f239ef0c427a4c8523b896a8733fd9ff)                     */
+/* BINDTOOL_HEADER_FILE_HASH(96d6b420161b1c63ea20491a104a777d)                     */
 /***********************************************************************************/
+// Hand-written in bindtool's style: bindtool's castxml fails on this platform's
+// libstdc++ headers (clang "non-usual operator delete" errors).
 
 #include <pybind11/complex.h>
 #include <pybind11/pybind11.h>
@@ -30,30 +30,73 @@ namespace py = pybind11;
 void bind_caf_detector(py::module& m)
 {
 
-    using caf_detector    = gr::bistatic::caf_detector;
+    using caf_detector = ::gr::bistatic::caf_detector;
 
 
-    py::class_<caf_detector, gr::block, gr::basic_block,
-        std::shared_ptr<caf_detector>>(m, "caf_detector", D(caf_detector))
+    py::class_<caf_detector,
+               gr::sync_decimator,
+               gr::sync_block,
+               gr::block,
+               gr::basic_block,
+               std::shared_ptr<caf_detector>>(m, "caf_detector", D(caf_detector))
 
         .def(py::init(&caf_detector::make),
-           D(caf_detector,make)
-        )
-        
+             py::arg("sample_rate_hz"),
+             py::arg("num_surveillance") = 1,
+             py::arg("window_s") = 0.5,
+             py::arg("hop_s") = 0.05,
+             py::arg("max_doppler_hz") = 200.0,
+             py::arg("delay_bins") = 4,
+             py::arg("gamma") = 2.5,
+             py::arg("cfar_cells") = 8,
+             py::arg("guard_cells") = 2,
+             py::arg("min_doppler_hz") = 4.0,
+             py::arg("receiver") = "rx1",
+             D(caf_detector, make))
 
 
+        .def("set_gamma", &caf_detector::set_gamma, py::arg("gamma"), D(caf_detector, set_gamma))
+
+
+        .def("gamma", &caf_detector::gamma, D(caf_detector, gamma))
+
+
+        .def("set_min_doppler_hz",
+             &caf_detector::set_min_doppler_hz,
+             py::arg("min_doppler_hz"),
+             D(caf_detector, set_min_doppler_hz))
+
+
+        .def("min_doppler_hz", &caf_detector::min_doppler_hz, D(caf_detector, min_doppler_hz))
+
+
+        .def("doppler_bins", &caf_detector::doppler_bins, D(caf_detector, doppler_bins))
+
+
+        .def("decimated_rate_hz",
+             &caf_detector::decimated_rate_hz,
+             D(caf_detector, decimated_rate_hz))
+
+
+        .def("group_delay_s", &caf_detector::group_delay_s, D(caf_detector, group_delay_s))
+
+
+        .def("window_s", &caf_detector::window_s, D(caf_detector, window_s))
+
+
+        .def("hop_s", &caf_detector::hop_s, D(caf_detector, hop_s))
+
+
+        .def("max_doppler_hz", &caf_detector::max_doppler_hz, D(caf_detector, max_doppler_hz))
+
+
+        .def("delay_bins", &caf_detector::delay_bins, D(caf_detector, delay_bins))
+
+
+        .def("cfar_cells", &caf_detector::cfar_cells, D(caf_detector, cfar_cells))
+
+
+        .def("guard_cells", &caf_detector::guard_cells, D(caf_detector, guard_cells))
 
         ;
-
-
-
-
 }
-
-
-
-
-
-
-
-
