@@ -148,7 +148,8 @@ documentation: |-
         hop_index            uint64     hops since the stream start
         valid                bool       False: warm-up (first window_s/hop_s - 1 hops),
                                         or the window holds a gap / bad hop
-        flags                symbol     comma separated: gap, nonfinite, zero, burst, warmup
+        flags                symbol     comma separated: gap, nonfinite, zero, burst, warmup;
+                                        "eos" alone: end of the recording (see below)
         doppler_hz           f64vector  refined Doppler of each detection, Hz
         magnitude            f64vector  refined peak A (linear)
         threshold            f64vector  beta at the detection bin
@@ -172,6 +173,9 @@ documentation: |-
     power more than 40 dB above the running median of the last 16 hop powers ("burst")
     is excluded (its products zeroed, filters restarted); the windows containing it are
     invalid with no detections; later windows are clean.
+    End of a recording: a stream tag "eos" on the last item of a hop makes the detector send
+    one more dict with flags "eos" (valid False, no detections) after that hop's, so that
+    offline trackers know every hop has arrived.
 
   Parameters
     sample_rate_hz: input rate, Hz.  num_surveillance: M >= 1.

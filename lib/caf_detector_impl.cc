@@ -106,6 +106,7 @@ caf_detector_impl::caf_detector_impl(double sample_rate_hz,
       d_receiver(pmt::intern(receiver)),
       d_port(pmt::mp("detections")),
       d_rx_time(pmt::mp("rx_time")),
+      d_eos(pmt::mp("eos")),
       d_coarse(d_nbins),
       d_coarse_delay(d_nbins),
       d_fine(d_nbins)
@@ -171,10 +172,7 @@ void caf_detector_impl::handle_rx_time(uint64_t offset, const pmt::pmt_t& value)
 
 void caf_detector_impl::on_hop(const caf_kernel& k, float* out_vec)
 {
-    const double fs = k.sample_rate_hz();
-    const double centre = k.window_centre_sample();
-    const double time_s = (double)d_base_secs +
-                          (d_base_frac + (centre - (double)d_base_n) / fs);
+    const double time_s = time_of_sample(k.window_centre_sample());
     const bool valid = k.window_valid();
     const int nb = d_nbins, q = caf_kernel::oversample, m = k.num_elements();
 
@@ -205,27 +203,51 @@ void caf_detector_impl::on_hop(const caf_kernel& k, float* out_vec)
     }
 
     const size_t n = d_dets.size();
-    std::vector<double> dop(n), mag(n), thr(n), snr(n);
     std::vector<int32_t> delay(n);
     std::vector<gr_complex> snaps(n * m);
     for (size_t i = 0; i < n; i++) {
-        const auto& d = d_dets[i];
-        dop[i] = d.doppler_hz;
-        mag[i] = d.magnitude;
-        thr[i] = d.threshold;
-        snr[i] = d.snr_db;
-        delay[i] = d_coarse_delay[d.bin];
+        delay[i] = d_coarse_delay[d_dets[i].bin];
         for (int e = 0; e < m; e++)
-            snaps[i * m + e] = k.fine_value(delay[i], e, d.fine_index);
+            snaps[i * m + e] = k.fine_value(delay[i], e, d_dets[i].fine_index);
     }
+    publish(time_s,
+            valid,
+            caf_flags_to_string(k.window_flags()),
+            d_dets,
+            delay,
+            snaps,
+            have_baseline ? &baseline : nullptr);
+}
 
+double caf_detector_impl::time_of_sample(double sample) const
+{
+    return (double)d_base_secs +
+           (d_base_frac + (sample - (double)d_base_n) / d_kernel.sample_rate_hz());
+}
+
+// One detections dict; the schema lives in python/bistatic/detection.py.
+void caf_detector_impl::publish(double time_s,
+                                bool valid,
+                                const std::string& flags,
+                                const std::vector<cfar_detection>& dets,
+                                const std::vector<int32_t>& delay,
+                                const std::vector<gr_complex>& snaps,
+                                const cfar_detection* baseline)
+{
+    const size_t n = dets.size();
+    std::vector<double> dop(n), mag(n), thr(n), snr(n);
+    for (size_t i = 0; i < n; i++) {
+        dop[i] = dets[i].doppler_hz;
+        mag[i] = dets[i].magnitude;
+        thr[i] = dets[i].threshold;
+        snr[i] = dets[i].snr_db;
+    }
     pmt::pmt_t d = pmt::make_dict();
     d = pmt::dict_add(d, pmt::mp("receiver"), d_receiver);
     d = pmt::dict_add(d, pmt::mp("time_s"), pmt::from_double(time_s));
-    d = pmt::dict_add(d, pmt::mp("hop_index"), pmt::from_uint64(k.hop_index()));
+    d = pmt::dict_add(d, pmt::mp("hop_index"), pmt::from_uint64(d_kernel.hop_index()));
     d = pmt::dict_add(d, pmt::mp("valid"), pmt::from_bool(valid));
-    d = pmt::dict_add(
-        d, pmt::mp("flags"), pmt::intern(caf_flags_to_string(k.window_flags())));
+    d = pmt::dict_add(d, pmt::mp("flags"), pmt::intern(flags));
     d = pmt::dict_add(d, pmt::mp("doppler_hz"), pmt::init_f64vector(n, dop));
     d = pmt::dict_add(d, pmt::mp("magnitude"), pmt::init_f64vector(n, mag));
     d = pmt::dict_add(d, pmt::mp("threshold"), pmt::init_f64vector(n, thr));
@@ -233,13 +255,13 @@ void caf_detector_impl::on_hop(const caf_kernel& k, float* out_vec)
     d = pmt::dict_add(d, pmt::mp("delay_samples"), pmt::init_s32vector(n, delay));
     d = pmt::dict_add(d,
                       pmt::mp("baseline_doppler_hz"),
-                      pmt::from_double(have_baseline ? baseline.doppler_hz
-                                                     : std::nan("")));
+                      pmt::from_double(baseline ? baseline->doppler_hz : std::nan("")));
     d = pmt::dict_add(d,
                       pmt::mp("baseline_magnitude"),
-                      pmt::from_double(have_baseline ? baseline.magnitude : 0.0));
-    d = pmt::dict_add(d, pmt::mp("num_elements"), pmt::from_uint64((uint64_t)m));
-    d = pmt::dict_add(d, pmt::mp("snapshots"), pmt::init_c32vector(n * m, snaps));
+                      pmt::from_double(baseline ? baseline->magnitude : 0.0));
+    d = pmt::dict_add(
+        d, pmt::mp("num_elements"), pmt::from_uint64((uint64_t)d_kernel.num_elements()));
+    d = pmt::dict_add(d, pmt::mp("snapshots"), pmt::init_c32vector(snaps.size(), snaps));
     message_port_pub(d_port, d);
 }
 
@@ -286,6 +308,13 @@ int caf_detector_impl::work(int noutput_items,
     feed(n_in);
     if (produced != noutput_items)
         d_logger->error("produced {} hops for {} output items", produced, noutput_items);
+
+    // End of a recording: a last message, so that offline trackers know every hop has come
+    // (GNU Radio gives blocks no end-of-stream callback; stop() is too late for messages).
+    std::vector<tag_t> eos;
+    get_tags_in_range(eos, 0, start, start + n_in, d_eos);
+    if (!eos.empty())
+        publish(time_of_sample((double)(start + n_in)), false, "eos", {}, {}, {}, nullptr);
     return produced;
 }
 

@@ -26,6 +26,7 @@ private:
     pmt::pmt_t d_receiver;
     pmt::pmt_t d_port;
     pmt::pmt_t d_rx_time;
+    pmt::pmt_t d_eos;
     // time base: sample d_base_n is at d_base_secs + d_base_frac seconds
     uint64_t d_base_n = 0;
     uint64_t d_base_secs = 0;
@@ -37,6 +38,14 @@ private:
     std::vector<cfar_detection> d_dets;
 
     void on_hop(const caf_kernel& k, float* out_vec);
+    double time_of_sample(double sample) const;
+    void publish(double time_s,
+                 bool valid,
+                 const std::string& flags,
+                 const std::vector<cfar_detection>& dets,
+                 const std::vector<int32_t>& delay,
+                 const std::vector<gr_complex>& snaps,
+                 const cfar_detection* baseline);
     void handle_rx_time(uint64_t offset, const pmt::pmt_t& value);
 
 public:

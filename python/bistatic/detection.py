@@ -16,8 +16,10 @@ time_s               double      time of the CAF window centre, s (rx_time based
                                  / rate from the stream start)
 hop_index            uint64      hop counter since the stream start
 valid                bool        False: window spans a gap, non-finite, all-zero or
-                                 burst samples; its detections are empty
-flags                symbol      comma separated: gap, nonfinite, zero, burst
+                                 burst samples, or is still filling; no detections
+flags                symbol      comma separated: gap, nonfinite, zero, burst, warmup;
+                                 "eos" alone marks the end of a recording (the stream
+                                 tag "eos" reached the detector): no more messages
 doppler_hz           f64vector   detected Doppler of each detection (refined)
 magnitude            f64vector   |R| at each detection (linear)
 threshold            f64vector   adaptive threshold beta at each detection

@@ -364,5 +364,23 @@ class qa_caf_detector(gr_unittest.TestCase):
         self.assertLess(np.min(np.abs(d.doppler_hz - 80.0)), 0.1)
 
 
+    def test_008_eos_tag_ends_with_an_eos_message(self):
+        n = 12 * HOP
+        ref = noise(n, self.rng)
+        surv = echo(ref, 0.1, 40.0, 0) + noise(n, self.rng, 0.1)
+        eos = gr.tag_t()
+        eos.offset, eos.key, eos.value = n - 1, pmt.intern("eos"), pmt.PMT_T
+        det, msgs, vecs = self.run_block(ref, [surv], [eos])
+        hops = [detection.from_pmt(m) for m in msgs]
+        self.assertEqual(len(hops), 13)  # 12 hops, then the end marker
+        self.assertTrue(all("eos" not in d.flags for d in hops[:-1]))
+        last = hops[-1]
+        self.assertEqual(last.flags, ("eos",))
+        self.assertFalse(last.valid)
+        self.assertEqual(last.count, 0)
+        self.assertAlmostEqual(last.time_s, n / FS, places=9)
+        self.assertEqual(len(vecs), 12)
+
+
 if __name__ == '__main__':
     gr_unittest.run(qa_caf_detector)
