@@ -1,0 +1,50 @@
+id: bistatic_sigmf_source
+label: Bistatic SigMF Source
+category: '[bistatic]'
+flags: [python]
+
+parameters:
+- id: meta_path
+  label: Recording (.sigmf-meta)
+  dtype: file_open
+  default: ''
+- id: num_channels
+  label: Channels (1 + M)
+  dtype: int
+  default: '5'
+- id: repeat
+  label: Repeat
+  dtype: bool
+  default: 'False'
+  options: ['True', 'False']
+
+asserts:
+- ${ num_channels >= 2 }
+
+outputs:
+- label: out
+  domain: stream
+  dtype: complex
+  multiplicity: ${ num_channels }
+
+templates:
+  imports: from gnuradio import bistatic
+  make: bistatic.sigmf_source(${meta_path}, repeat=${repeat}, expected_channels=${num_channels})
+
+documentation: |-
+  Plays a receiver's SigMF recording (NAME.sigmf-meta + NAME.sigmf-data).
+
+  The recording: core:datatype cf32_le or ci16_le (ci16 scaled by 1/32768),
+  core:sample_rate, core:num_channels = 1 + M interleaved, captures[0]
+  core:frequency = carrier in Hz. Outputs: out0 the reference channel, out1..M the
+  surveillance elements (gr_complex), read in chunks from a memory map. Channels
+  (1 + M) must equal the recording's core:num_channels (checked at construction).
+
+  End of stream: the last item of every output carries the tag "eos" (PMT_T), then
+  the block finishes (Repeat = True loops forever, without "eos"). NaN samples pass
+  through (the canceller and detector flag them); a warning is printed once.
+  Bad files (missing, malformed or incomplete metadata, other datatypes, data
+  shorter than the metadata says) fail at construction with a one-line error that
+  names the file.
+
+file_format: 1

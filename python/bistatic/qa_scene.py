@@ -1,0 +1,187 @@
+#!/usr/bin/env python3
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Scene model and echo synthesis: known answers from the geometry module."""
+
+import numpy as np
+from gnuradio import gr_unittest
+
+from gnuradio.bistatic import geometry, scene
+
+FS = 2.5e6
+
+
+def echo_only(name="u-shape", **kw):
+    """Noise-free scene with the drone body echo as the only surveillance signal."""
+    args = dict(noise=False, leakage_dnr_db=None, clutter_paths=0, reference_multipath_paths=0,
+                rotors=0, duration_s=1.6)
+    args.update(kw)
+    return scene.preset_scene(name, **args)
+
+
+def block_phase(y, blk):
+    """Unwrapped phase of surv * conj(ref) summed over blocks, and block centre times."""
+    p = y[1] * np.conj(y[0])
+    nb = len(p) // blk
+    pb = p[: nb * blk].reshape(nb, blk).sum(axis=1)
+    return np.unwrap(np.angle(pb)), (np.arange(nb) + 0.5) * blk / FS, pb
+
+
+class qa_scene(gr_unittest.TestCase):
+
+    def test_echo_doppler_matches_geometry(self):
+        for name, rx_index in (("u-shape", 0), ("triangle", 1)):
+            sc = echo_only(name)
+            syn = scene.ReceiverSynth(sc, rx_index, FS, seed=5)
+            y = syn.generate(int(sc.duration_s * FS))
+            ph, tb, _ = block_phase(y, 2500)  # 1 ms blocks
+            rx = sc.receivers[rx_index]
+            errs = []
+            for c in range(150, len(tb) - 150, 100):
+                sl = slice(c - 150, c + 150)
+                k = np.polyfit(tb[sl] - tb[c], ph[sl], 2)
+                f_meas = k[1] / (2 * np.pi)
+                f_true = geometry.bistatic_doppler_hz(sc.target.position(tb[c]), sc.target.velocity(tb[c]),
+                                                      rx.illuminator_m, rx.position_m, rx.wavelength_m)
+                errs.append(f_meas - f_true)
+            self.assertLess(np.max(np.abs(errs)), 0.05, (name, errs))
+
+    def test_echo_array_phase_is_steering_vector(self):
+        sc = echo_only(duration_s=0.4)
+        syn = scene.ReceiverSynth(sc, 0, FS, seed=2)
+        y = syn.generate(int(0.4 * FS))
+        rx = sc.receivers[0]
+        for t0 in (0.05, 0.2, 0.35):
+            sl = slice(int((t0 - 0.005) * FS), int((t0 + 0.005) * FS))
+            snap = np.array([np.vdot(y[1][sl], y[1 + m][sl]) for m in range(rx.num_elements)])
+            p = sc.target.position(t0)
+            sv = geometry.steering_vector(geometry.angle_of_arrival_deg(p, rx.position_m, rx.axis_deg),
+                                          rx.num_elements, rx.spacing_m, rx.wavelength_m)
+            err = np.angle(snap * np.conj(sv))
+            self.assertLess(np.max(np.abs(err)), 0.01, (t0, err))
+
+    def test_echo_delay_is_the_bistatic_delay(self):
+        # echo only; the lag of the surveillance/reference cross-correlation peak
+        sc = echo_only(duration_s=0.2)
+        syn = scene.ReceiverSynth(sc, 0, FS, seed=1)
+        y = syn.generate(int(0.2 * FS))
+        rx = sc.receivers[0]
+        p = sc.target.position(0.1)
+        tau = (geometry.bistatic_range_m(p, rx.illuminator_m, rx.position_m) - rx.baseline_m) / \
+            geometry.SPEED_OF_LIGHT_MPS * FS
+        # remove the Doppler, then the fractional lag from a parabola through the peak
+        ph, tb, _ = block_phase(y, 250)
+        derot = np.exp(-1j * np.interp(np.arange(y.shape[1]) / FS, tb, ph))
+        s = y[1] * derot
+        lags = np.arange(-3, 4)
+        r = np.array([np.abs(np.vdot(np.roll(y[0], l), s)) for l in lags])
+        i = int(np.argmax(r))
+        frac = 0.5 * (r[i - 1] - r[i + 1]) / (r[i - 1] - 2 * r[i] + r[i + 1])
+        self.assertAlmostEqual(lags[i] + frac, tau, delta=0.1)
+
+    def test_echo_visible_after_integration_below_noise_per_sample(self):
+        sc = scene.preset_scene("u-shape", leakage_dnr_db=None, clutter_paths=0, duration_s=0.5)
+        syn = scene.ReceiverSynth(sc, 0, FS, seed=3)
+        self.assertLess(syn.echo_snr_db(0.25), -5)
+        y = syn.generate(int(0.5 * FS))
+        rx = sc.receivers[0]
+        f_true = geometry.bistatic_doppler_hz(sc.target.position(0.25), sc.target.velocity(0.25),
+                                              rx.illuminator_m, rx.position_m, rx.wavelength_m)
+        z = (y[1] * np.conj(y[0])).reshape(-1, 250).sum(axis=1)  # 10 kHz, lag 0
+        spec = np.abs(np.fft.fftshift(np.fft.fft(z))) ** 2
+        f = np.fft.fftshift(np.fft.fftfreq(len(z), 250 / FS))
+        k = int(np.argmin(np.abs(f - f_true)))
+        peak = spec[k - 1:k + 2].max()
+        floor = np.median(spec[np.abs(f) > 300])
+        self.assertGreater(10 * np.log10(peak / floor), 15)
+        # rotor micro-Doppler sidebands reach out to ~800 Hz, weaker than the body
+        far = spec[(np.abs(f - f_true) > 300) & (np.abs(f - f_true) < 900)]
+        self.assertLess(far.max(), peak)
+
+    def test_levels(self):
+        sc = scene.preset_scene("u-shape", duration_s=0.2)
+        syn = scene.ReceiverSynth(sc, 0, FS, seed=4)
+        y = syn.generate(int(0.2 * FS))
+        ref_db = 10 * np.log10(np.mean(np.abs(y[0]) ** 2))
+        self.assertAlmostEqual(ref_db, 55.0, delta=1.0)
+        for m in range(1, 5):  # leakage 52 dB plus clutter (15..35 dB)
+            self.assertAlmostEqual(10 * np.log10(np.mean(np.abs(y[m]) ** 2)), 52.0, delta=1.5)
+        sc0 = scene.preset_scene("u-shape", duration_s=0.2, leakage_dnr_db=None, clutter_paths=0,
+                                 reference_multipath_paths=0, rotors=0, target_rcs_m2=1e-12)
+        n = scene.ReceiverSynth(sc0, 0, FS, seed=4, fresh_noise=False).generate(int(0.2 * FS))
+        self.assertAlmostEqual(np.mean(np.abs(n[1:]) ** 2), 1.0, delta=0.03)  # unit noise
+        c = np.corrcoef(n[1], n[2])[0, 1]
+        self.assertLess(abs(c), 0.01)  # independent per element
+
+    def test_capture_illuminator(self):
+        # the real downlink as the illuminator: same physics, the echo's Doppler still exact
+        cap = "capture:/work/shared/data/f1860_s1.92_g0_1s_strong.bin"
+        sc = echo_only(duration_s=0.6)
+        syn = scene.ReceiverSynth(sc, 0, FS, seed=5, illuminator=cap)
+        y = syn.generate(int(0.6 * FS))
+        ph, tb, _ = block_phase(y, 2500)
+        c = len(tb) // 2
+        k = np.polyfit(tb[c - 200:c + 200] - tb[c], ph[c - 200:c + 200], 2)
+        rx = sc.receivers[0]
+        f_true = geometry.bistatic_doppler_hz(sc.target.position(tb[c]), sc.target.velocity(tb[c]),
+                                              rx.illuminator_m, rx.position_m, rx.wavelength_m)
+        self.assertAlmostEqual(k[1] / (2 * np.pi), f_true, delta=0.05)
+        self.assertAlmostEqual(10 * np.log10(np.mean(np.abs(y[0]) ** 2)), 55.0, delta=1.0)
+        with self.assertRaises(ValueError):
+            scene.ReceiverSynth(sc, 0, FS, illuminator="radio")
+
+    def test_chunking_does_not_change_samples(self):
+        sc = scene.preset_scene("triangle", duration_s=0.2, extra_movers=True)
+        a = scene.ReceiverSynth(sc, 1, FS, seed=8, fresh_noise=True)
+        b = scene.ReceiverSynth(sc, 1, FS, seed=8, fresh_noise=True)
+        ya = a.generate(200000)
+        yb = np.concatenate([b.generate(n) for n in (65536, 65536, 68928)], axis=1)
+        # noise draws follow the chunks; the rest must agree: compare without noise
+        sc2 = scene.Scene(**{**sc.__dict__, "noise": False})
+        a2 = scene.ReceiverSynth(sc2, 1, FS, seed=8).generate(131072)
+        g = scene.ReceiverSynth(sc2, 1, FS, seed=8)
+        b2 = np.concatenate([g.generate(65536), g.generate(65536)], axis=1)
+        np.testing.assert_allclose(a2, b2, atol=1e-3)
+        self.assertEqual(ya.shape, yb.shape)
+
+    def test_presets_geometry(self):
+        for name in scene.PRESETS:
+            tr = scene.preset_trajectory(name)
+            self.assertTrue(20 <= tr.duration_s <= 40, (name, tr.duration_s))
+            t = np.arange(0, tr.duration_s, 0.01)
+            p, v = tr.position(t), tr.velocity(t)
+            speed = np.linalg.norm(v, axis=1)
+            self.assertTrue(np.all(speed < 4.01) and np.median(speed) >= 2.0, name)
+            self.assertGreater(p[:, 1].min(), 15.0)  # never on/over the arrays' axis line
+            for rx in scene.preset_receivers():
+                d = np.linalg.norm(p - rx.position_m, axis=1)
+                self.assertTrue(15 < d.min() and d.max() < 65, (name, rx.name, d.min(), d.max()))
+            # velocity is the derivative of position
+            num = np.gradient(p, t, axis=0)
+            self.assertLess(np.max(np.abs(num[5:-5] - v[5:-5])), 0.01)
+        rxs = scene.preset_receivers()
+        self.assertAlmostEqual(rxs[0].baseline_m, 200, delta=5)
+        self.assertAlmostEqual(rxs[1].baseline_m, 220, delta=5)
+        self.assertAlmostEqual(rxs[0].spacing_m, 0.081, delta=0.001)
+
+    def test_user_waypoints_and_truth(self):
+        tr = scene.WaypointTrajectory([[0, 30], [30, 30], [30, 60]], [2.0, 4.0], turn_s=0.5)
+        self.assertAlmostEqual(tr.duration_s, 15 + 7.5)
+        np.testing.assert_allclose(tr.position(0.0), [0, 30], atol=1e-6)
+        np.testing.assert_allclose(tr.velocity(2.0), [2, 0], atol=1e-6)
+        np.testing.assert_allclose(tr.velocity(20.0), [0, 4], atol=1e-6)
+        sc = scene.Scene(receivers=scene.preset_receivers(), target=tr, duration_s=1.0)
+        truth = sc.truth()
+        self.assertEqual(truth.shape, (101, 3))
+        np.testing.assert_allclose(np.diff(truth[:, 0]), 0.01)
+        np.testing.assert_allclose(truth[50, 1:], [1.0, 30.0], atol=1e-6)
+        with self.assertRaises(ValueError):
+            scene.WaypointTrajectory([[0, 0]], 1.0)
+        with self.assertRaises(ValueError):
+            scene.WaypointTrajectory([[0, 0], [1, 1]], -1.0)
+        with self.assertRaises(ValueError):
+            scene.preset_trajectory("circle")
+
+
+if __name__ == "__main__":
+    gr_unittest.run(qa_scene)

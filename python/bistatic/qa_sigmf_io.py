@@ -1,0 +1,173 @@
+#!/usr/bin/env python3
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""SigMF reader/writer and the sigmf_source/sigmf_sink blocks."""
+
+import json
+import os
+import shutil
+import tempfile
+import warnings
+
+import numpy as np
+import pmt
+from gnuradio import gr, gr_unittest, blocks
+
+from gnuradio.bistatic import sigmf_io
+from gnuradio.bistatic.sigmf_io import RecordingError, SigmfRecording, SigmfWriter
+
+
+def test_block(C, n, seed=0):
+    rng = np.random.default_rng(seed)
+    return (0.1 * (rng.standard_normal((C, n)) + 1j * rng.standard_normal((C, n)))).astype(np.complex64)
+
+
+class qa_sigmf_io(gr_unittest.TestCase):
+
+    def setUp(self):
+        self.dir = tempfile.mkdtemp(prefix="qa_sigmf_")
+
+    def tearDown(self):
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+    def write(self, name, x, datatype, fs=2.5e6, fc=1.85e9, chunks=3):
+        w = SigmfWriter(os.path.join(self.dir, name), fs, fc, x.shape[0], datatype)
+        for part in np.array_split(x, chunks, axis=1):
+            w.write(part)
+        w.close()
+        return os.path.join(self.dir, name + ".sigmf-meta")
+
+    def test_round_trip(self):
+        x = test_block(5, 10001)
+        for dt, tol in (("cf32_le", 0.0), ("ci16_le", 0.5 / 32768 + 1e-9)):
+            meta = self.write("r_" + dt, x, dt)
+            r = SigmfRecording(meta)
+            self.assertEqual((r.datatype, r.num_channels, r.num_surveillance, r.num_samples),
+                             (dt, 5, 4, 10001))
+            self.assertEqual((r.sample_rate_hz, r.carrier_hz), (2.5e6, 1.85e9))
+            y = r.read(0, 20000)
+            self.assertEqual(y.shape, (5, 10001))
+            self.assertLessEqual(np.max(np.abs(y.view(np.float32) - x.view(np.float32))), tol)
+            np.testing.assert_array_equal(r.read(100, 7), y[:, 100:107])
+            self.assertEqual(os.path.getsize(r.data_path), 10001 * 5 * sigmf_io.DATATYPES[dt])
+            with open(meta) as f:
+                m = json.load(f)
+            self.assertEqual(m["global"]["core:num_channels"], 5)
+            self.assertEqual(m["captures"][0]["core:frequency"], 1.85e9)
+
+    def test_ci16_clips(self):
+        x = np.full((2, 10), 2.0 + 0j, np.complex64)
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            meta = self.write("clip", x, "ci16_le", chunks=1)
+        self.assertTrue(any("clipped" in str(i.message) for i in w))
+        self.assertAlmostEqual(SigmfRecording(meta).read(0, 1)[0, 0].real, 32767 / 32768)
+
+    def assertOneLineError(self, path, fragment, **kw):
+        with self.assertRaises(RecordingError) as cm:
+            SigmfRecording(path, **kw)
+        msg = str(cm.exception)
+        self.assertNotIn("\n", msg)
+        self.assertIn(fragment, msg)
+        return msg
+
+    def edit_meta(self, meta, fn):
+        with open(meta) as f:
+            m = json.load(f)
+        fn(m)
+        with open(meta, "w") as f:
+            json.dump(m, f)
+
+    def test_bad_input(self):
+        x = test_block(3, 1000)
+        meta = self.write("bad", x, "cf32_le")
+        missing = os.path.join(self.dir, "nothere.sigmf-meta")
+        msg = self.assertOneLineError(missing, "not found")
+        self.assertIn(missing, msg)
+        # data file missing
+        meta2 = self.write("nodata", x, "cf32_le")
+        os.remove(meta2.replace("-meta", "-data"))
+        self.assertIn("nodata.sigmf-data", self.assertOneLineError(meta2, "not found"))
+        # malformed JSON
+        bad = os.path.join(self.dir, "junk.sigmf-meta")
+        with open(bad, "w") as f:
+            f.write("{not json")
+        shutil.copy(meta.replace("-meta", "-data"), bad.replace("-meta", "-data"))
+        self.assertIn(bad, self.assertOneLineError(bad, "malformed"))
+        # incomplete metadata
+        for key, frag in (("core:sample_rate", "core:sample_rate"), ("core:datatype", "core:datatype")):
+            m3 = self.write("inc_" + key[5:], x, "cf32_le")
+            self.edit_meta(m3, lambda m: m["global"].pop(key))
+            self.assertIn(m3, self.assertOneLineError(m3, frag))
+        m4 = self.write("nofreq", x, "cf32_le")
+        self.edit_meta(m4, lambda m: m["captures"][0].pop("core:frequency"))
+        self.assertOneLineError(m4, "core:frequency")
+        # datatype we do not read
+        m5 = self.write("ri8", x, "cf32_le")
+        self.edit_meta(m5, lambda m: m["global"].__setitem__("core:datatype", "ri8"))
+        self.assertIn(m5, self.assertOneLineError(m5, "not supported"))
+        # truncated data: says how many samples are there
+        m6 = self.write("trunc", x, "cf32_le")
+        d6 = m6.replace("-meta", "-data")
+        with open(d6, "r+b") as f:
+            f.truncate(400 * 3 * 8 + 5)
+        msg = self.assertOneLineError(m6, "truncated")
+        self.assertIn("1000", msg)
+        self.assertIn("400", msg)
+        self.assertIn(d6, msg)
+        # a one-channel recording where reference + surveillance are needed
+        m7 = self.write("one", test_block(1, 100), "cf32_le", chunks=1)
+        self.assertOneLineError(m7, "need at least 2", min_channels=2)
+        # writer parameters are checked
+        with self.assertRaises(ValueError):
+            SigmfWriter(os.path.join(self.dir, "w"), 2.5e6, 1.85e9, 2, "cu8")
+        with self.assertRaises(ValueError):
+            SigmfWriter(os.path.join(self.dir, "w"), -1, 1.85e9, 2, "cf32_le")
+
+    def test_nan_passes_through_with_one_warning(self):
+        x = test_block(2, 1000)
+        x[1, 10] = np.nan
+        meta = self.write("nan", x, "cf32_le", chunks=1)
+        r = SigmfRecording(meta)
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            a = r.read(0, 500)
+            r.read(0, 500)
+        self.assertTrue(np.isnan(a[1, 10]))
+        self.assertEqual(sum("NaN" in str(i.message) for i in w), 1)
+
+    def test_source_block_eos(self):
+        x = test_block(3, 12345)
+        meta = self.write("src", x, "ci16_le")
+        tb = gr.top_block()
+        src = sigmf_io.sigmf_source(meta)
+        sinks = [blocks.vector_sink_c() for _ in range(3)]
+        for c, s in enumerate(sinks):
+            tb.connect((src, c), s)
+        tb.run()
+        ref = SigmfRecording(meta).read(0, 12345)
+        for c, s in enumerate(sinks):
+            np.testing.assert_array_equal(np.array(s.data(), np.complex64), ref[c])
+            tags = [t for t in s.tags() if pmt.symbol_to_string(t.key) == "eos"]
+            self.assertEqual([t.offset for t in tags], [12344])
+            self.assertTrue(pmt.equal(tags[0].value, pmt.PMT_T))
+        with self.assertRaises(RecordingError):
+            sigmf_io.sigmf_source(os.path.join(self.dir, "none.sigmf-meta"))
+
+    def test_sink_block(self):
+        x = test_block(3, 5000)
+        tb = gr.top_block()
+        srcs = [blocks.vector_source_c(x[c].tolist()) for c in range(3)]
+        path = os.path.join(self.dir, "sink")
+        snk = sigmf_io.sigmf_sink(path, 1.92e6, 1.87e9, 3, "cf32_le")
+        for c, s in enumerate(srcs):
+            tb.connect(s, (snk, c))
+        tb.run()
+        snk.close()  # no eos tag from vector sources: complete the metadata by hand
+        r = SigmfRecording(path + ".sigmf-meta")
+        self.assertEqual((r.num_samples, r.sample_rate_hz, r.carrier_hz), (5000, 1.92e6, 1.87e9))
+        np.testing.assert_array_equal(r.read(0, 5000), x)
+
+
+if __name__ == "__main__":
+    gr_unittest.run(qa_sigmf_io)

@@ -1,0 +1,372 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""SigMF recordings of a receiver: reader, writer, and the GR blocks on them.
+
+The contract (issue 4): NAME.sigmf-meta + NAME.sigmf-data; core:datatype
+cf32_le or ci16_le (ci16 values are scaled by 1/32768 on read and by 32768 on
+write, clipped); core:sample_rate; core:num_channels = 1 + M interleaved per
+sample (channel 0 the reference, 1..M the surveillance elements);
+captures[0]["core:frequency"] the carrier in Hz; time 0 the first sample.
+The writer also records the length as one annotation (core:sample_start 0,
+core:sample_count N, label "recording"): a data file shorter than that is
+reported as truncated. Metadata is read liberally (plain JSON, only what we
+need is required) and written strictly (validated by the sigmf package).
+
+sigmf_source: GR source, 1 + M complex outputs, the "eos" tag (PMT_T) on the
+last item of every output. sigmf_sink: GR sink, writes the channels
+interleaved; metadata written at construction (no length yet) and completed
+at "eos" and by close().
+"""
+
+import json
+import os
+import warnings
+
+import numpy as np
+
+DATATYPES = {"cf32_le": 8, "ci16_le": 4}   # bytes per complex sample (one channel)
+CI16_SCALE = 32768.0
+RECORDER = "gr-bistatic"
+
+
+class RecordingError(ValueError):
+    """A recording that cannot be used; the message is one line and names the file."""
+
+
+def recording_paths(path):
+    """(meta_path, data_path) from NAME, NAME.sigmf-meta or NAME.sigmf-data."""
+    path = os.fspath(path)
+    for ext in (".sigmf-meta", ".sigmf-data", ".sigmf"):
+        if path.endswith(ext):
+            path = path[: -len(ext)]
+            break
+    return path + ".sigmf-meta", path + ".sigmf-data"
+
+
+def read_meta(meta_path):
+    """The metadata dict; RecordingError when missing, unreadable or not JSON."""
+    try:
+        with open(meta_path, "r", encoding="utf-8") as f:
+            meta = json.load(f)
+    except FileNotFoundError:
+        raise RecordingError(f"{meta_path}: metadata file not found") from None
+    except OSError as e:
+        raise RecordingError(f"{meta_path}: cannot read metadata ({e.strerror})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise RecordingError(f"{meta_path}: malformed SigMF metadata (not JSON: "
+                             f"{str(e).splitlines()[0]})") from None
+    if not isinstance(meta, dict):
+        raise RecordingError(f"{meta_path}: malformed SigMF metadata (not a JSON object)")
+    return meta
+
+
+class SigmfRecording:
+    """A recording opened for reading (memory-mapped data).
+
+    Attributes: meta_path, data_path, datatype, sample_rate_hz, carrier_hz,
+    num_channels, num_surveillance (= num_channels - 1), num_samples (per channel).
+    read(start, count) -> complex64 (num_channels, count).
+    """
+
+    def __init__(self, path, min_channels=1):
+        self.meta_path, self.data_path = recording_paths(path)
+        meta = read_meta(self.meta_path)
+        mp = self.meta_path
+        g = meta.get("global")
+        if not isinstance(g, dict):
+            raise RecordingError(f"{mp}: incomplete SigMF metadata: no 'global' object")
+        dt = g.get("core:datatype")
+        if dt is None:
+            raise RecordingError(f"{mp}: incomplete SigMF metadata: missing global core:datatype")
+        if dt not in DATATYPES:
+            raise RecordingError(f"{mp}: datatype {dt!r} not supported (cf32_le or ci16_le)")
+        fs = g.get("core:sample_rate")
+        if fs is None:
+            raise RecordingError(f"{mp}: incomplete SigMF metadata: missing global core:sample_rate")
+        if not isinstance(fs, (int, float)) or isinstance(fs, bool) or not (np.isfinite(fs) and fs > 0):
+            raise RecordingError(f"{mp}: malformed SigMF metadata: core:sample_rate {fs!r}")
+        nch = g.get("core:num_channels", 1)
+        if not isinstance(nch, int) or isinstance(nch, bool) or nch < 1:
+            raise RecordingError(f"{mp}: malformed SigMF metadata: core:num_channels {nch!r}")
+        if nch < min_channels:
+            raise RecordingError(f"{mp}: {nch} channel(s), need at least {min_channels} "
+                                 f"(reference + surveillance)")
+        caps = meta.get("captures")
+        if not isinstance(caps, list) or not caps or not isinstance(caps[0], dict):
+            raise RecordingError(f"{mp}: incomplete SigMF metadata: no captures")
+        fc = caps[0].get("core:frequency")
+        if fc is None:
+            raise RecordingError(f"{mp}: incomplete SigMF metadata: missing captures[0] core:frequency")
+        if not isinstance(fc, (int, float)) or isinstance(fc, bool) or not (np.isfinite(fc) and fc > 0):
+            raise RecordingError(f"{mp}: malformed SigMF metadata: core:frequency {fc!r}")
+        self.datatype, self.sample_rate_hz, self.carrier_hz = dt, float(fs), float(fc)
+        self.num_channels = nch
+        self.num_surveillance = nch - 1
+        self.meta = meta
+        frame = DATATYPES[dt] * nch
+        try:
+            size = os.path.getsize(self.data_path)
+        except OSError:
+            raise RecordingError(f"{self.data_path}: data file not found") from None
+        if not os.access(self.data_path, os.R_OK):
+            raise RecordingError(f"{self.data_path}: data file not readable")
+        have = size // frame
+        declared = None
+        for a in meta.get("annotations") or []:
+            if isinstance(a, dict) and a.get("core:label") == "recording" and \
+                    isinstance(a.get("core:sample_count"), int):
+                declared = a.get("core:sample_start", 0) + a["core:sample_count"]
+        if declared is not None and declared > have:
+            raise RecordingError(f"{self.data_path}: truncated: metadata says {declared} samples, "
+                                 f"the file holds {have}")
+        if declared is None and size % frame:
+            warnings.warn(f"{self.data_path}: {size % frame} trailing bytes ignored "
+                          f"(not a whole sample of {nch} channels)")
+        self.num_samples = declared if declared is not None else have
+        if self.num_samples == 0:
+            raise RecordingError(f"{self.data_path}: no samples")
+        if dt == "cf32_le":
+            self._mm = np.memmap(self.data_path, np.complex64, "r", shape=(self.num_samples, nch))
+        else:
+            self._mm = np.memmap(self.data_path, np.int16, "r", shape=(self.num_samples, nch, 2))
+        self._nan_warned = False
+
+    @property
+    def duration_s(self):
+        return self.num_samples / self.sample_rate_hz
+
+    def read(self, start, count):
+        """count samples of every channel from start: complex64 (num_channels, count)."""
+        start, count = int(start), int(count)
+        count = max(0, min(count, self.num_samples - start))
+        block = self._mm[start:start + count]
+        if self.datatype == "cf32_le":
+            out = np.ascontiguousarray(block.T)
+            if not self._nan_warned and not np.all(np.isfinite(out.view(np.float32))):
+                self._nan_warned = True
+                warnings.warn(f"{self.data_path}: NaN/Inf samples (passed through, "
+                              f"the receiver flags them)")
+        else:
+            out = np.empty((self.num_channels, count), np.complex64)
+            v = out.view(np.float32).reshape(self.num_channels, count, 2)
+            np.multiply(block.transpose(1, 0, 2), np.float32(1 / CI16_SCALE), out=v)
+        return out
+
+    def close(self):
+        self._mm = None
+
+
+def make_meta(sample_rate_hz, carrier_hz, num_channels, datatype, sample_count=None,
+              description=None, extra_global=None):
+    """A SigMF metadata dict of the contract (validated)."""
+    if datatype not in DATATYPES:
+        raise ValueError(f"datatype must be one of {sorted(DATATYPES)}, got {datatype!r}")
+    if not (np.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+        raise ValueError(f"sample_rate_hz must be positive, got {sample_rate_hz}")
+    if not (np.isfinite(carrier_hz) and carrier_hz > 0):
+        raise ValueError(f"carrier_hz must be positive, got {carrier_hz}")
+    if int(num_channels) < 1:
+        raise ValueError(f"num_channels must be >= 1, got {num_channels}")
+    g = {"core:datatype": datatype, "core:sample_rate": float(sample_rate_hz),
+         "core:num_channels": int(num_channels), "core:recorder": RECORDER,
+         "core:description": description or
+         "gr-bistatic receiver: channel 0 reference, channels 1..M surveillance array elements"}
+    try:
+        import sigmf
+        g["core:version"] = sigmf.__specification__
+    except Exception:  # validation below is skipped too then
+        g["core:version"] = "1.2.0"
+    g.update(extra_global or {})
+    meta = {"global": g, "captures": [{"core:sample_start": 0, "core:frequency": float(carrier_hz)}],
+            "annotations": []}
+    if sample_count is not None:
+        meta["annotations"].append({"core:sample_start": 0, "core:sample_count": int(sample_count),
+                                    "core:label": "recording"})
+    try:
+        from sigmf import validate
+    except ImportError:
+        return meta
+    validate.validate(meta)
+    return meta
+
+
+def write_meta(meta_path, meta):
+    tmp = meta_path + ".tmp"
+    with open(tmp, "w", encoding="utf-8") as f:
+        json.dump(meta, f, indent=2)
+        f.write("\n")
+    os.replace(tmp, meta_path)
+
+
+class SigmfWriter:
+    """Writes a recording: write(block) with block complex (num_channels, n); close().
+
+    The metadata is written when the writer opens (no length yet: a reader then
+    takes the data file's size) and rewritten with the length on close().
+    ci16_le: value * 32768 rounded and clipped to int16 (scale the signal so its
+    peaks stay below 1); cf32_le stores the values as they are.
+    """
+
+    def __init__(self, path, sample_rate_hz, carrier_hz, num_channels, datatype="ci16_le",
+                 description=None):
+        self.meta_path, self.data_path = recording_paths(path)
+        self.args = (sample_rate_hz, carrier_hz, int(num_channels), datatype, description)
+        make_meta(*self.args[:4], description=description)  # refuses bad parameters now
+        self.num_channels = int(num_channels)
+        self.datatype = datatype
+        self.num_samples = 0
+        self.clipped = 0
+        self._f = None
+
+    def open(self):
+        if self._f is not None:
+            return
+        d = os.path.dirname(os.path.abspath(self.data_path))
+        os.makedirs(d, exist_ok=True)
+        self._f = open(self.data_path, "wb")
+        self.num_samples = 0
+        write_meta(self.meta_path, make_meta(*self.args[:4], description=self.args[4]))
+
+    def write(self, block):
+        """Append samples: block is (num_channels, n) complex, or a list of channel arrays."""
+        if self._f is None:
+            self.open()
+        chans = list(block) if not isinstance(block, np.ndarray) else block
+        if len(chans) != self.num_channels:
+            raise ValueError(f"block must have {self.num_channels} channels, got {len(chans)}")
+        n = len(chans[0])
+        if n == 0:
+            return
+        C = self.num_channels
+        buf = np.empty((n, C), np.complex64)  # interleave: one strided copy per channel
+        for c in range(C):
+            buf[:, c] = chans[c][:n]
+        if self.datatype == "ci16_le":
+            f = buf.view(np.float32)
+            f *= np.float32(CI16_SCALE)
+            if f.max() > 32767 or f.min() < -32767:
+                self.clipped += int(np.count_nonzero(np.abs(f) > 32767))
+                np.clip(f, -32767, 32767, out=f)
+            np.rint(f, out=f)
+            buf = f.astype(np.int16)
+        self._f.write(memoryview(buf).cast("B"))
+        self.num_samples += n
+
+    def close(self):
+        if self._f is None:
+            return
+        self._f.close()
+        self._f = None
+        write_meta(self.meta_path, make_meta(*self.args[:4], sample_count=self.num_samples,
+                                             description=self.args[4]))
+        if self.clipped:
+            warnings.warn(f"{self.data_path}: {self.clipped} values clipped to the int16 range")
+
+
+# --------------------------------------------------------------------------
+# GNU Radio blocks
+# --------------------------------------------------------------------------
+try:
+    from gnuradio import gr
+    import pmt
+except ImportError:  # the plain classes above work without GNU Radio
+    gr = None
+
+if gr is not None:
+    class sigmf_source(gr.sync_block):
+        """SigMF recording -> 1 + M complex streams (out0 reference, out1..M surveillance).
+
+        Adds the stream tag "eos" (PMT_T) on the last item of every output, then
+        ends the flowgraph. repeat=True loops forever (no "eos").
+        """
+
+        def __init__(self, meta_path, repeat=False, min_channels=2, expected_channels=None):
+            self.recording = rec = SigmfRecording(meta_path, min_channels=min_channels)
+            if expected_channels is not None and int(expected_channels) != rec.num_channels:
+                raise RecordingError(f"{rec.meta_path}: {rec.num_channels} channels, the block "
+                                     f"is set for {int(expected_channels)}")
+            gr.sync_block.__init__(self, name="bistatic_sigmf_source", in_sig=None,
+                                   out_sig=[np.complex64] * rec.num_channels)
+            self.repeat = bool(repeat)
+            self._pos = 0
+            self._emitted = 0
+            self.set_output_multiple(1)
+            self.set_min_output_buffer(1 << 15)
+
+        @property
+        def sample_rate_hz(self):
+            return self.recording.sample_rate_hz
+
+        def work(self, input_items, output_items):
+            rec = self.recording
+            n = len(output_items[0])
+            if not self.repeat:
+                n = min(n, rec.num_samples - self._pos)
+                if n <= 0:
+                    return -1
+            done = 0
+            while done < n:
+                k = min(n - done, rec.num_samples - self._pos)
+                block = rec.read(self._pos, k)
+                for c in range(rec.num_channels):
+                    output_items[c][done:done + k] = block[c]
+                done += k
+                self._pos += k
+                if self._pos >= rec.num_samples and self.repeat:
+                    self._pos = 0
+            if not self.repeat and self._pos >= rec.num_samples:
+                last = self._emitted + n - 1
+                for c in range(rec.num_channels):
+                    self.add_item_tag(c, last, pmt.intern("eos"), pmt.PMT_T)
+            self._emitted += n
+            return n
+
+    class sigmf_sink(gr.sync_block):
+        """num_channels complex streams -> one SigMF recording (interleaved channels).
+
+        path: NAME, NAME.sigmf-meta or NAME.sigmf-data. datatype: ci16_le
+        (round(value * 32768), clipped, counted in a warning) or cf32_le. The
+        metadata is written at construction without a length (readers then use
+        the data size) and completed with the length when the "eos" tag arrives,
+        or by close(). (No Python start()/stop() overrides: not needed, and the
+        data is written in work().)
+        """
+
+        def __init__(self, path, sample_rate_hz, carrier_hz, num_channels=2, datatype="ci16_le"):
+            self.writer = SigmfWriter(path, sample_rate_hz, carrier_hz, num_channels, datatype)
+            self.meta_path, self.data_path = self.writer.meta_path, self.writer.data_path
+            gr.sync_block.__init__(self, name="bistatic_sigmf_sink",
+                                   in_sig=[np.complex64] * int(num_channels), out_sig=None)
+            self.writer.open()
+            self._closed = False
+            self._written = 0
+            self._eos = False
+
+        @property
+        def samples_written(self):
+            """Samples per channel written so far."""
+            return self._written
+
+        @property
+        def finished(self):
+            """True once the "eos" tag arrived (the recording is complete)."""
+            return self._eos
+
+        def close(self):
+            """Close the data file and complete the metadata (idempotent)."""
+            if not self._closed:
+                self._closed = True
+                self.writer.close()
+
+        def work(self, input_items, output_items):
+            n = len(input_items[0])
+            if self._closed:
+                return n
+            tags = self.get_tags_in_window(0, 0, n, pmt.intern("eos"))
+            end = n if not tags else int(min(t.offset for t in tags) - self.nitems_read(0)) + 1
+            self.writer.write([x[:end] for x in input_items])
+            self._written += end
+            if tags:
+                self._eos = True
+                self.close()
+            return n
