@@ -46,7 +46,7 @@ parameters:
 - id: min_doppler_hz
   label: Notch, min |Doppler| (Hz)
   dtype: real
-  default: '4.0'
+  default: '2.0'
 - id: receiver
   label: Receiver name
   dtype: string

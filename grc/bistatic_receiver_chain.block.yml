@@ -1,64 +1,58 @@
 id: bistatic_receiver_chain
-label: Receiver Chain (SigMF replay)
+label: Receiver Chain (scenario replay)
 category: '[bistatic]'
 flags: [python]
 
 parameters:
-- id: recording
-  label: Recording (.sigmf-meta)
+- id: scenario
+  label: Scenario (.yml)
   dtype: file_open
-  default: ''
+  default: scenario.yml
 - id: receiver
-  label: Receiver name
+  label: Receiver (name or index)
+  dtype: raw
+  default: '0'
+- id: raster_dir
+  label: Raster folder (optional)
   dtype: string
-  default: rx1
-- id: canceller
-  label: Canceller overrides
-  dtype: raw
-  default: '{}'
-- id: detector
-  label: Detector overrides
-  dtype: raw
-  default: '{}'
+  default: ''
 
 outputs:
-- label: caf_db
-  domain: stream
-  dtype: float
-  vlen: ${ 2*int(float(detector.get('max_doppler_hz', 200.0))*float(detector.get('window_s', 0.5))+1e-9)+1 }
 - label: detections
   domain: message
   id: detections
 
 asserts:
-- ${ len(receiver) > 0 }
-- ${ isinstance(canceller, dict) }
-- ${ isinstance(detector, dict) }
+- ${ isinstance(receiver, (int, str)) }
 
 templates:
   imports: from gnuradio import bistatic
-  make: bistatic.receiver_chain(${recording}, ${receiver}, ${canceller}, ${detector})
+  make: bistatic.receiver_chain(${scenario}, ${receiver}, ${raster_dir})
 
 documentation: |-
-  One receiver's processing on a SigMF recording, as the replay command runs it:
-  SigMF source -> Multi-CIT canceller -> CAF detector.
+  One receiver of a scenario, as `gr-bistatic track` runs it: its SigMF recording ->
+  Multi-CIT canceller -> CAF detector.
 
   The recording holds 1 + M interleaved channels (channel 0 reference, 1..M surveillance
-  elements, cf32_le or ci16_le); M and the sample rate come from its metadata, so one block
-  serves any array size.
+  elements, cf32_le or ci16_le); M and the sample rate come from it, so one block serves any
+  array size. The scenario's processing section overrides block parameters:
+  processing: {multicit_canceller: {taps, cit_s, doppler_taps, regularization,
+  estimation_decimation, lead_taps}, caf_detector: {window_s, hop_s, max_doppler_hz,
+  delay_bins, gamma, cfar_cells, guard_cells, min_doppler_hz}}; unknown keys are ignored with
+  a warning. The recording is played to a whole number of hops and ends with the "eos" tag,
+  so the detector's last message tells the tracker this receiver is done.
 
   Parameters
-  - Recording: path of NAME.sigmf-meta.
-  - Receiver name: carried in every detections message; the tracker routes by it.
-  - Canceller overrides: dict of Multi-CIT canceller parameters (taps, cit_s, doppler_taps,
-    regularization, estimation_decimation); unknown keys are ignored with a warning.
-  - Detector overrides: dict of CAF detector parameters (window_s, hop_s, max_doppler_hz,
-    delay_bins, gamma, cfar_cells, guard_cells, min_doppler_hz).
+  - Scenario: path of the scenario YAML (read when the flowgraph starts).
+  - Receiver: its name, or its index in the scenario's receiver list.
+  - Raster folder: if set, |R(f)| in dB is written to <folder>/<receiver>_caf_db.f32 as
+    float32 vectors of
+    2*floor(max_doppler_hz*window_s)+1 bins (spaced 1/window_s, centred on 0 Hz), one per hop.
 
-  Outputs
-  - caf_db: |R(f)| in dB, one vector of 2*floor(max_doppler_hz*window_s)+1 bins (spaced
-    1/window_s, centred on 0 Hz) per hop: feed a QT GUI Time Raster Sink for the paper's
-    time-Doppler spectrogram.
+  Output
   - detections (message): the CAF detector's per-hop dict (see the CAF Detector block).
+
+  For a live graph or a GUI, wire the source, canceller and detector yourself (see
+  bistatic_simulation_gui.grc).
 
 file_format: 1

@@ -12,6 +12,10 @@ parameters:
   label: Channels (1 + M)
   dtype: int
   default: '5'
+- id: length_multiple
+  label: Length multiple
+  dtype: int
+  default: '1'
 - id: repeat
   label: Repeat
   dtype: bool
@@ -20,6 +24,7 @@ parameters:
 
 asserts:
 - ${ num_channels >= 2 }
+- ${ length_multiple >= 1 }
 
 outputs:
 - label: out
@@ -29,7 +34,7 @@ outputs:
 
 templates:
   imports: from gnuradio import bistatic
-  make: bistatic.sigmf_source(${meta_path}, repeat=${repeat}, expected_channels=${num_channels})
+  make: bistatic.sigmf_source(${meta_path}, repeat=${repeat}, expected_channels=${num_channels}, length_multiple=${length_multiple})
 
 documentation: |-
   Plays a receiver's SigMF recording (NAME.sigmf-meta + NAME.sigmf-data).
@@ -41,7 +46,9 @@ documentation: |-
   (1 + M) must equal the recording's core:num_channels (checked at construction).
 
   End of stream: the last item of every output carries the tag "eos" (PMT_T), then
-  the block finishes (Repeat = True loops forever, without "eos"). NaN samples pass
+  the block finishes. Set Length multiple to the CAF detector's hop in samples
+  (hop_s * sample rate) so that the recording ends on a whole hop and the detector sees
+  "eos" (its last message then tells offline trackers to finish) (Repeat = True loops forever, without "eos"). NaN samples pass
   through (the canceller and detector flag them); a warning is printed once.
   Bad files (missing, malformed or incomplete metadata, other datatypes, data
   shorter than the metadata says) fail at construction with a one-line error that

@@ -42,9 +42,9 @@ outputs:
   optional: true
 
 asserts:
-- ${ len(receivers) >= 2 }
+- ${ isinstance(receivers, str) or len(receivers) >= 2 }
 - ${ hop_s > 0 }
-- ${ initial_position_m is None or len(initial_position_m) == 2 }
+- ${ initial_position_m is None or initial_position_m == 'scenario' or len(initial_position_m) == 2 }
 
 templates:
   imports: from gnuradio import bistatic
@@ -53,7 +53,7 @@ templates:
 documentation: |-
   Drone trajectory from every receiver's detections (connect all CAF detectors to "detections"; messages are routed by their receiver name, unknown names are ignored with a warning and counted).
 
-  receivers: list of dicts {"name", "position_m": [x, y] (m), "illuminator_m": [x, y] (m), "carrier_hz", "num_elements", "array": {"spacing_m", "axis_deg"} or None}. Refused (ValueError) with fewer than 2 receivers, two receivers at the same place, an illuminator at its receiver, all receivers and illuminators collinear, duplicate names.
+  receivers: the path of a scenario YAML (its receivers, its processing.tracker overrides; initial_position_m "scenario" then takes its start), or a list of dicts {"name", "position_m": [x, y] (m), "illuminator_m": [x, y] (m), "carrier_hz", "num_elements", "array": {"spacing_m", "axis_deg"} or None}. Refused (ValueError) with fewer than 2 receivers, two receivers at the same place, an illuminator at its receiver, all receivers and illuminators collinear, duplicate names.
 
   method: paper = per receiver gap-filling + Kalman/RTS, v = D^-1 f (least squares beyond 2 receivers) integrated from the start, velocities at their CAF window centres (trapezoid rule); baseline = the same with the highest CAF peak only; aoa = triangulation of both AoAs at every hop; fusion = EKF on [x, y, vx, vy] with every Doppler and every AoA (Huber-weighted, gated innovations) and RTS smoothing, which corrects a wrong start.
 

@@ -106,7 +106,7 @@ class qa_caf_detector(gr_unittest.TestCase):
         det = caf_detector(FS)
         self.assertEqual(det.doppler_bins(), 201)
         self.assertAlmostEqual(det.gamma(), 2.5)
-        self.assertAlmostEqual(det.min_doppler_hz(), 4.0)
+        self.assertAlmostEqual(det.min_doppler_hz(), 2.0)
         self.assertEqual((det.window_s(), det.hop_s(), det.max_doppler_hz(), det.delay_bins(),
                           det.cfar_cells(), det.guard_cells()), (0.5, 0.05, 200.0, 4, 8, 2))
         self.assertEqual(caf_detector(FS, 1, 0.5, 0.05, 37.0).doppler_bins(), 2 * 18 + 1)

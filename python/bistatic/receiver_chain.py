@@ -3,63 +3,84 @@
 """One receiver's chain on a recording: SigMF source -> Multi-CIT canceller -> CAF detector.
 
 A hier block because the number of streams (1 + M) comes from the recording: GRC shows one block
-per receiver, the CLI builds the same block, so both run one flowgraph.
+per receiver, the CLI builds the same block, so both run one flowgraph. It takes a scenario YAML
+and a receiver name (or index), so that nothing needs reading when GRC compiles the graph.
 """
 
 import logging
+import os
 
 from gnuradio import blocks, gr
 
 log = logging.getLogger(__name__)
 
-
-def split_overrides(block_name, overrides, allowed):
-    """Checks the processing overrides for one block: unknown keys are warned about and dropped."""
-    overrides = dict(overrides or {})
-    for key in sorted(set(overrides) - set(allowed)):
-        log.warning("processing.%s: ignoring unknown parameter %r", block_name, key)
-        overrides.pop(key)
-    return overrides
-
-
-CANCELLER_PARAMETERS = ("taps", "cit_s", "doppler_taps", "regularization", "estimation_decimation")
+CANCELLER_PARAMETERS = ("taps", "cit_s", "doppler_taps", "regularization", "estimation_decimation",
+                        "lead_taps")
 DETECTOR_PARAMETERS = ("window_s", "hop_s", "max_doppler_hz", "delay_bins", "gamma", "cfar_cells",
                        "guard_cells", "min_doppler_hz")
 
 
-class receiver_chain(gr.hier_block2):
-    """Recording of one receiver in, its detections (message port) and |R(f)| dB raster out.
+def block_overrides(scenario, block_name, allowed):
+    """A block's entries of the scenario's processing section; unknown keys warned and dropped."""
+    overrides = dict((scenario.processing or {}).get(block_name) or {})
+    for key in sorted(set(overrides) - set(allowed)):
+        log.warning("%s: processing.%s: ignoring unknown parameter %r", scenario.path,
+                    block_name, key)
+        overrides.pop(key)
+    return overrides
 
-    Output 0: float vectors of doppler_bins() (one per hop), the time-Doppler raster.
-    Message output "detections": the CAF detector's per-hop dict (see detection.py).
+
+class receiver_chain(gr.hier_block2):
+    """One receiver of a scenario: its recording in, its detections out (message port).
+
+    scenario: path of the scenario YAML; receiver: the receiver's name or index in it.
+    raster_dir: if given, the |R(f)| dB raster (float32 vectors of doppler_bins(), one per
+    hop) is written to raster_dir/<receiver>_caf_db.f32, for the report's spectrogram.
     """
 
-    def __init__(self, recording, receiver="rx1", canceller=None, detector=None):
+    def __init__(self, scenario, receiver=0, raster_dir=""):
         from . import bistatic_python as cpp
+        from .scenario import read_scenario
         from .sigmf_io import sigmf_source
 
-        self.source = sigmf_source(recording)
-        fs = self.source.sample_rate_hz
-        m = self.source.recording.num_channels - 1
-        if m < 1:
-            raise ValueError(f"{recording}: needs a reference and at least one surveillance channel")
-        canceller = split_overrides("multicit_canceller", canceller, CANCELLER_PARAMETERS)
-        detector = split_overrides("caf_detector", detector, DETECTOR_PARAMETERS)
-        self.canceller = cpp.multicit_canceller(fs, m, **canceller)
-        self.detector = cpp.caf_detector(fs, m, receiver=receiver, **detector)
+        scn = read_scenario(scenario) if isinstance(scenario, (str, os.PathLike)) else scenario
+        names = [rx["name"] for rx in scn.receivers]
+        if isinstance(receiver, int):
+            if not 0 <= receiver < len(names):
+                raise ValueError(f"{scn.path}: no receiver #{receiver} (it has {len(names)})")
+            index = receiver
+        elif receiver in names:
+            index = names.index(receiver)
+        else:
+            raise ValueError(f"{scn.path}: no receiver named {receiver!r} (it has {names})")
+        self.receiver = names[index]
+        rx = scn.receivers[index]
+        fs, m = scn.sample_rate_hz, rx["num_elements"]
+        self.canceller = cpp.multicit_canceller(
+            fs, m, **block_overrides(scn, "multicit_canceller", CANCELLER_PARAMETERS))
+        self.detector = cpp.caf_detector(
+            fs, m, receiver=self.receiver,
+            **block_overrides(scn, "caf_detector", DETECTOR_PARAMETERS))
+        self.hop_s = self.detector.hop_s()
+        # a whole number of hops, so that the detector sees the "eos" tag and ends its messages
+        self.source = sigmf_source(scn.recordings[index],
+                                   length_multiple=int(round(self.hop_s * fs)))
         vlen = self.detector.doppler_bins()
-        gr.hier_block2.__init__(self, f"receiver_chain_{receiver}", gr.io_signature(0, 0, 0),
-                                gr.io_signature(1, 1, gr.sizeof_float * vlen))
+        if raster_dir:
+            os.makedirs(raster_dir, exist_ok=True)
+            self.raster_path = os.path.join(raster_dir, f"{self.receiver}_caf_db.f32")
+            self.raster = blocks.file_sink(gr.sizeof_float * vlen, self.raster_path)
+        else:
+            self.raster = blocks.null_sink(gr.sizeof_float * vlen)
+        gr.hier_block2.__init__(self, f"receiver_chain_{self.receiver}", gr.io_signature(0, 0, 0),
+                                gr.io_signature(0, 0, 0))
         self.message_port_register_hier_out("detections")
         for k in range(m + 1):
             self.connect((self.source, k), (self.canceller, k), (self.detector, k))
-        self.connect((self.detector, 0), self)
+        self.connect(self.detector, self.raster)
         self.msg_connect(self.detector, "detections", self, "detections")
-        self.receiver = receiver
-        self.hop_s = detector.get("hop_s", 0.05)
-        self.num_surveillance = m
         self.sample_rate_hz = fs
-        self.duration_s = self.source.recording.num_samples / fs
+        self.duration_s = self.source.num_samples / fs
 
     def doppler_bins(self):
         return self.detector.doppler_bins()

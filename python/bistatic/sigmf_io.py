@@ -278,13 +278,22 @@ if gr is not None:
 
         Adds the stream tag "eos" (PMT_T) on the last item of every output, then
         ends the flowgraph. repeat=True loops forever (no "eos").
+        length_multiple: play only a whole number of these items (the CAF detector's hop),
+        so that the "eos" tag falls on an item the detector consumes.
         """
 
-        def __init__(self, meta_path, repeat=False, min_channels=2, expected_channels=None):
+        def __init__(self, meta_path, repeat=False, min_channels=2, expected_channels=None,
+                     length_multiple=1):
             self.recording = rec = SigmfRecording(meta_path, min_channels=min_channels)
             if expected_channels is not None and int(expected_channels) != rec.num_channels:
                 raise RecordingError(f"{rec.meta_path}: {rec.num_channels} channels, the block "
                                      f"is set for {int(expected_channels)}")
+            if int(length_multiple) < 1:
+                raise ValueError(f"length_multiple must be >= 1, got {length_multiple}")
+            self.num_samples = rec.num_samples // int(length_multiple) * int(length_multiple)
+            if self.num_samples == 0:
+                raise RecordingError(f"{rec.data_path}: {rec.num_samples} samples, shorter than "
+                                     f"one hop of {int(length_multiple)}")
             gr.sync_block.__init__(self, name="bistatic_sigmf_source", in_sig=None,
                                    out_sig=[np.complex64] * rec.num_channels)
             self.repeat = bool(repeat)
@@ -301,20 +310,20 @@ if gr is not None:
             rec = self.recording
             n = len(output_items[0])
             if not self.repeat:
-                n = min(n, rec.num_samples - self._pos)
+                n = min(n, self.num_samples - self._pos)
                 if n <= 0:
                     return -1
             done = 0
             while done < n:
-                k = min(n - done, rec.num_samples - self._pos)
+                k = min(n - done, self.num_samples - self._pos)
                 block = rec.read(self._pos, k)
                 for c in range(rec.num_channels):
                     output_items[c][done:done + k] = block[c]
                 done += k
                 self._pos += k
-                if self._pos >= rec.num_samples and self.repeat:
+                if self._pos >= self.num_samples and self.repeat:
                     self._pos = 0
-            if not self.repeat and self._pos >= rec.num_samples:
+            if not self.repeat and self._pos >= self.num_samples:
                 last = self._emitted + n - 1
                 for c in range(rec.num_channels):
                     self.add_item_tag(c, last, pmt.intern("eos"), pmt.PMT_T)

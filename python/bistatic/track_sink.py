@@ -199,12 +199,15 @@ class track_sink(gr.basic_block):
     """GR block: track messages in on ``track``; written to ``filename`` (CSV,
     flushed per batch) and republished unchanged on ``track``.
 
-    receivers: list of receiver names (or receiver dicts with "name"), the
+    receivers: list of receiver names (or receiver dicts with "name", or a scenario YAML), the
     Doppler columns. filename "" : no file, only republish.
     """
 
     def __init__(self, filename="track.csv", receivers=("rx1", "rx2")):
         gr.basic_block.__init__(self, name="track_sink", in_sig=None, out_sig=None)
+        if isinstance(receivers, str):  # a scenario YAML: its receivers' names
+            from .scenario import read_scenario
+            receivers = read_scenario(receivers, open_recordings=False).receivers
         names = [r["name"] if isinstance(r, dict) else str(r) for r in receivers]
         self.writer = TrackCsvWriter(filename, names) if filename else None
         self.rows = 0

@@ -163,6 +163,12 @@ def integrate_doppler(times_s, doppler_hz, p0, t0, links, max_cond=25.0,
 
 
 # -- mirror ambiguity and the start from AoA --------------------------------------
+def side_of_position(p, link):
+    """+1 if p lies counter-clockwise of the array axis seen from the receiver, else -1."""
+    a = math.degrees(math.atan2(p[1] - link.rx[1], p[0] - link.rx[0])) - link.axis_deg
+    return 1 if (a + 180.0) % 360.0 - 180.0 >= 0.0 else -1
+
+
 def triangulate_sides(links, theta_deg, sides):
     """Triangulate one hop: theta (deg from each array axis) and a side (+1/-1) each."""
     use = [i for i, l in enumerate(links) if l.estimator is not None and math.isfinite(theta_deg[i])]
@@ -193,7 +199,8 @@ def resolve_mirror(links, times_s, theta_deg, doppler_hz, max_cond=25.0):
             sides[i] = s
         pos = [triangulate_sides(links, th[k], sides) for k in range(len(t))]
         ok = np.array([p is not None for p in pos])
-        if ok.sum() < max(3, 0.3 * len(t)):
+        # real arrays miss hops (Doppler in the canceller's notch, fades): a few are enough
+        if ok.sum() < max(3, 0.05 * len(t)):
             continue
         pc = np.array([p if p is not None else (np.nan, np.nan) for p in pos])
         start = np.nanmedian(pc[ok][:max(3, ok.sum() // 5)], axis=0)
@@ -306,15 +313,17 @@ class FusionEKF:
             else:
                 _, i, theta, off = m
                 l = self.links[i]
-                if not math.isfinite(theta) or self.sides[i] == 0:
+                if not math.isfinite(theta):
                     continue
                 p = self.x[:2] + self.x[2:] * off
                 d = p - l.rx
                 r2 = float(d @ d)
                 if r2 < 1e-6:
                     continue
-                z = math.radians(l.axis_deg + self.sides[i] * theta)
                 h = math.atan2(d[1], d[0])
+                # the ULA's side is the predicted position's: the track may cross the axis line
+                side = side_of_position(p, l)
+                z = math.radians(l.axis_deg + side * theta)
                 Hp = np.array([-d[1], d[0]]) / r2
                 H = np.concatenate([Hp, Hp * off])
                 # a ULA's angle error grows as 1/sin(theta) toward endfire
@@ -588,10 +597,9 @@ class Tracker:
     # ---- start --------------------------------------------------------------------
     def _try_start(self, force=False):
         if self.p_init is not None:
+            # a known start also tells each array's side: no need to resolve the mirror
             self.start_m, self._start_t = self.p_init, self.t_init
-            if self.need_aoa and sum(l.estimator is not None for l in self.links) >= 2:
-                if not self._resolve_sides(force):
-                    return
+            self.sides = [side_of_position(self.p_init, l) for l in self.links]
             self._started = True
             return
         if self._resolve_sides(force):
@@ -704,7 +712,9 @@ class Tracker:
         ekf = st["ekf"]
         meas = []
         for i, v in enumerate(vals):
-            meas.append(("doppler", i, v[0], doppler_kalman.weight_of(v[1]), 0.0))
+            # a gap-filled Doppler is a guess: the EKF's own motion model bridges misses better
+            filled = "interpolated" in v[1] or "extrapolated" in v[1]
+            meas.append(("doppler", i, v[0], 0.0 if filled else 1.0, 0.0))
             if self.links[i].estimator is not None:
                 meas.append(("aoa", i, v[2], 0.0))
         flags = flags + ekf.step(t, meas)
@@ -762,12 +772,28 @@ class tracker(gr.basic_block):
 
     def __init__(self, receivers, method="fusion", initial_position_m=None, hop_s=0.05,
                  offline=True, **kwargs):
+        """receivers: the receiver list, or the path of a scenario YAML (then
+        initial_position_m "scenario" takes the scenario's start, and its
+        processing.tracker entries are keyword arguments)."""
         gr.basic_block.__init__(self, name="tracker", in_sig=None, out_sig=None)
+        if isinstance(receivers, str):
+            from .scenario import read_scenario
+            scn = read_scenario(receivers)
+            receivers = scn.receivers
+            if isinstance(initial_position_m, str) and initial_position_m == "scenario":
+                initial_position_m = scn.initial_position_m
+            kwargs = {**dict(scn.processing.get("tracker") or {}), **kwargs}
+            hop_s = float((scn.processing.get("caf_detector") or {}).get("hop_s", hop_s))
         self.engine = Tracker(receivers, method, initial_position_m, hop_s, offline, **kwargs)
         self.num_bad = 0
         self.message_port_register_in(pmt.intern("detections"))
         self.message_port_register_out(pmt.intern("track"))
         self.set_msg_handler(pmt.intern("detections"), self.handle_detections)
+        # GNU Radio marks a message-only block finished at the FIRST upstream "done": with one
+        # detector per receiver that would drop the slower receivers' last hops. Finish only
+        # once every receiver's detector is done.
+        self._upstream_done = 0
+        self.set_msg_handler(pmt.intern("system"), self.handle_system)
 
     @property
     def num_unknown(self):
@@ -781,6 +807,13 @@ class tracker(gr.basic_block):
             log.warning("tracker: %s", e)
             return
         self._publish(self.engine.push(det))
+
+    def handle_system(self, msg):
+        if pmt.is_pair(msg) and pmt.eqv(pmt.car(msg), pmt.intern("done")):
+            self._upstream_done += 1
+            if self._upstream_done < len(self.engine.names):
+                return
+        self.system_handler(msg)
 
     def _publish(self, rows):
         if rows:

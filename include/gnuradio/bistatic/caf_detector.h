@@ -66,7 +66,7 @@ public:
                      double gamma = 2.5,
                      int cfar_cells = 8,
                      int guard_cells = 2,
-                     double min_doppler_hz = 4.0,
+                     double min_doppler_hz = 2.0,
                      const std::string& receiver = "rx1");
 
     virtual void set_gamma(double gamma) = 0;

@@ -12,7 +12,7 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(caf_detector.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(96d6b420161b1c63ea20491a104a777d)                     */
+/* BINDTOOL_HEADER_FILE_HASH(808b15bf1c9c86c317879e9a0e635ab0)                     */
 /***********************************************************************************/
 // Hand-written in bindtool's style: bindtool's castxml fails on this platform's
 // libstdc++ headers (clang "non-usual operator delete" errors).
@@ -50,7 +50,7 @@ void bind_caf_detector(py::module& m)
              py::arg("gamma") = 2.5,
              py::arg("cfar_cells") = 8,
              py::arg("guard_cells") = 2,
-             py::arg("min_doppler_hz") = 4.0,
+             py::arg("min_doppler_hz") = 2.0,
              py::arg("receiver") = "rx1",
              D(caf_detector, make))
 
