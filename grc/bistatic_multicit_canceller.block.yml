@@ -36,6 +36,11 @@ parameters:
   dtype: int
   default: '8'
   hide: part
+- id: lead_taps
+  label: Lead taps A (advances 1..A samples)
+  dtype: int
+  default: '4'
+  hide: part
 
 inputs:
 - label: ref
@@ -60,7 +65,8 @@ asserts:
 - ${ num_surveillance >= 1 }
 - ${ taps >= 1 }
 - ${ cit_s > 0 }
-- ${ cit_s * sample_rate_hz >= 4 * taps }
+- ${ lead_taps >= 0 }
+- ${ cit_s * sample_rate_hz >= 4 * (taps + lead_taps) }
 - ${ doppler_taps >= 0 }
 - ${ regularization >= 0 }
 - ${ estimation_decimation >= 1 }
@@ -68,7 +74,7 @@ asserts:
 templates:
   imports: from gnuradio import bistatic
   make: bistatic.multicit_canceller(${sample_rate_hz}, ${num_surveillance}, ${taps}, ${cit_s},
-    ${doppler_taps}, ${regularization}, ${estimation_decimation})
+    ${doppler_taps}, ${regularization}, ${estimation_decimation}, ${lead_taps})
   callbacks:
   - set_regularization(${regularization})
 
@@ -76,7 +82,8 @@ cpp_templates:
   includes: ['#include <gnuradio/bistatic/multicit_canceller.h>']
   declarations: 'gr::bistatic::multicit_canceller::sptr ${id};'
   make: 'this->${id} = gr::bistatic::multicit_canceller::make(${sample_rate_hz}, ${num_surveillance},
-    ${taps}, ${cit_s}, ${doppler_taps}, ${regularization}, ${estimation_decimation});'
+    ${taps}, ${cit_s}, ${doppler_taps}, ${regularization}, ${estimation_decimation},
+    ${lead_taps});'
   link: ['gnuradio::gnuradio-bistatic']
   callbacks:
   - set_regularization(${regularization})
@@ -95,9 +102,9 @@ documentation: |-
 
   Method
     The stream is cut into sub-CITs of T_c seconds. For each, the surveillance is projected
-    by regularized least squares onto K delayed copies x[n-k] of the reference, k = 0..K-1
-    (optionally also onto x[n-k] exp(+-j 2 pi p n / T_c), p = 1..P) and the projection is
-    subtracted. Each filter is estimated on 2*T_c centred on its sub-CIT (half a sub-CIT over
+    by regularized least squares onto K + A shifted copies x[n-k] of the reference,
+    k = -A..K-1 (A = lead taps: the surveillance may lead the reference; optionally also
+    onto x[n-k] exp(+-j 2 pi p n / T_c), p = 1..P) and the projection is subtracted. Each filter is estimated on 2*T_c centred on its sub-CIT (half a sub-CIT over
     each edge) and the filters are interpolated between sub-CIT centres: no steps at the
     edges. Diagonal loading = regularization * mean(diag(X^H X)): scale invariant.
     Correlations are exact, by FFT; estimation_decimation d uses every d-th block of ~2000
@@ -107,17 +114,23 @@ documentation: |-
     Sample rate (Hz): input rate.
     Surveillance elements M: number of surveillance inputs/outputs (>= 1).
     Taps K: delays 0..K-1 samples (K >= 1; 16 at 2.5 MS/s = 6.4 us = 1.9 km excess path).
-    Sub-CIT T_c (s): > 0 and at least 4*K samples. Echoes in the tap span with
+    Sub-CIT T_c (s): > 0 and at least 4*(K+A) samples. Echoes in the tap span with
       |f_D| < ~0.34/T_c lose more than 3 dB (3.4 Hz at the default 0.1 s).
     Doppler taps P: >= 0; widens the notch to about (P + 0.34)/T_c, for moving clutter.
     Regularization: >= 0, fraction of the mean diagonal (default 1e-6; the loading bias
       limits the depth to ~80 dB at 1e-4, ~60 dB at 1e-3).
     Estimation decimation: >= 1 (default 8: residual still >35 dB below the noise, ~1.7x
       faster than 1).
+    Lead taps A: >= 0 (default 4): reference copies advanced by 1..A samples. Fractional
+      delays spread each path over about +-4 samples (band-limited interpolation) and
+      cables/triggers can make the surveillance lead the reference; causal taps alone leave
+      that energy (a 0.4-sample lead: output 27 dB above the noise; with A = 4: 0.25 dB).
+      Adds A samples of latency; the last A outputs of a stream are cancelled with zeros for
+      the reference after its end.
 
   Latency and end of stream
-    An output item is final once 2*T_c of later input has arrived (the block holds up to
-    ~2*T_c + 0.05 s of input internally). At end of stream the held samples are flushed with
+    An output item is final once 2*T_c + A samples of later input have arrived (the block
+    holds up to ~2*T_c + 0.05 s of input internally). At end of stream the held samples are flushed with
     the last filters: every input item gets an output item.
 
   Bad input
@@ -129,9 +142,10 @@ documentation: |-
     they can spoil the two filters whose windows contain them (up to ~2*T_c of output).
 
   Measured (docs/canceller.md, tests/bench/canceller_figures.py), defaults, 55 dB
-  direct-to-noise: direct path + static clutter removed to ~91 dB (synthetic LTE-like OFDM)
+  direct-to-noise: direct path + static clutter removed to ~90 dB (synthetic LTE-like OFDM)
   and ~90 dB (real LTE capture) below the direct path, i.e. the output is the noise floor;
-  Doppler notch edge (3 dB loss of an echo inside the taps) 0.34/T_c = 3.3 Hz;
-  ~150 MS/s single-threaded (M = 1).
+  a surveillance leading the reference by 0.4 samples: 0.25 dB over the noise (27 dB with
+  lead taps 0); Doppler notch edge (3 dB loss of an echo inside the taps) 0.34/T_c = 3.3 Hz;
+  ~100-140 MS/s single-threaded (M = 1).
 
 file_format: 1

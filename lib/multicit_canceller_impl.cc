@@ -21,7 +21,8 @@ multicit_canceller::sptr multicit_canceller::make(double sample_rate_hz,
                                                   double cit_s,
                                                   int doppler_taps,
                                                   double regularization,
-                                                  int estimation_decimation)
+                                                  int estimation_decimation,
+                                                  int lead_taps)
 {
     return gnuradio::make_block_sptr<multicit_canceller_impl>(sample_rate_hz,
                                                               num_surveillance,
@@ -29,7 +30,8 @@ multicit_canceller::sptr multicit_canceller::make(double sample_rate_hz,
                                                               cit_s,
                                                               doppler_taps,
                                                               regularization,
-                                                              estimation_decimation);
+                                                              estimation_decimation,
+                                                              lead_taps);
 }
 
 static int checked_ports(int num_surveillance)
@@ -47,7 +49,8 @@ multicit_canceller_impl::multicit_canceller_impl(double sample_rate_hz,
                                                  double cit_s,
                                                  int doppler_taps,
                                                  double regularization,
-                                                 int estimation_decimation)
+                                                 int estimation_decimation,
+                                                 int lead_taps)
     : gr::block("multicit_canceller",
                 gr::io_signature::make(checked_ports(num_surveillance),
                                        checked_ports(num_surveillance),
@@ -61,7 +64,8 @@ multicit_canceller_impl::multicit_canceller_impl(double sample_rate_hz,
                cit_s,
                doppler_taps,
                regularization,
-               estimation_decimation)
+               estimation_decimation,
+               lead_taps)
 {
     // the output lags the consumed input by the estimation look-ahead, so tags are kept
     // here and re-attached when the items with the same absolute offset are produced

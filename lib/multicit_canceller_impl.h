@@ -31,7 +31,8 @@ public:
                             double cit_s,
                             int doppler_taps,
                             double regularization,
-                            int estimation_decimation);
+                            int estimation_decimation,
+                            int lead_taps);
     ~multicit_canceller_impl() override;
 
     void forecast(int noutput_items, gr_vector_int& ninput_items_required) override;
@@ -45,6 +46,7 @@ public:
     double sample_rate_hz() const override { return d_kernel.sample_rate_hz(); }
     int num_surveillance() const override { return d_kernel.num_surveillance(); }
     int taps() const override { return d_kernel.taps(); }
+    int lead_taps() const override { return d_kernel.lead_taps(); }
     double cit_s() const override { return d_kernel.cit_s(); }
     int doppler_taps() const override { return d_kernel.doppler_taps(); }
     int estimation_decimation() const override { return d_kernel.estimation_decimation(); }

@@ -54,6 +54,14 @@ namespace bistatic {
  *   for an exact Gram matrix (a Toeplitz shortcut on strided samples mismatches X^H s and
  *   limits the depth to ~10 log10(d K / N) dB).
  *
+ * - Lead taps A. The surveillance may lead the reference (fractional delays spread a path
+ *   over +-4 samples; cables). Rather than a second code path for negative lags, the reference
+ *   ring holds x'[n] = x[n+A] (written A samples earlier than the surveillance) and the kernel
+ *   runs with K+A causal lags of x'. Output and surveillance indices are unchanged (output n
+ *   <-> input n); only the passthrough reads the reference ring A samples back, and the
+ *   joint stream is complete A samples behind the surveillance (ready()). At end of stream
+ *   the unknown x[N..N+A-1] are zeros (the last A outputs are cancelled with what is known).
+ *
  * - Bad data. A block whose FFT DC bin (the sum of its samples) is not finite has a NaN/Inf
  *   (or overflows): its half-segment is marked bad, the windows containing it keep the
  *   previous filter. For filtering, non-finite reference samples are replaced by zero, so a
@@ -118,7 +126,7 @@ struct knot {
 };
 
 struct multicit_kernel::impl {
-    int K, Q, M, Nf, H, nb, bl;
+    int K, A, Q, M, Nf, H, nb, bl; // K = taps + lead taps (lags of x'), A = lead taps
     int64_t L;
     gr::fft::fft_complex_fwd fwd, fwd_s;
     gr::fft::fft_complex_rev rev;
@@ -129,6 +137,7 @@ struct multicit_kernel::impl {
     int64_t cap;
     int64_t in_count = 0, next_half = 0, next_out = 0, popped = 0, last_knot = -1;
     bool finished = false;
+    bool tail_padded = false; // x'[in_count-A .. in_count) zeroed at end of stream
     half_stats stats[4];
     // the filtered block being popped: [stage_a, stage_a + stage_n)
     int64_t stage_a = 0, stage_n = 0;
@@ -139,8 +148,9 @@ struct multicit_kernel::impl {
     std::vector<const cf*> Up;         // spectra in use (U[p], or fwd's buffer when Q = 1)
     std::vector<cf> tmp, wb, acc, lin;
 
-    impl(int K_, int P, int M_, int H_)
+    impl(int K_, int A_, int P, int M_, int H_)
         : K(K_),
+          A(A_),
           Q(2 * P + 1),
           M(M_),
           Nf(K_ <= 128 ? 2048 : next_pow2(16 * K_)),
@@ -159,7 +169,7 @@ struct multicit_kernel::impl {
                 pair_q.push_back(q);
             }
         // look-ahead 4H, one block being popped, the push granule, margin
-        cap = next_pow2((int)std::min<int64_t>(4 * (int64_t)H + 4 * bl + 4 * K + (1 << 17),
+        cap = next_pow2((int)std::min<int64_t>(4 * (int64_t)H + 4 * bl + 4 * K + A + (1 << 17),
                                                1 << 30));
         x.init(cap);
         s.assign(M, ring());
@@ -466,15 +476,17 @@ struct multicit_kernel::impl {
         stage_n = b;
     }
 
+    // samples where both x' (= x advanced by A) and the surveillance are known
+    int64_t ready() const { return tail_padded ? in_count : std::max<int64_t>(0, in_count - A); }
     // outputs are final up to the centre of the newest filter (all, after finish)
     int64_t limit() const
     {
         if (finished)
             return in_count;
-        return last_knot < 0 ? 0 : std::min(in_count, (2 * last_knot + 1) * (int64_t)H);
+        return last_knot < 0 ? 0 : std::min(ready(), (2 * last_knot + 1) * (int64_t)H);
     }
-    // oldest sample still needed
-    int64_t oldest() const { return std::min(popped, next_half * (int64_t)H) - (K - 1); }
+    // oldest sample still needed (the passthrough reads x' A samples back)
+    int64_t oldest() const { return std::min(popped, next_half * (int64_t)H) - (K - 1) - A; }
 
 };
 
@@ -484,12 +496,14 @@ multicit_kernel::multicit_kernel(double sample_rate_hz,
                                  double cit_s,
                                  int doppler_taps,
                                  double regularization,
-                                 int estimation_decimation)
+                                 int estimation_decimation,
+                                 int lead_taps)
     : d_fs(sample_rate_hz),
       d_cit_s(cit_s),
       d_regularization(regularization),
       d_M(num_surveillance),
       d_K(taps),
+      d_A(lead_taps),
       d_P(doppler_taps),
       d_decim(estimation_decimation)
 {
@@ -502,6 +516,11 @@ multicit_kernel::multicit_kernel(double sample_rate_hz,
         fail("taps", "(K) must be >= 1, got " + std::to_string(taps));
     if (taps > 4096)
         fail("taps", "(K) must be <= 4096, got " + std::to_string(taps));
+    if (lead_taps < 0)
+        fail("lead_taps", "(A) must be >= 0, got " + std::to_string(lead_taps));
+    if (taps + lead_taps > 4096)
+        fail("lead_taps", "(A) too large: taps + lead_taps must be <= 4096, got " +
+                              std::to_string(taps + lead_taps));
     if (!(cit_s > 0.0) || !std::isfinite(cit_s))
         fail("cit_s", "(T_c) must be positive, got " + std::to_string(cit_s));
     if (doppler_taps < 0)
@@ -515,14 +534,17 @@ multicit_kernel::multicit_kernel(double sample_rate_hz,
     if (Lf > 1e9)
         fail("cit_s", "is too long: T_c * sample_rate_hz must be <= 1e9 samples");
     const int H = std::max(1, (int)std::lround(Lf / 2.0));
-    if (2 * H < 4 * taps)
+    const int Kt = taps + lead_taps; // lags -lead_taps .. taps-1
+    if (2 * H < 4 * Kt)
         fail("cit_s",
-             "(T_c) must span at least 4*taps samples (T_c * sample_rate_hz = " +
-                 std::to_string(Lf) + ", taps = " + std::to_string(taps) + ")");
-    if (2 * doppler_taps + 1 > 2 * H / taps)
-        fail("doppler_taps", "(P) too large: 2P+1 Doppler copies need 2P+1 <= T_c*fs/taps");
+             "(T_c) must span at least 4*(taps+lead_taps) samples (T_c * sample_rate_hz = " +
+                 std::to_string(Lf) + ", taps = " + std::to_string(taps) +
+                 ", lead_taps = " + std::to_string(lead_taps) + ")");
+    if (2 * doppler_taps + 1 > 2 * H / Kt)
+        fail("doppler_taps",
+             "(P) too large: 2P+1 Doppler copies need 2P+1 <= T_c*fs/(taps+lead_taps)");
     d_H = H;
-    d.reset(new impl(taps, doppler_taps, num_surveillance, H));
+    d.reset(new impl(Kt, lead_taps, doppler_taps, num_surveillance, H));
 }
 
 multicit_kernel::~multicit_kernel() = default;
@@ -540,10 +562,10 @@ std::vector<multicit_kernel::cfloat> multicit_kernel::last_weights(int m) const
     if (d->knots.empty() || m < 0 || m >= d_M)
         return w;
     const knot& kn = d->knots.rbegin()->second;
-    const int D = d_K * (2 * d_P + 1);
+    const int Kt = d->K, D = Kt * (2 * d_P + 1);
     for (int c = 0; c < D; c++) {
-        // undo the e^{j w_p k} absorbed into the weight: report the weight of x[n-k] e^{j w_p n}
-        const int k = c % d_K, p = c / d_K - d_P;
+        // undo the e^{j w_p k} absorbed into the weight: report the weight of x'[n-k] e^{j w_p n}
+        const int k = c % Kt, p = c / Kt - d_P;
         const double ph = -2.0 * M_PI * p * k / (double)d->L;
         w.push_back(cfloat(kn.w[c + (size_t)D * m] * std::polar(1.0, ph)));
     }
@@ -569,7 +591,7 @@ void multicit_kernel::solve_knot(int64_t j)
         if (!I.knots.empty())
             kn.w = I.knots.rbegin()->second.w;
         else
-            kn.w.assign((size_t)d_K * (2 * d_P + 1) * d_M, 0.0);
+            kn.w.assign((size_t)I.K * (2 * d_P + 1) * d_M, 0.0);
     }
     I.make_spectra(kn);
     I.knots[j] = std::move(kn);
@@ -582,18 +604,26 @@ size_t multicit_kernel::push(const cfloat* reference, const cfloat* const* surve
     if (I.finished)
         throw std::logic_error("multicit_kernel: push() after finish()");
     n = std::min(n, space());
-    I.x.write(I.in_count, reference, n);
+    // x' = x advanced by A: reference item i goes to ring index i - A (indices -A..-1 hold
+    // x[0..A-1]; lower ones read as zero)
+    I.x.write(I.in_count - d_A, reference, n);
     for (int m = 0; m < d_M; m++)
         I.s[m].write(I.in_count, surveillance[m], n);
     I.in_count += n;
-    while (I.in_count >= (I.next_half + 1) * (int64_t)d_H) {
+    estimate_complete_halves();
+    return n;
+}
+
+void multicit_kernel::estimate_complete_halves()
+{
+    impl& I = *d;
+    while (I.ready() >= (I.next_half + 1) * (int64_t)d_H) {
         const int64_t h = I.next_half;
-        I.estimate_half(h, I.in_count, d_decim);
+        I.estimate_half(h, I.ready(), d_decim);
         I.next_half++;
         if (h >= 2 && (h % 2) == 0)
             solve_knot((h - 2) / 2); // knot j uses half-segments 2j-1 .. 2j+2
     }
-    return n;
 }
 
 void multicit_kernel::finish()
@@ -601,6 +631,13 @@ void multicit_kernel::finish()
     impl& I = *d;
     if (I.finished)
         return;
+    if (d_A > 0) {
+        // the reference after the end is unknown: zeros (overwrites stale ring contents)
+        const std::vector<cfloat> zeros(d_A, cfloat(0));
+        I.x.write(I.in_count - d_A, zeros.data(), d_A);
+    }
+    I.tail_padded = true;
+    estimate_complete_halves(); // the last A samples may complete a half-segment
     if (I.in_count > I.next_half * (int64_t)d_H) {
         I.estimate_half(I.next_half, I.in_count, d_decim);
         I.next_half++;
@@ -620,7 +657,7 @@ void multicit_kernel::pop(cfloat* reference_out, cfloat* const* surveillance_out
     if (n > available())
         throw std::logic_error("multicit_kernel: pop() beyond available()");
     if (reference_out)
-        I.x.read(I.popped, n, reference_out);
+        I.x.read(I.popped - d_A, n, reference_out); // x[n] = x'[n - A]
     size_t done = 0;
     while (done < n) {
         if (I.popped >= I.stage_a + I.stage_n) {

@@ -25,8 +25,12 @@ namespace bistatic {
  * segment j is estimated on a window of 2L samples centred on the segment centre c_j (half a
  * segment over each edge) and the filters are interpolated linearly between consecutive
  * centres, so the applied filter never jumps at a segment boundary. Per filter:
- *   min_w |s - X w|^2 + mu |w|^2,  X = [x[n-k] e^{+j 2 pi p n / L}], k = 0..K-1, p = -P..P,
- *   mu = regularization * trace(X^H X) / (K (2P+1))   (scale invariant diagonal loading).
+ *   min_w |s - X w|^2 + mu |w|^2,  X = [x[n-k] e^{+j 2 pi p n / L}], k = -A..K-1, p = -P..P,
+ *   mu = regularization * trace(X^H X) / ((K+A) (2P+1))   (scale invariant diagonal loading).
+ * A = lead_taps: reference copies advanced by up to A samples, for a surveillance channel that
+ * leads the reference (fractional delays, cable differences). Internally the reference is
+ * handled as x'[n] = x[n+A] with causal lags 0..K+A-1, so outputs wait A more input samples;
+ * at end of stream the unknown x[N..N+A-1] are zeros.
  *
  * Streaming use: push() input, pop() what available() says, finish() at end of stream (then
  * every pushed sample can be popped: nothing is lost). Output sample n belongs to input n.
@@ -42,7 +46,8 @@ public:
                     double cit_s,
                     int doppler_taps,
                     double regularization,
-                    int estimation_decimation);
+                    int estimation_decimation,
+                    int lead_taps = 0); // the block's default is 4
     ~multicit_kernel();
     multicit_kernel(const multicit_kernel&) = delete;
     multicit_kernel& operator=(const multicit_kernel&) = delete;
@@ -70,26 +75,29 @@ public:
     double sample_rate_hz() const { return d_fs; }
     int num_surveillance() const { return d_M; }
     int taps() const { return d_K; }
+    int lead_taps() const { return d_A; }
     double cit_s() const { return d_cit_s; }
     int doppler_taps() const { return d_P; }
     int estimation_decimation() const { return d_decim; }
     //! segment length L in samples (even)
     int segment_samples() const { return 2 * d_H; }
     //! worst-case input look-ahead before an output sample is final (samples)
-    int latency_samples() const { return 4 * d_H; }
+    int latency_samples() const { return 4 * d_H + d_A; }
 
     //! diagnostics: filters solved so far, windows skipped because of bad data
     uint64_t knots_solved() const { return d_knots_solved; }
     uint64_t knots_skipped() const { return d_knots_skipped; }
-    //! weights of the most recent filter for channel m, index k + K*(p+P)
+    //! weights of the most recent filter for channel m, index i + (K+A)*(p+P), i = 0..K+A-1
+    //! being the weight of x[n + A - i] e^{j 2 pi p n / L} (lag i - A)
     std::vector<cfloat> last_weights(int m) const;
 
 private:
     void solve_knot(int64_t j);
+    void estimate_complete_halves();
     struct impl;
     std::unique_ptr<impl> d;
     double d_fs, d_cit_s, d_regularization;
-    int d_M, d_K, d_P, d_decim, d_H;
+    int d_M, d_K, d_A, d_P, d_decim, d_H;
     uint64_t d_knots_solved = 0, d_knots_skipped = 0;
 };
 

@@ -244,35 +244,41 @@ BOOST_AUTO_TEST_CASE(t4_nan_and_zero_segments_do_not_poison_later_output)
 
 BOOST_AUTO_TEST_CASE(t5_streaming_in_odd_chunks_matches_one_shot)
 {
-    const double fs = 1e6;
-    const size_t n = 300000;
-    scene sc = make_scene(n, fs, 5);
-    multicit_kernel a(fs, 1, 12, 0.02, 1, 1e-4, 2);
-    cvec ref_out_a;
-    cvec one = run(a, sc.ref, sc.surv);
-    multicit_kernel b(fs, 1, 12, 0.02, 1, 1e-4, 2);
-    cvec got, got_ref;
-    std::mt19937 g(3);
-    std::uniform_int_distribution<int> len(1, 30000);
-    size_t pos = 0;
-    while (pos < n) {
-        const size_t c = std::min<size_t>(len(g), n - pos);
-        const cf* sp = sc.surv.data() + pos;
-        const size_t took = b.push(sc.ref.data() + pos, &sp, c);
-        BOOST_REQUIRE_EQUAL(took, c); // ring large enough when popping after each push
-        pos += took;
-        if (pos == n)
-            b.finish();
-        const size_t av = b.available();
-        cvec o(av), r(av);
-        cf* op = o.data();
-        b.pop(r.data(), &op, av);
-        got.insert(got.end(), o.begin(), o.end());
-        got_ref.insert(got_ref.end(), r.begin(), r.end());
+    // lead 3: the reference ring runs ahead of the surveillance, alignment must not change
+    for (int lead : { 0, 3 }) {
+        BOOST_TEST_CONTEXT("lead_taps " << lead)
+        {
+            const double fs = 1e6;
+            const size_t n = 300000;
+            scene sc = make_scene(n, fs, 5);
+            multicit_kernel a(fs, 1, 12, 0.02, 1, 1e-4, 2, lead);
+            cvec ref_out_a;
+            cvec one = run(a, sc.ref, sc.surv);
+            multicit_kernel b(fs, 1, 12, 0.02, 1, 1e-4, 2, lead);
+            cvec got, got_ref;
+            std::mt19937 g(3);
+            std::uniform_int_distribution<int> len(1, 30000);
+            size_t pos = 0;
+            while (pos < n) {
+                const size_t c = std::min<size_t>(len(g), n - pos);
+                const cf* sp = sc.surv.data() + pos;
+                const size_t took = b.push(sc.ref.data() + pos, &sp, c);
+                BOOST_REQUIRE_EQUAL(took, c); // ring large enough when popping after each push
+                pos += took;
+                if (pos == n)
+                    b.finish();
+                const size_t av = b.available();
+                cvec o(av), r(av);
+                cf* op = o.data();
+                b.pop(r.data(), &op, av);
+                got.insert(got.end(), o.begin(), o.end());
+                got_ref.insert(got_ref.end(), r.begin(), r.end());
+            }
+            BOOST_REQUIRE_EQUAL(got.size(), n); // nothing lost at the end of the stream
+            BOOST_CHECK(got == one);
+            BOOST_CHECK(got_ref == sc.ref); // reference passed through, aligned
+        }
     }
-    BOOST_REQUIRE_EQUAL(got.size(), n); // nothing lost at the end of the stream
-    BOOST_CHECK(got == one);
-    BOOST_CHECK(got_ref == sc.ref); // reference passed through, aligned
 }
 
 BOOST_AUTO_TEST_CASE(t6_doppler_taps_cancel_slowly_moving_clutter)
@@ -316,7 +322,167 @@ BOOST_AUTO_TEST_CASE(t7_invalid_parameters_throw_naming_the_parameter)
     expect("doppler_taps", [] { multicit_kernel(1e6, 1, 16, 0.1, -1, 1e-4, 1); });
     expect("regularization", [] { multicit_kernel(1e6, 1, 16, 0.1, 0, -1.0, 1); });
     expect("estimation_decimation", [] { multicit_kernel(1e6, 1, 16, 0.1, 0, 1e-4, 0); });
+    expect("lead_taps", [] { multicit_kernel(1e6, 1, 16, 0.1, 0, 1e-4, 1, -1); });
+    expect("lead_taps", [] { multicit_kernel(1e6, 1, 16, 0.1, 0, 1e-4, 1, 4090); });
+    // 70 samples span 4*16 but not 4*(16+4)
+    multicit_kernel no_lead(1e6, 1, 16, 70e-6, 0, 1e-4, 1, 0);
+    expect("cit_s", [] { multicit_kernel(1e6, 1, 16, 70e-6, 0, 1e-4, 1, 4); });
     multicit_kernel ok(1e6, 2, 16, 0.1, 1, 1e-4, 4);
     BOOST_CHECK_EQUAL(ok.segment_samples(), 100000);
     expect("regularization", [&] { ok.set_regularization(std::nan("")); });
+}
+
+namespace {
+
+typedef std::complex<double> cdd;
+
+// in-place radix-2 FFT (size a power of two), forward e^{-j..}; inverse unscaled. Tests only.
+void fft(std::vector<cdd>& a, bool inverse)
+{
+    const size_t n = a.size();
+    for (size_t i = 1, j = 0; i < n; i++) {
+        size_t bit = n >> 1;
+        for (; j & bit; bit >>= 1)
+            j ^= bit;
+        j ^= bit;
+        if (i < j)
+            std::swap(a[i], a[j]);
+    }
+    for (size_t len = 2; len <= n; len <<= 1) {
+        const cdd wl = std::polar(1.0, (inverse ? 2 : -2) * M_PI / (double)len);
+        for (size_t i = 0; i < n; i += len) {
+            cdd w = 1.0;
+            for (size_t k = 0; k < len / 2; k++) {
+                const cdd u = a[i + k], v = a[i + k + len / 2] * w;
+                a[i + k] = u + v;
+                a[i + k + len / 2] = u - v;
+                w *= wl;
+            }
+        }
+    }
+}
+
+// LTE 3 MHz numerology at 3.84 MS/s: 180 QPSK subcarriers of a 256 grid (70 % of fs, DC
+// unused), normal CP of 18; then band-limited to the occupied band (a transmit filter: an
+// exact fractional delay of the samples needs a band-limited signal). Returns the spectrum
+// of the whole record (n a power of two).
+std::vector<cdd> lte_like_spectrum(size_t n, unsigned seed)
+{
+    const int nfft = 256, used = 180, ncp = 18;
+    std::mt19937 g(seed);
+    std::uniform_int_distribution<int> bit(0, 1);
+    std::vector<cdd> x;
+    x.reserve(n + nfft + ncp);
+    while (x.size() < n) {
+        std::vector<cdd> X(nfft, 0.0);
+        for (int i = 0; i < used; i++) {
+            int k = i - used / 2;
+            if (k >= 0)
+                k++;
+            X[(k + nfft) % nfft] = cdd(bit(g) ? 1 : -1, bit(g) ? 1 : -1) / std::sqrt(2.0 * used);
+        }
+        fft(X, true);
+        x.insert(x.end(), X.end() - ncp, X.end());
+        x.insert(x.end(), X.begin(), X.end());
+    }
+    x.resize(n);
+    fft(x, false);
+    const double edge = (used / 2 + 2) / (double)nfft; // occupied band + 2 subcarriers
+    for (size_t i = 0; i < n; i++) {
+        const double f = (i < n / 2 ? (double)i : (double)i - (double)n) / (double)n;
+        if (std::abs(f) > edge)
+            x[i] = 0.0;
+    }
+    return x;
+}
+
+// time signal of spectrum X delayed by d samples (d < 0: a lead): X e^{-j 2 pi f d}; the
+// central half of the record, far from the circular wrap of the delay's slow sinc tails
+cvec delayed_bandlimited(const std::vector<cdd>& X, double d, cdd gain)
+{
+    const size_t n = X.size();
+    std::vector<cdd> y(n);
+    for (size_t i = 0; i < n; i++) {
+        const double f = (i < n / 2 ? (double)i : (double)i - (double)n) / (double)n;
+        y[i] = X[i] * std::polar(1.0, -2 * M_PI * f * d) * gain / (double)n;
+    }
+    fft(y, true);
+    cvec out(n / 2);
+    for (size_t i = 0; i < n / 2; i++)
+        out[i] = cf(y[i + n / 4]);
+    return out;
+}
+
+// 10 log10(P(out) / P(noise)) over [a, b): 0 dB = the output is the noise floor
+double excess_db(const cvec& out, const cvec& nz, size_t a, size_t b)
+{
+    return 10 * std::log10(power(out, a, b) / power(nz, a, b));
+}
+
+} // namespace
+
+BOOST_AUTO_TEST_CASE(t8_lead_taps_cancel_a_surveillance_that_leads_the_reference)
+{
+    const double fs = 3.84e6, cit = 0.05;
+    const size_t n = 1 << 19; // 0.137 s
+    const size_t a = 2000, b = n - 2000; // whole record but the unknown taps at its edges
+    const std::vector<cdd> X = lte_like_spectrum(2 * n, 11);
+    const cvec ref = delayed_bandlimited(X, 0.0, 1.0);
+    // direct path leading by 0.4 samples, a static echo at 5.3 samples, 55 dB above the noise
+    cvec interf = delayed_bandlimited(X, -0.4, 1.0);
+    const cvec echo = delayed_bandlimited(X, 5.3, cdd(0.08, -0.05));
+    for (size_t i = 0; i < n; i++)
+        interf[i] += echo[i];
+    const cvec nz = noise(n, power(interf, 0, n) * std::pow(10.0, -55.0 / 10), 12);
+    cvec surv(n);
+    for (size_t i = 0; i < n; i++)
+        surv[i] = interf[i] + nz[i];
+
+    multicit_kernel causal(fs, 1, 16, cit, 0, 1e-6, 8, 0);
+    multicit_kernel lead(fs, 1, 16, cit, 0, 1e-6, 8, 4); // the block's default lead_taps
+    BOOST_CHECK_EQUAL(lead.lead_taps(), 4);
+    BOOST_CHECK_EQUAL(lead.taps(), 16);
+    BOOST_CHECK_EQUAL(lead.latency_samples(), causal.latency_samples() + 4);
+    const cvec o0 = run(causal, ref, surv), o4 = run(lead, ref, surv);
+    BOOST_REQUIRE_EQUAL(o4.size(), n);
+    const double e0 = excess_db(o0, nz, a, b), e4 = excess_db(o4, nz, a, b);
+    BOOST_TEST_MESSAGE("fractional lead 0.4: output above the noise floor, lead_taps 0: "
+                       << e0 << " dB, lead_taps 4: " << e4 << " dB");
+    BOOST_CHECK_GT(e0, 10.0); // measured 27.3 dB: causal taps cannot follow a lead
+    BOOST_CHECK_LT(std::abs(e4), 1.0); // measured 0.25 dB (loading + decimation on a band-limited x)
+
+    // a pure lead of 2 whole samples (cable/trigger offset): s[n] = x[n+2]
+    cvec s2(n, cf(0));
+    for (size_t i = 0; i + 2 < n; i++)
+        s2[i] = ref[i + 2] + nz[i];
+    multicit_kernel causal2(fs, 1, 16, cit, 0, 1e-6, 8, 0);
+    multicit_kernel lead2(fs, 1, 16, cit, 0, 1e-6, 8, 4);
+    const cvec p0 = run(causal2, ref, s2), p4 = run(lead2, ref, s2);
+    const double f0 = excess_db(p0, nz, a, b), f4 = excess_db(p4, nz, a, b);
+    BOOST_TEST_MESSAGE("integer lead 2: lead_taps 0: " << f0 << " dB, lead_taps 4: " << f4
+                                                       << " dB above the noise floor");
+    BOOST_CHECK_GT(f0, 40.0); // uncancelled: ~55 dB
+    BOOST_CHECK_LT(std::abs(f4), 1.0);
+    // the last 2 outputs lack x[n+2] (zeros after the end): cancelled as far as known, finite
+    for (size_t i = n - 8; i < n; i++)
+        BOOST_CHECK(std::isfinite(p4[i].real()) && std::isfinite(p4[i].imag()));
+}
+
+BOOST_AUTO_TEST_CASE(t9_lead_taps_stream_shorter_than_the_lead)
+{
+    // negative ring indices and the end-of-stream zero padding: nothing lost, aligned
+    multicit_kernel k(1e6, 1, 4, 0.001, 0, 1e-6, 1, 4);
+    const cf x[3] = { { 1, 0 }, { 0, 1 }, { -1, 0 } }, s[3] = { { 2, 0 }, { 0, 2 }, { -2, 0 } };
+    const cf* sp = s;
+    BOOST_REQUIRE_EQUAL(k.push(x, &sp, 3), 3u);
+    BOOST_CHECK_EQUAL(k.available(), 0u);
+    k.finish();
+    BOOST_REQUIRE_EQUAL(k.available(), 3u);
+    cf r[3], o[3];
+    cf* op = o;
+    k.pop(r, &op, 3);
+    for (int i = 0; i < 3; i++) {
+        BOOST_CHECK(r[i] == x[i]);
+        BOOST_CHECK_SMALL(std::abs(o[i]), 1e-3f); // s = 2 x exactly: fully removed
+    }
 }

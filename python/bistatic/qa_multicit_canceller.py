@@ -126,6 +126,8 @@ class qa_multicit_canceller(gr_unittest.TestCase):
         self.assertGreaterEqual(c.taps(), 1)
         self.assertGreater(c.cit_s(), 0)
         self.assertEqual(c.doppler_taps(), 0)
+        self.assertEqual(c.lead_taps(), 4)
+        self.assertEqual(multicit_canceller(1e6, 1, 16, 0.1, 0, 1e-6, 8, 2).lead_taps(), 2)
         c.set_regularization(1e-3)
         self.assertAlmostEqual(c.regularization(), 1e-3)
         self.assertEqual(c.segment_samples() % 2, 0)
@@ -138,12 +140,53 @@ class qa_multicit_canceller(gr_unittest.TestCase):
             (dict(sample_rate_hz=1e6, doppler_taps=-1), "doppler_taps"),
             (dict(sample_rate_hz=1e6, regularization=-1.0), "regularization"),
             (dict(sample_rate_hz=1e6, estimation_decimation=0), "estimation_decimation"),
+            (dict(sample_rate_hz=1e6, lead_taps=-1), "lead_taps"),
+            # 70 samples span 4*taps = 64 but not 4*(taps + lead_taps) = 80
+            (dict(sample_rate_hz=1e6, taps=16, cit_s=70e-6), "cit_s"),
         ]:
             with self.assertRaises((ValueError, RuntimeError)) as cm:
                 multicit_canceller(**kwargs)
             self.assertIn(name, str(cm.exception))
         with self.assertRaises((ValueError, RuntimeError)):
             c.set_regularization(-1.0)
+
+    def test_004_surveillance_leading_the_reference(self):
+        # the surveillance leads the reference by 2 samples (cable/trigger offset) plus an echo
+        # at 3 samples: lags -2 and 3 must both be in the basis (lead_taps default 4)
+        fs, n = 1e6, 300000
+        rng = np.random.default_rng(9)
+        ref = ofdm(n, seed=9)
+        advanced = np.concatenate([ref[2:], np.zeros(2, ref.dtype)])  # s[n] = x[n + 2]
+        interf = 0.8 * advanced + 0.1j * delayed(ref, 3)
+        p = np.mean(np.abs(interf) ** 2)
+        w = np.sqrt(p * 10 ** (-55 / 10) / 2) * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
+        surv = (interf + w).astype(np.complex64)
+        tag = gr.tag_t()
+        tag.offset = 200003
+        tag.key = pmt.intern("marker")
+        tag.value = pmt.PMT_T
+        depths = {}
+        for lead in (0, None):
+            tb = gr.top_block()
+            canc = multicit_canceller(fs, 1, 16, 0.02) if lead is None else \
+                multicit_canceller(fs, 1, 16, 0.02, lead_taps=lead)
+            src0 = blocks.vector_source_c(ref.tolist())
+            src1 = blocks.vector_source_c(surv.tolist(), False, 1, [tag])
+            k0, k1 = blocks.vector_sink_c(), blocks.vector_sink_c()
+            tb.connect(src0, (canc, 0), k0)
+            tb.connect(src1, (canc, 1))
+            tb.connect((canc, 1), k1)
+            tb.run()
+            out0, out1 = np.array(k0.data(), np.complex64), np.array(k1.data(), np.complex64)
+            self.assertEqual(len(out0), n)  # nothing lost at the end, also with the lead
+            self.assertEqual(len(out1), n)
+            np.testing.assert_array_equal(out0, ref)  # passthrough aligned item for item
+            self.assertEqual([t.offset for t in k1.tags() if pmt.symbol_to_string(t.key) == "marker"],
+                             [200003])
+            resid = out1 - w
+            depths[lead] = 10 * np.log10(np.mean(np.abs(interf) ** 2) / np.mean(np.abs(resid) ** 2))
+        self.assertLess(depths[0], 10.0, "causal taps cannot cancel a lead: %.1f dB" % depths[0])
+        self.assertGreaterEqual(depths[None], DOCUMENTED_DEPTH_DB, "lead_taps=4: %.1f dB" % depths[None])
 
 
 if __name__ == '__main__':

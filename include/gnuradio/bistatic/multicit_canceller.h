@@ -24,16 +24,19 @@ namespace bistatic {
  * copied one-to-one by absolute offset.
  *
  * The stream is cut into sub-CITs of cit_s seconds. For each, the surveillance is
- * projected by regularized least squares onto `taps` delayed copies of the reference
- * (delays 0..taps-1 samples), optionally also onto copies shifted by +-p/cit_s Hz,
+ * projected by regularized least squares onto taps + lead_taps shifted copies of the
+ * reference (delays -lead_taps..taps-1 samples: the surveillance may lead the reference by
+ * a fraction of a sample or more, and fractional delays spread each path over +-4 samples),
+ * optionally also onto copies shifted by +-p/cit_s Hz,
  * p = 1..doppler_taps, and the projection is subtracted. Each filter is estimated on
  * 2*cit_s centred on its sub-CIT and filters are interpolated between sub-CIT centres,
  * so there are no steps at the segment edges. Diagonal loading is
  * regularization * mean(diag(X^H X)) (scale invariant). Correlations are accumulated on
  * every estimation_decimation-th block of ~2000 samples.
  *
- * Latency: the block holds up to 2*cit_s of input before an output is final; at end of
- * stream the remaining samples are flushed with the last filters (nothing is lost).
+ * Latency: the block holds up to 2*cit_s + lead_taps samples of input before an output is
+ * final; at end of stream the remaining samples are flushed with the last filters (nothing
+ * is lost; the reference after the end is taken as zeros for the last lead_taps items).
  * Windows with NaN/Inf samples are not used for estimation (the previous filter is
  * kept); non-finite surveillance samples stay non-finite at the same items only.
  */
@@ -50,10 +53,13 @@ public:
      * \param doppler_taps          P: extra copies shifted by +-p/T_c, p = 1..P (>= 0)
      * \param regularization        diagonal loading, fraction of the mean diagonal (>= 0)
      * \param estimation_decimation correlations on every d-th block of ~2000 samples (>= 1)
+     * \param lead_taps             A: extra copies advanced by 1..A samples (>= 0); cit_s must
+     *                              span at least 4*(taps+lead_taps) samples
      *
      * Defaults (docs/canceller.md): K = 16 (6.4 us, 1.9 km excess path at 2.5 MS/s),
      * T_c = 0.1 s (notch edge 0.34/T_c = 3.4 Hz, inside the detector's 4 Hz exclusion; five
-     * sub-CITs per 0.5 s CAF window), loading 1e-6 (bias below -90 dB), d = 8 (same depth as d = 1).
+     * sub-CITs per 0.5 s CAF window), loading 1e-6 (bias below -90 dB), d = 8 (same depth as d = 1),
+     * A = 4 (a band-limited fractional delay or a lead of a few samples is cancelled).
      */
     static sptr make(double sample_rate_hz,
                      int num_surveillance = 1,
@@ -61,13 +67,15 @@ public:
                      double cit_s = 0.1,
                      int doppler_taps = 0,
                      double regularization = 1e-6,
-                     int estimation_decimation = 8);
+                     int estimation_decimation = 8,
+                     int lead_taps = 4);
 
     virtual void set_regularization(double regularization) = 0;
     virtual double regularization() const = 0;
     virtual double sample_rate_hz() const = 0;
     virtual int num_surveillance() const = 0;
     virtual int taps() const = 0;
+    virtual int lead_taps() const = 0;
     virtual double cit_s() const = 0;
     virtual int doppler_taps() const = 0;
     virtual int estimation_decimation() const = 0;

@@ -12,7 +12,7 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(multicit_canceller.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(15e7f2c017a0fc4809d8bcf1a70b2f64)                     */
+/* BINDTOOL_HEADER_FILE_HASH(2144b6b0d9949dcff2ddd43d6d863f2b)                     */
 /***********************************************************************************/
 // Hand-written in bindtool's style: bindtool's castxml fails on this platform's
 // libstdc++ headers (clang "non-usual operator delete" errors).
@@ -47,6 +47,7 @@ void bind_multicit_canceller(py::module& m)
              py::arg("doppler_taps") = 0,
              py::arg("regularization") = 1e-6,
              py::arg("estimation_decimation") = 8,
+             py::arg("lead_taps") = 4,
              D(multicit_canceller, make))
 
 
@@ -72,6 +73,11 @@ void bind_multicit_canceller(py::module& m)
 
 
         .def("taps", &multicit_canceller::taps, D(multicit_canceller, taps))
+
+
+        .def("lead_taps",
+             &multicit_canceller::lead_taps,
+             D(multicit_canceller, lead_taps))
 
 
         .def("cit_s", &multicit_canceller::cit_s, D(multicit_canceller, cit_s))

@@ -37,6 +37,9 @@
  static const char *__doc_gr_bistatic_multicit_canceller_taps = R"doc()doc";
 
 
+ static const char *__doc_gr_bistatic_multicit_canceller_lead_taps = R"doc()doc";
+
+
  static const char *__doc_gr_bistatic_multicit_canceller_cit_s = R"doc()doc";
 
 
