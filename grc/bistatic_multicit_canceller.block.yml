@@ -20,7 +20,7 @@ parameters:
 - id: cit_s
   label: Sub-CIT T_c (s)
   dtype: real
-  default: '0.1'
+  default: '0.25'
 - id: doppler_taps
   label: Doppler taps P (+-p/T_c)
   dtype: int

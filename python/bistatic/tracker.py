@@ -178,6 +178,26 @@ def triangulate_sides(links, theta_deg, sides):
     return aoa.triangulate([links[i].rx for i in use], b)
 
 
+def _doppler_misfit_hz(links, t, pc, ok, F, window_s=1.5):
+    """Median |D(p) v - f| over hops and receivers, v the local slope of the positions pc."""
+    idx = np.flatnonzero(ok)
+    if len(idx) < 5:
+        return math.nan
+    res = []
+    for k in idx:
+        near = idx[np.abs(t[idx] - t[k]) <= window_s / 2]
+        if len(near) < 5 or np.ptp(t[near]) < window_s / 3:
+            continue
+        tt = t[near] - t[k]
+        # robust to a stray AoA: the median of pairwise slopes would be nicer; a fit is enough here
+        v = np.array([np.polyfit(tt, pc[near, c], 1)[0] for c in (0, 1)])
+        for i, l in enumerate(links):
+            if math.isfinite(F[k, i]):
+                row = geometry.doppler_row(pc[k], l.tx, l.rx, l.wavelength)
+                res.append(abs(float(row @ v) - F[k, i]))
+    return float(np.median(res)) if len(res) >= 5 else math.nan
+
+
 def resolve_mirror(links, times_s, theta_deg, doppler_hz, max_cond=25.0):
     """Pick the side of every array and the start from AoA + Doppler together.
 
@@ -220,7 +240,11 @@ def resolve_mirror(links, times_s, theta_deg, doppler_hz, max_cond=25.0):
                   if np.any(np.isfinite(b[:, 0]))]
         err = np.linalg.norm(np.array(blocks), axis=1)
         # unresolved hops count against a pairing: mirrored rays often miss
-        score = float(np.median(err)) / max(ok.mean(), 1e-3)
+        fit_m = float(np.median(err)) / max(ok.mean(), 1e-3)
+        # the decisive test: the velocity of the triangulated positions must also explain the
+        # measured Doppler of every receiver; a mirrored track moves the wrong way for them
+        dop = _doppler_misfit_hz(links, t, pc, ok, F)
+        score = dop if math.isfinite(dop) else fit_m
         scores[tuple(combo)] = score
         if best is None or score < best[2]:
             best = (sides, start, score)

@@ -64,7 +64,7 @@ public:
     static sptr make(double sample_rate_hz,
                      int num_surveillance = 1,
                      int taps = 16,
-                     double cit_s = 0.1,
+                     double cit_s = 0.25,
                      int doppler_taps = 0,
                      double regularization = 1e-6,
                      int estimation_decimation = 8,

@@ -12,7 +12,7 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(multicit_canceller.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(2144b6b0d9949dcff2ddd43d6d863f2b)                     */
+/* BINDTOOL_HEADER_FILE_HASH(7a574bcbb2941716edb59c412952f521)                     */
 /***********************************************************************************/
 // Hand-written in bindtool's style: bindtool's castxml fails on this platform's
 // libstdc++ headers (clang "non-usual operator delete" errors).
@@ -43,7 +43,7 @@ void bind_multicit_canceller(py::module& m)
              py::arg("sample_rate_hz"),
              py::arg("num_surveillance") = 1,
              py::arg("taps") = 16,
-             py::arg("cit_s") = 0.1,
+             py::arg("cit_s") = 0.25,
              py::arg("doppler_taps") = 0,
              py::arg("regularization") = 1e-6,
              py::arg("estimation_decimation") = 8,
