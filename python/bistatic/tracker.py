@@ -468,6 +468,8 @@ class Tracker:
             return []
         if self._eos[i] or self._done:
             return []
+        if "warmup" in det.flags:  # the CAF window is still filling: not a measurement at all
+            return []
         if self.method == "baseline":
             hops = self._baseline_hop(i, det)
         else:
