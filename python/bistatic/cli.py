@@ -153,6 +153,9 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.debug else logging.WARNING,
                         format="gr-bistatic: %(levelname)s: %(message)s")
+    if not args.debug:  # GNU Radio's buffer and scheduler notices are not for the user
+        from gnuradio import gr
+        gr.logging().set_default_level(gr.log_levels.err)
     try:
         return args.func(args)
     except KeyboardInterrupt:

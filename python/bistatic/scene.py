@@ -263,7 +263,7 @@ def preset_trajectory(name):
 
 def preset_receivers(elements=4):
     return [ReceiverSite("rx1", (0.0, 0.0), (-140.0, 145.0), 1.85e9, elements, cell_id=142),
-            ReceiverSite("rx2", (40.0, 0.0), (190.0, 160.0), 1.87e9, elements, cell_id=86)]
+            ReceiverSite("rx2", (40.0, 0.0), (230.0, -100.0), 1.87e9, elements, cell_id=86)]
 
 
 def preset_movers():
