@@ -48,11 +48,15 @@ class Progress:
 
 def cmd_simulate(a):
     from . import simulate
+    scene = None
+    if a.scene:
+        scene = simulate.read_scene(a.scene, preset=a.preset, elements=a.elements,
+                                    extra_movers=a.extra_movers)
     with Progress("simulate") as progress:
         scenario = simulate.simulate(preset=a.preset, duration_s=a.duration, elements=a.elements,
                                      out_dir=a.out, sample_rate_hz=a.sample_rate, seed=a.seed,
                                      illuminator=a.illuminator, datatype=a.datatype,
-                                     extra_movers=a.extra_movers, progress=progress)
+                                     extra_movers=a.extra_movers, progress=progress, scene=scene)
     print(f"wrote {scenario}")
     return 0
 
@@ -101,6 +105,9 @@ def build_parser():
                        description="Simulate an LTE-illuminated drone scene: one SigMF recording "
                        "per receiver, truth.csv and scenario.yml in --out.")
     s.add_argument("--preset", choices=PRESETS, default="u-shape", help="trajectory (default u-shape)")
+    s.add_argument("--scene", default=None, metavar="SCENE.yml",
+                   help="your own receivers, base stations and waypoints (docs/simulator.md); "
+                   "what it leaves out comes from the preset")
     s.add_argument("--duration", type=float, default=None, metavar="S",
                    help="seconds to simulate (default: the whole trajectory)")
     s.add_argument("--elements", type=int, default=4, metavar="M",

@@ -4,7 +4,13 @@
 
 One estimate per hop from the detection set of that hop (paper, sec. III.B):
 
-* Step 1: start at the first hop with exactly one detection: take it.
+* Step 1: start at the first hop with exactly one detection: take it. Beyond
+  the paper: real LTE downlinks put weak ghosts of the echo at fixed Doppler
+  offsets (the traffic's power envelope repeats every few ms), so a hop may
+  never hold exactly one detection; a detection that carries at least
+  ``DOMINANT_SHARE`` of the hop's detection power, in two consecutive hops
+  and at the same Doppler (within the gate), counts as a lone one for the
+  start and for re-acquisition.
 * Step 2: one detection: take it. Several (false alarms):
   ``f_j = alpha * f_{j-1} + (1 - alpha) * sum_m p_m f_m`` with ``p_m`` the
   detection's share of the power, ``p_m = |R_m|^2 / sum |R|^2`` (a stronger
@@ -45,6 +51,9 @@ from . import detection
 
 log = logging.getLogger(__name__)
 
+# power share p_m of the strongest detection that makes it stand alone (10 dB over the rest)
+DOMINANT_SHARE = 0.9
+
 
 class DopplerGapFiller:
     """Plain per-receiver gap filler: ``push(Detections) -> [hop dicts]``.
@@ -79,6 +88,7 @@ class DopplerGapFiller:
         self._pending = []      # hops waiting for the next single detection
         self._prestart = []     # hops before the first single detection
         self._rejected = []     # lone gated detections in a row: (time, f)
+        self._dominant = None   # (time, f) of the last hop's dominant detection
         self._started = False
         self._last_time = -math.inf
         self._backwards_flag = False
@@ -154,12 +164,31 @@ class DopplerGapFiller:
             out.append(self._extrapolate(self._pending.pop(0)))
         if self._prestart:
             self.num_dropped += len(self._prestart)
-            log.warning("%s: no hop with a single detection: %d hops dropped",
+            log.warning("%s: no hop with a single or dominant detection: %d hops dropped",
                         self.receiver, len(self._prestart))
             self._prestart = []
         return out
 
     # -- the steps --------------------------------------------------------------
+    def _lone(self, hop):
+        """Index of the detection that stands alone in the hop (the only one, or one with
+        DOMINANT_SHARE of the power that the previous hop's dominant one confirms), or None."""
+        f, mag = hop["f"], hop["mag"]
+        prev, self._dominant = self._dominant, None
+        if len(f) == 1:
+            return 0
+        if len(f) == 0:
+            return None
+        p = mag ** 2
+        i = int(np.argmax(p))
+        if not p.sum() > 0 or p[i] < DOMINANT_SHARE * p.sum():
+            return None
+        self._dominant = (hop["time_s"], float(f[i]))
+        if prev is not None and abs(f[i] - prev[1]) <= self.gate_hz + self.max_rate * (
+                hop["time_s"] - prev[0]):
+            return i
+        return None
+
     def _emit(self, hop, f, flags, chosen=None):
         snap = None
         mag = 0.0
@@ -233,22 +262,24 @@ class DopplerGapFiller:
 
     def _process(self, hop):
         if not self._started:
-            if len(hop["f"]) == 1:
-                return self._start(hop, hop["f"][0], 0)
+            lone = self._lone(hop)
+            if lone is not None:
+                return self._start(hop, hop["f"][lone], lone)
             self._prestart.append(hop)
             if self.latency_hops is not None and len(self._prestart) > self.latency_hops:
                 self._prestart.pop(0)
                 self.num_dropped += 1
             return []
         keep, gated = self._classify(hop)
-        if gated and not keep and len(hop["f"]) == 1:
-            if self._track_moved(hop):
+        lone = self._lone(hop)
+        if gated and not keep and lone is not None:
+            if self._track_moved(hop, hop["f"][lone]):
                 out = []
                 while self._pending:
                     out.append(self._extrapolate(self._pending.pop(0)))
                 self._history = []
                 hop["flags"].append("reacquired")
-                return out + [self._emit(hop, hop["f"][0], ["single"], 0)]
+                return out + [self._emit(hop, hop["f"][lone], ["single"], lone)]
         elif keep:
             self._rejected = []
         out = []
@@ -266,9 +297,9 @@ class DopplerGapFiller:
                 out.append(self._extrapolate(self._pending.pop(0)))
         return out
 
-    def _track_moved(self, hop):
+    def _track_moved(self, hop, f):
         """Lone gated detections that agree with each other for a while: re-acquire."""
-        f = float(hop["f"][0])
+        f = float(f)
         t = hop["time_s"]
         if self._rejected:
             tl, fl = self._rejected[-1]

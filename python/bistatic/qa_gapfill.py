@@ -50,6 +50,24 @@ class qa_gapfill(gr_unittest.TestCase):
         out = run(g, [([10.0], None), ([11.0, 13.0], [1.0, 1.0])])
         self.assertAlmostEqual(out[1]["doppler_hz"], 0.2 * 10 + 0.8 * 12.0, places=9)
 
+    def test_starts_on_dominant_echo_among_lte_ghosts(self):
+        # a real downlink's ghosts of the echo (-167, +100, +200 Hz, 20 dB down) in every hop:
+        # no hop has exactly one detection, yet the filler starts and follows the echo
+        seq = [([-178.0 - 0.1 * k, -11.0 - 0.1 * k, 89.0 - 0.1 * k, 189.0 - 0.1 * k],
+                [0.1, 1.0, 0.1, 0.1]) for k in range(20)]
+        out = run(gapfill.DopplerGapFiller(gate_hz=4.0), seq)
+        self.assertEqual(len(out), 20)
+        np.testing.assert_allclose([h["doppler_hz"] for h in out[1:]],
+                                   [-11.0 - 0.1 * k for k in range(1, 20)], atol=1e-9)
+        self.assertIn("before_start", out[0]["flags"])
+        # two comparable peaks never start it (which one is the echo is unknown)
+        g = gapfill.DopplerGapFiller(gate_hz=4.0)
+        self.assertEqual(run(g, [([-11.0, 40.0], [1.0, 0.8])] * 10), [])
+        self.assertEqual(g.num_dropped, 10)
+        # a dominant peak that jumps from hop to hop is not confirmed
+        g = gapfill.DopplerGapFiller(gate_hz=4.0)
+        self.assertEqual(run(g, [([-11.0 + 30 * (k % 2), 90.0], [1.0, 0.1]) for k in range(6)]), [])
+
     def test_miss_interpolated_between_neighbours(self):
         out = run(gapfill.DopplerGapFiller(gate_hz=10.0),
                   [([10.0], None), ([], None), ([], None), ([16.0], None)])

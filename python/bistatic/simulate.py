@@ -101,3 +101,110 @@ def simulate(preset="u-shape", duration_s=None, elements=4, out_dir="sim", sampl
     p0 = sc.target.position(0.0)
     return write_scenario(os.path.join(out_dir, "scenario.yml"), receivers,
                           initial_position_m=[float(p0[0]), float(p0[1])], processing={})
+
+
+# --------------------------------------------------------------------------
+# scene file: the user's own geometry and flight for `simulate --scene`
+# --------------------------------------------------------------------------
+_SCENE_TOP_KEYS = {"receivers", "target", "duration_s", "movers"}
+_SCENE_LEVEL_KEYS = {"reference_dnr_db", "leakage_dnr_db", "site_dnr_db", "clutter_paths",
+                     "rotors", "rotor_rate_hz", "rotor_peak_doppler_hz", "rotor_level_db"}
+_SCENE_RX_KEYS = {"name", "position_m", "illuminator_m", "carrier_hz", "array", "cell_id", "cfo_hz"}
+_SCENE_ARRAY_KEYS = {"num_elements", "spacing_m", "axis_deg"}
+_SCENE_TARGET_KEYS = {"waypoints_m", "speeds_mps", "turn_s", "rcs_m2"}
+
+
+def read_scene(path, preset="u-shape", elements=4, extra_movers=False):
+    """A scene.Scene from a YAML scene file (see docs/simulator.md, "Scene file").
+
+    Every section is optional: without receivers the preset's two sites (with `elements`
+    array elements), without target.waypoints_m the preset's trajectory. Unknown keys are
+    warned about and ignored; bad values raise ScenarioError naming the file.
+    """
+    import warnings
+    import yaml
+    from .scenario import ScenarioError
+
+    path = os.fspath(path)
+    try:
+        with open(path, "r", encoding="utf-8") as f:
+            doc = yaml.safe_load(f) or {}
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot read scene file ({e.strerror})") from None
+    except yaml.YAMLError as e:
+        raise ScenarioError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
+    if not isinstance(doc, dict):
+        raise ScenarioError(f"{path}: a scene file must be a YAML mapping")
+
+    def section(d, where, known):
+        if d is None:
+            return {}
+        if not isinstance(d, dict):
+            raise ScenarioError(f"{path}: {where} must be a mapping")
+        for k in d:
+            if k not in known:
+                warnings.warn(f"{path}: unknown key {where}.{k} ignored" if where
+                              else f"{path}: unknown key {k} ignored")
+        return d
+
+    def number(v, where, positive=False):
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            x = math.nan
+        if not math.isfinite(x) or (positive and x <= 0):
+            raise ScenarioError(f"{path}: {where} must be a {'positive ' if positive else ''}"
+                                f"number, got {v!r}")
+        return x
+
+    section(doc, "", _SCENE_TOP_KEYS | _SCENE_LEVEL_KEYS)
+    try:
+        if doc.get("receivers") is None:
+            receivers = scene_mod.preset_receivers(int(elements))
+        else:
+            if not isinstance(doc["receivers"], list) or not doc["receivers"]:
+                raise ScenarioError(f"{path}: receivers must be a non-empty list")
+            receivers = []
+            for i, r in enumerate(doc["receivers"]):
+                r = section(r, f"receivers[{i}]", _SCENE_RX_KEYS)
+                arr = section(r.get("array"), f"receivers[{i}].array", _SCENE_ARRAY_KEYS)
+                for key in ("position_m", "illuminator_m", "carrier_hz"):
+                    if key not in r:
+                        raise ScenarioError(f"{path}: receivers[{i}]: missing {key}")
+                kw = dict(num_elements=int(arr.get("num_elements", elements)),
+                          axis_deg=number(arr.get("axis_deg", 0.0), f"receivers[{i}].array.axis_deg"))
+                if "spacing_m" in arr:
+                    kw["spacing_m"] = number(arr["spacing_m"], f"receivers[{i}].array.spacing_m", True)
+                if "cell_id" in r:
+                    kw["cell_id"] = int(r["cell_id"])
+                if "cfo_hz" in r:
+                    kw["cfo_hz"] = number(r["cfo_hz"], f"receivers[{i}].cfo_hz")
+                receivers.append(scene_mod.ReceiverSite(
+                    str(r.get("name", f"rx{i + 1}")), r["position_m"], r["illuminator_m"],
+                    number(r["carrier_hz"], f"receivers[{i}].carrier_hz", True), **kw))
+            names = [rx.name for rx in receivers]
+            if len(set(names)) != len(names):
+                raise ScenarioError(f"{path}: two receivers with the same name ({', '.join(names)})")
+        t = section(doc.get("target"), "target", _SCENE_TARGET_KEYS)
+        if "waypoints_m" in t:
+            trajectory = scene_mod.WaypointTrajectory(
+                t["waypoints_m"], t.get("speeds_mps", 3.0),
+                number(t.get("turn_s", 1.0), "target.turn_s"))
+        else:
+            trajectory = scene_mod.preset_trajectory(preset)
+        kw = {k: doc[k] for k in _SCENE_LEVEL_KEYS if k in doc}
+        for k in ("clutter_paths", "rotors"):
+            if k in kw:
+                kw[k] = int(kw[k])
+        if "rcs_m2" in t:
+            kw["target_rcs_m2"] = number(t["rcs_m2"], "target.rcs_m2", True)
+        if doc.get("duration_s") is not None:
+            kw["duration_s"] = number(doc["duration_s"], "duration_s", True)
+        movers = doc.get("movers", extra_movers)
+        return scene_mod.Scene(receivers=receivers, target=trajectory,
+                               movers=scene_mod.preset_movers() if movers else [],
+                               name=os.path.splitext(os.path.basename(path))[0], **kw)
+    except ScenarioError:
+        raise
+    except (TypeError, ValueError) as e:  # the model's own checks, e.g. equal waypoints
+        raise ScenarioError(f"{path}: {str(e).splitlines()[0]}") from None
