@@ -130,26 +130,39 @@ class SigmfRecording:
         else:
             self._mm = np.memmap(self.data_path, np.int16, "r", shape=(self.num_samples, nch, 2))
         self._nan_warned = False
+        self._scratch = np.empty(0, np.float32)
 
     @property
     def duration_s(self):
         return self.num_samples / self.sample_rate_hz
 
-    def read(self, start, count):
-        """count samples of every channel from start: complex64 (num_channels, count)."""
+    def read(self, start, count, out=None):
+        """count samples of every channel from start: complex64 (num_channels, count).
+
+        out: optional sequence of num_channels complex64 arrays of at least count items
+        (a block's output buffers) to fill instead, in one pass per channel."""
         start, count = int(start), int(count)
         count = max(0, min(count, self.num_samples - start))
         block = self._mm[start:start + count]
-        if self.datatype == "cf32_le":
-            out = np.ascontiguousarray(block.T)
-            if not self._nan_warned and not np.all(np.isfinite(out.view(np.float32))):
-                self._nan_warned = True
-                warnings.warn(f"{self.data_path}: NaN/Inf samples (passed through, "
-                              f"the receiver flags them)")
-        else:
+        if out is None:
             out = np.empty((self.num_channels, count), np.complex64)
-            v = out.view(np.float32).reshape(self.num_channels, count, 2)
-            np.multiply(block.transpose(1, 0, 2), np.float32(1 / CI16_SCALE), out=v)
+        if self.datatype == "ci16_le":
+            # scale the interleaved block in one contiguous pass, then pick the channels: a
+            # strided int16 -> float conversion per channel is five times slower
+            if len(self._scratch) < block.size:
+                self._scratch = np.empty(block.size, np.float32)
+            flat = self._scratch[:block.size]
+            np.multiply(block.reshape(-1), np.float32(1 / CI16_SCALE), out=flat)
+            block = flat.view(np.complex64).reshape(count, self.num_channels)
+        for c in range(self.num_channels):
+            out[c][:count] = block[:, c]
+        if self.datatype == "cf32_le" and not self._nan_warned:
+            for c in range(self.num_channels):
+                if not np.isfinite(out[c][:count].view(np.float32)).all():
+                    self._nan_warned = True
+                    warnings.warn(f"{self.data_path}: NaN/Inf samples (passed through, "
+                                  f"the receiver flags them)")
+                    break
         return out
 
     def close(self):
@@ -316,9 +329,7 @@ if gr is not None:
             done = 0
             while done < n:
                 k = min(n - done, self.num_samples - self._pos)
-                block = rec.read(self._pos, k)
-                for c in range(rec.num_channels):
-                    output_items[c][done:done + k] = block[c]
+                rec.read(self._pos, k, out=[o[done:done + k] for o in output_items])
                 done += k
                 self._pos += k
                 if self._pos >= self.num_samples and self.repeat:
