@@ -32,7 +32,7 @@ parameters:
 - id: gamma
   label: Threshold scale gamma
   dtype: real
-  default: '2.5'
+  default: '2.6'
 - id: cfar_cells
   label: Threshold cells P (each side)
   dtype: int
@@ -40,6 +40,11 @@ parameters:
   hide: part
 - id: guard_cells
   label: Guard cells (each side)
+  dtype: int
+  default: '2'
+  hide: part
+- id: censor_cells
+  label: Censored cells (largest neighbours)
   dtype: int
   default: '2'
   hide: part
@@ -81,14 +86,15 @@ asserts:
 - ${ 6 * max_doppler_hz <= sample_rate_hz }
 - ${ delay_bins >= 1 }
 - ${ cfar_cells >= 1 and 0 <= guard_cells < cfar_cells }
-- ${ 1 < gamma < 1 + 2 * (cfar_cells - guard_cells) }
+- ${ 0 <= censor_cells < 2 * (cfar_cells - guard_cells) }
+- ${ 1 < gamma < 1 + 2 * (cfar_cells - guard_cells) - censor_cells }
 - ${ 0 <= min_doppler_hz <= max_doppler_hz }
 
 templates:
   imports: from gnuradio import bistatic
   make: bistatic.caf_detector(${sample_rate_hz}, ${num_surveillance}, ${window_s}, ${hop_s},
     ${max_doppler_hz}, ${delay_bins}, ${gamma}, ${cfar_cells}, ${guard_cells}, ${min_doppler_hz},
-    ${receiver})
+    ${receiver}, ${censor_cells})
   callbacks:
   - set_gamma(${gamma})
   - set_min_doppler_hz(${min_doppler_hz})
@@ -98,7 +104,7 @@ cpp_templates:
   declarations: 'gr::bistatic::caf_detector::sptr ${id};'
   make: 'this->${id} = gr::bistatic::caf_detector::make(${sample_rate_hz}, ${num_surveillance},
     ${window_s}, ${hop_s}, ${max_doppler_hz}, ${delay_bins}, ${gamma}, ${cfar_cells}, ${guard_cells},
-    ${min_doppler_hz}, "${receiver}");'
+    ${min_doppler_hz}, "${receiver}", ${censor_cells});'
   link: ['gnuradio::gnuradio-bistatic']
   callbacks:
   - set_gamma(${gamma})
@@ -123,11 +129,15 @@ documentation: |-
   with guard = 0 this is gamma/(2P+1) sum_{p=-P..P}), restricted to the span and outside
   the notch, N = |S|; and A(f) is a local maximum; the two end bins are never
   detections; |f| < min_doppler_hz (the canceller's notch) is neither detected nor
-  summed. Since the cell is in its own sum, gamma < 1 + 2(P - guard).
+  summed. Beyond the paper, the censor_cells largest neighbours are left out of the
+  sum and of N (0 = the paper's rule): a walker's or a car's strong echo a few bins
+  away then no longer lifts beta over the drone's. Since the cell is in its own sum,
+  gamma < 1 + 2(P - guard) - censor_cells.
   Doppler is refined on a 2x zero-padded grid by a parabola through log |R|
   (bias < 0.002 bin = 0.004 Hz with the Hann taper).
-  Noise-only false alarms per bin (defaults, measured): gamma 2.0: 1.3e-3,
-  2.5: 2e-5 (0.4 % of hops), 2.8 and above: none in 2.3e5 cells. See docs/detector.md.
+  Noise-only false alarms per bin (measured, censor 0): gamma 2.0: 1.3e-3,
+  2.5: 2e-5 (0.4 % of hops), 2.8 and above: none in 2.3e5 cells; the default censor 2
+  with gamma 2.6 gives the same rate as censor 0 with 2.5. See docs/detector.md.
 
   Inputs
     ref: reference channel (gr_complex).

@@ -54,7 +54,8 @@ caf_detector::sptr caf_detector::make(double sample_rate_hz,
                                       int cfar_cells,
                                       int guard_cells,
                                       double min_doppler_hz,
-                                      const std::string& receiver)
+                                      const std::string& receiver,
+                                      int censor_cells)
 {
     return gnuradio::make_block_sptr<caf_detector_impl>(sample_rate_hz,
                                                         num_surveillance,
@@ -66,7 +67,8 @@ caf_detector::sptr caf_detector::make(double sample_rate_hz,
                                                         cfar_cells,
                                                         guard_cells,
                                                         min_doppler_hz,
-                                                        receiver);
+                                                        receiver,
+                                                        censor_cells);
 }
 
 caf_detector_impl::caf_detector_impl(double sample_rate_hz,
@@ -79,7 +81,8 @@ caf_detector_impl::caf_detector_impl(double sample_rate_hz,
                                      int cfar_cells,
                                      int guard_cells,
                                      double min_doppler_hz,
-                                     const std::string& receiver)
+                                     const std::string& receiver,
+                                     int censor_cells)
     : gr::sync_decimator(
           "caf_detector",
           gr::io_signature::make(1 + checked_elements(num_surveillance),
@@ -100,7 +103,8 @@ caf_detector_impl::caf_detector_impl(double sample_rate_hz,
              gamma,
              cfar_cells,
              guard_cells,
-             min_doppler_hz),
+             min_doppler_hz,
+             censor_cells),
       d_nbins(d_kernel.doppler_bins()),
       d_max_doppler_hz(max_doppler_hz),
       d_receiver(pmt::intern(receiver)),

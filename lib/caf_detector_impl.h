@@ -59,7 +59,8 @@ public:
                       int cfar_cells,
                       int guard_cells,
                       double min_doppler_hz,
-                      const std::string& receiver);
+                      const std::string& receiver,
+                      int censor_cells);
     ~caf_detector_impl() override;
 
     void set_gamma(double gamma) override;
@@ -79,6 +80,7 @@ public:
     int delay_bins() const override { return d_kernel.delay_bins(); }
     int cfar_cells() const override { return d_cfar.cells(); }
     int guard_cells() const override { return d_cfar.guard(); }
+    int censor_cells() const override { return d_cfar.censor(); }
     double decimated_rate_hz() const override { return d_kernel.decimated_rate_hz(); }
     double group_delay_s() const override
     {

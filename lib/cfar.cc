@@ -27,9 +27,10 @@ cfar::cfar(int half_bins,
            double gamma,
            int cells,
            int guard,
-           double min_doppler_hz)
+           double min_doppler_hz,
+           int censor)
     : d_half_bins(half_bins), d_bin_hz(bin_hz), d_oversample(oversample), d_cells(cells),
-      d_guard(guard)
+      d_guard(guard), d_censor(censor)
 {
     if (half_bins < 1)
         bad("max_doppler_hz", "must give at least one bin each side of 0 Hz");
@@ -41,6 +42,9 @@ cfar::cfar(int half_bins,
         bad("cfar_cells", "must be >= 1 (P cells each side)");
     if (guard < 0 || guard >= cells)
         bad("guard_cells", "must be in 0..cfar_cells-1");
+    if (censor < 0 || censor >= 2 * (cells - guard))
+        bad("censor_cells", "must be in 0..2*(cfar_cells - guard_cells)-1");
+    d_neighbours.reserve(2 * cells);
     set_gamma(gamma);
     set_min_doppler_hz(min_doppler_hz);
 }
@@ -50,10 +54,10 @@ void cfar::set_gamma(double gamma)
     if (!(std::isfinite(gamma) && gamma > 1.0))
         bad("gamma", "must be > 1 (the paper's scaling factor)");
     // the cell is in its own sum: gamma >= N_k could never detect anything
-    const int n = 1 + 2 * (d_cells - d_guard);
+    const int n = 1 + 2 * (d_cells - d_guard) - d_censor;
     if (gamma >= n)
-        bad("gamma", "must be < 1 + 2*(cfar_cells - guard_cells) = " + std::to_string(n) +
-                         " (the cell is in its own sum)");
+        bad("gamma", "must be < 1 + 2*(cfar_cells - guard_cells) - censor_cells = " +
+                         std::to_string(n) + " (the cell is in its own sum)");
     d_gamma = gamma;
 }
 
@@ -74,17 +78,24 @@ bool cfar::in_notch(int k) const
 double cfar::threshold(const float* coarse, int k) const
 {
     const int nb = num_bins();
-    double sum = coarse[k];
-    int used = 1;
+    auto& nbr = d_neighbours;
+    nbr.clear();
     for (int p = d_guard + 1; p <= d_cells; p++) {
         for (int kk : { k - p, k + p }) {
             if (kk < 0 || kk >= nb || in_notch(kk))
                 continue;
-            sum += coarse[kk];
-            used++;
+            nbr.push_back(coarse[kk]);
         }
     }
-    return d_gamma * sum / used;
+    // drop the largest `censor` neighbours (keep at least one)
+    const size_t keep = nbr.size() > (size_t)d_censor ? nbr.size() - d_censor
+                                                      : std::min<size_t>(1, nbr.size());
+    if (keep < nbr.size())
+        std::nth_element(nbr.begin(), nbr.begin() + keep, nbr.end());
+    double sum = coarse[k];
+    for (size_t i = 0; i < keep; i++)
+        sum += nbr[i];
+    return d_gamma * sum / (double)(1 + keep);
 }
 
 double cfar::parabolic_log(const float* x, int n, int j, double* peak)

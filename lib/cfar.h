@@ -37,7 +37,9 @@ struct cfar_detection {
  * itself is in the sum, so a detection needs gamma < N_k and, for a lone cell,
  * |R_k| >= gamma/(N_k - gamma) * (sum of the others).
  * Bins with |f| < min_doppler_hz (the canceller's notch) are neither detected
- * nor used in sums.
+ * nor used in sums. censor > 0 (beyond the paper): the `censor` largest
+ * neighbour cells are left out of the sum and of N_k, so that a stronger echo
+ * (a walker, a car) a few bins away does not lift beta over the drone's echo.
  *
  * Refinement: on a fine grid `oversample` times denser (fine[j], j = oversample*k
  * at coarse bin k), the largest fine sample within +-(oversample-1) of the
@@ -53,7 +55,8 @@ public:
          double gamma,
          int cells,
          int guard,
-         double min_doppler_hz);
+         double min_doppler_hz,
+         int censor = 0);
 
     void set_gamma(double gamma);
     void set_min_doppler_hz(double min_doppler_hz);
@@ -61,6 +64,7 @@ public:
     double min_doppler_hz() const { return d_min_doppler_hz; }
     int cells() const { return d_cells; }
     int guard() const { return d_guard; }
+    int censor() const { return d_censor; }
     int num_bins() const { return 2 * d_half_bins + 1; }
     double bin_doppler_hz(int k) const { return (k - d_half_bins) * d_bin_hz; }
     bool in_notch(int k) const;
@@ -96,7 +100,9 @@ private:
     double d_gamma;
     int d_cells;
     int d_guard;
+    int d_censor;
     double d_min_doppler_hz;
+    mutable std::vector<float> d_neighbours; // scratch of threshold()
 };
 
 } // namespace bistatic

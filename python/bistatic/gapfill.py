@@ -37,7 +37,9 @@ Output per hop: a dict ``receiver, time_s, hop_index, doppler_hz, flags
 (tuple of: single, averaged, interpolated, extrapolated, gated, reacquired,
 before_start, invalid, after_time_backwards), count (detections in the hop),
 snapshot (complex array of the chosen detection, the strongest one kept; None
-for a miss), magnitude`` (of the chosen detection, 0 for a miss).
+for a miss), magnitude`` (of the chosen detection, 0 for a miss), and
+``candidates``: (Doppler array, snapshots or None, magnitudes) of every detection of the hop,
+for a tracker that associates detections itself (not in the PMT message).
 """
 
 import logging
@@ -63,10 +65,13 @@ class DopplerGapFiller:
     max_rate_hz_per_s: growth of the gate per second without an estimate
     (a drone's 3 m/s^2 gives up to 2a/lambda ~ 37 Hz/s at 1.85 GHz).
     latency_hops: look-ahead bound for interpolation (None: unbounded).
+    start_check: optional ``f(time_s, snapshot) -> bool``; before the start, only
+    detections it accepts count (the tracker passes the AoA a known start implies,
+    so that a stronger walker or car is not taken for the drone).
     """
 
     def __init__(self, receiver="rx", alpha=0.5, gate_hz=4.0, max_rate_hz_per_s=40.0,
-                 latency_hops=10, reacquire_hops=10, use_gate=True):
+                 latency_hops=10, reacquire_hops=10, use_gate=True, start_check=None):
         if not 0.0 <= alpha <= 1.0:
             raise ValueError(f"alpha must be in [0, 1], got {alpha}")
         if not (gate_hz > 0 and math.isfinite(gate_hz)):
@@ -84,6 +89,7 @@ class DopplerGapFiller:
         self.latency_hops = None if latency_hops is None else int(latency_hops)
         self.reacquire_hops = int(reacquire_hops)
         self.use_gate = bool(use_gate)
+        self.start_check = start_check
         self._history = []      # (time_s, doppler_hz) of the recent estimates
         self._pending = []      # hops waiting for the next single detection
         self._prestart = []     # hops before the first single detection
@@ -203,6 +209,7 @@ class DopplerGapFiller:
             "receiver": self.receiver, "time_s": hop["time_s"], "hop_index": hop["hop_index"],
             "doppler_hz": float(f), "flags": tuple(hop["flags"] + flags),
             "count": hop["count"], "snapshot": snap, "magnitude": mag,
+            "candidates": (hop["f"], hop["snaps"], hop["mag"]),
         }
 
     def _classify(self, hop):
@@ -258,12 +265,20 @@ class DopplerGapFiller:
             "receiver": self.receiver, "time_s": h["time_s"], "hop_index": h["hop_index"],
             "doppler_hz": float(f), "flags": tuple(h["flags"] + ["extrapolated", "before_start"]),
             "count": h["count"], "snapshot": None, "magnitude": 0.0,
+            "candidates": (h["f"], h["snaps"], h["mag"]),
         }
 
     def _process(self, hop):
         if not self._started:
-            lone = self._lone(hop)
+            cand = hop
+            if self.start_check is not None and hop["snaps"] is not None and len(hop["f"]):
+                ok = np.array([bool(self.start_check(hop["time_s"], x)) for x in hop["snaps"]])
+                cand = {**hop, "f": hop["f"][ok], "mag": hop["mag"][ok]}
+                keep_idx = np.flatnonzero(ok)
+            lone = self._lone(cand)
             if lone is not None:
+                if cand is not hop:
+                    lone = int(keep_idx[lone])
                 return self._start(hop, hop["f"][lone], lone)
             self._prestart.append(hop)
             if self.latency_hops is not None and len(self._prestart) > self.latency_hops:

@@ -105,7 +105,8 @@ class qa_caf_detector(gr_unittest.TestCase):
     def test_000_defaults_and_invalid_parameters(self):
         det = caf_detector(FS)
         self.assertEqual(det.doppler_bins(), 201)
-        self.assertAlmostEqual(det.gamma(), 2.5)
+        self.assertAlmostEqual(det.gamma(), 2.6)
+        self.assertEqual(det.censor_cells(), 2)
         self.assertAlmostEqual(det.min_doppler_hz(), 2.0)
         self.assertEqual((det.window_s(), det.hop_s(), det.max_doppler_hz(), det.delay_bins(),
                           det.cfar_cells(), det.guard_cells()), (0.5, 0.05, 200.0, 4, 8, 2))
@@ -122,6 +123,9 @@ class qa_caf_detector(gr_unittest.TestCase):
             (dict(cfar_cells=0), "cfar_cells"),
             (dict(guard_cells=8), "guard_cells"),
             (dict(min_doppler_hz=-1.0), "min_doppler_hz"),
+            (dict(censor_cells=12), "censor_cells"),
+            (dict(censor_cells=-1), "censor_cells"),
+            (dict(gamma=11.5), "gamma"),  # 1 + 2*(8 - 2) - 2 = 11
         ]
         for kw, name in cases:
             with self.assertRaises(ValueError, msg=str(kw)) as cm:
@@ -285,10 +289,11 @@ class qa_caf_detector(gr_unittest.TestCase):
     # -------------------------------------------------------- false alarms
     @staticmethod
     def predicted_fa_per_bin(gamma, cells, guard, min_doppler_hz, trials, rng,
-                             ndec, delays=4, half=100, bin_hz=2.0):
+                             ndec, delays=4, half=100, bin_hz=2.0, censor=0):
         """Independent numpy model of the noise-only statistic and the paper's
         rule: complex white noise per delay, Hann taper, 2x zero-padded FFT, the
-        1/window bins, max over delay, local maximum, beta with guard and notch."""
+        1/window bins, max over delay, local maximum, beta with guard and notch,
+        the `censor` largest neighbours left out."""
         w = 0.5 - 0.5 * np.cos(2 * np.pi * (np.arange(ndec) + 0.5) / ndec)
         z = rng.standard_normal((trials, delays, ndec)) + 1j * rng.standard_normal(
             (trials, delays, ndec))
@@ -304,14 +309,11 @@ class qa_caf_detector(gr_unittest.TestCase):
             if notch[k]:
                 continue
             eligible += 1
-            s = a[:, k].copy()
-            used = np.ones(trials)
-            for p in range(guard + 1, cells + 1):
-                for kk in (k - p, k + p):
-                    if 0 <= kk < nb and not notch[kk]:
-                        s += a[:, kk]
-                        used += 1
-            beta = gamma * s / used
+            nbrs = np.sort(np.stack([a[:, kk] for p in range(guard + 1, cells + 1)
+                                     for kk in (k - p, k + p) if 0 <= kk < nb and not notch[kk]],
+                                    axis=1), axis=1)
+            nbrs = nbrs[:, :nbrs.shape[1] - censor]
+            beta = gamma * (a[:, k] + nbrs.sum(axis=1)) / (1 + nbrs.shape[1])
             det = (a[:, k] >= beta) & (a[:, k] > a[:, k - 1]) & (a[:, k] >= a[:, k + 1])
             total += det.sum()
         return total / (trials * eligible), eligible
@@ -334,7 +336,8 @@ class qa_caf_detector(gr_unittest.TestCase):
         self.assertTrue(all(h.valid for h in hops))
         ndec = int(round(0.5 * det.decimated_rate_hz()))
         p_model, eligible = self.predicted_fa_per_bin(gamma, 8, 2, 4.0, 4000,
-                                                      np.random.default_rng(5), ndec)
+                                                      np.random.default_rng(5), ndec,
+                                                      censor=det.censor_cells())
         count = sum(h.count for h in hops)
         cells = len(hops) * eligible
         p_meas = count / cells

@@ -17,7 +17,7 @@ log = logging.getLogger(__name__)
 CANCELLER_PARAMETERS = ("taps", "cit_s", "doppler_taps", "regularization", "estimation_decimation",
                         "lead_taps")
 DETECTOR_PARAMETERS = ("window_s", "hop_s", "max_doppler_hz", "delay_bins", "gamma", "cfar_cells",
-                       "guard_cells", "min_doppler_hz")
+                       "guard_cells", "censor_cells", "min_doppler_hz")
 
 
 def block_overrides(scenario, block_name, allowed):

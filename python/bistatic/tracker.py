@@ -258,7 +258,7 @@ class FusionEKF:
     """EKF on [x, y, vx, vy], measurements: bistatic Doppler and AoA bearings."""
 
     def __init__(self, links, sides, accel_mps2=1.0, doppler_sigma_hz=0.5, aoa_sigma_deg=2.0,
-                 huber_k=2.0, gate_sigma=6.0):
+                 huber_k=2.0, gate_sigma=6.0, associate_chi2=9.2):
         self.links = links
         self.sides = sides
         self.q = float(accel_mps2) ** 2
@@ -266,6 +266,10 @@ class FusionEKF:
         self.r_aoa = math.radians(aoa_sigma_deg) ** 2
         self.huber_k = float(huber_k)
         self.gate = float(gate_sigma)
+        # joint (Doppler, AoA) distance that a detection must be within to be associated:
+        # chi-square, 2 degrees of freedom, 99 %
+        self.associate_chi2 = float(associate_chi2)
+        self.same_echo_hz = 2.0
         self.hist = []          # (t, x_pred, P_pred, x_filt, P_filt, F)
         self.x = None
         self.P = None
@@ -306,9 +310,65 @@ class FusionEKF:
         self.P = 0.5 * (self.P + self.P.T)
         return True
 
+    def _doppler_model(self, i, off):
+        """(predicted Doppler, H) of receiver i, or None at a degenerate position."""
+        l = self.links[i]
+        p = self.x[:2] + self.x[2:] * off
+        v = self.x[2:]
+        dt_, dr = p - l.tx, p - l.rx
+        rt, rr = np.linalg.norm(dt_), np.linalg.norm(dr)
+        if rt < 1e-6 or rr < 1e-6:
+            return None
+        ut, ur = dt_ / rt, dr / rr
+        row = -(ut + ur) / l.wavelength
+        hp = -((v - ut * (ut @ v)) / rt + (v - ur * (ur @ v)) / rr) / l.wavelength
+        return float(row @ v), np.concatenate([hp, row + hp * off])
+
+    def _aoa_model(self, i, theta, off):
+        """(measured bearing, predicted bearing, H, R) of receiver i, or None."""
+        l = self.links[i]
+        p = self.x[:2] + self.x[2:] * off
+        d = p - l.rx
+        r2 = float(d @ d)
+        if r2 < 1e-6 or not math.isfinite(theta):
+            return None
+        # the ULA's side is the predicted position's: the track may cross the axis line
+        z = math.radians(l.axis_deg + side_of_position(p, l) * theta)
+        Hp = np.array([-d[1], d[0]]) / r2
+        # a ULA's angle error grows as 1/sin(theta) toward endfire
+        R = self.r_aoa / max(math.sin(math.radians(theta)), 0.25) ** 2
+        return z, math.atan2(d[1], d[0]), np.concatenate([Hp, Hp * off]), R
+
+    def _distance2(self, z, h, H, R, angle=False):
+        nu = z - h
+        if angle:
+            nu = (nu + math.pi) % (2 * math.pi) - math.pi
+        return nu * nu / float(H @ self.P @ H + R)
+
+    def _associate(self, i, freqs, thetas, off):
+        """Index of the detection nearest the prediction (Doppler and AoA, normalized), or
+        None when none is inside the gate."""
+        dm = self._doppler_model(i, off)
+        if dm is None or not len(freqs):
+            return None
+        best, best_d2 = None, self.associate_chi2
+        for k, (f, th) in enumerate(zip(freqs, thetas)):
+            if not math.isfinite(f):
+                continue
+            d2 = self._distance2(f, dm[0], dm[1], self.r_dop)
+            am = self._aoa_model(i, th, off)
+            if am is not None:
+                d2 += self._distance2(*am, angle=True)
+            if d2 < best_d2:
+                best, best_d2 = k, d2
+        return best
+
     def step(self, t, meas):
         """Predict to t, update with meas = [("doppler", i, f_hz, weight, dt_offset),
-        ("aoa", i, theta_deg, dt_offset)]. Returns the flags of the step."""
+        ("aoa", i, theta_deg, dt_offset), ("detections", i, f_hz_array, theta_deg_array,
+        dt_offset, f_hz_at_t, theta_deg_at_t)]; "detections" updates with the detection the
+        prediction explains best (with the gap filler's value at t when that is the same echo).
+        Returns the flags of the step."""
         dt = max(t - self.t, 0.0)
         F, Q = self._FQ(dt)
         self.x = F @ self.x
@@ -316,44 +376,36 @@ class FusionEKF:
         xp, Pp = self.x.copy(), self.P.copy()
         self.t = t
         flags = []
+        expanded = []
         for m in meas:
+            if m[0] != "detections":
+                expanded.append(m)
+                continue
+            _, i, freqs, thetas, off, f_at_t, theta_at_t = m
+            k = self._associate(i, freqs, thetas, off)
+            if k is None:
+                if len(freqs):
+                    flags.append(f"{self.links[i].name}:unassociated")
+                continue
+            if abs(freqs[k] - f_at_t) <= self.same_echo_hz and math.isfinite(theta_at_t):
+                # the gap filler followed the same echo: its value interpolated to t is the
+                # better measurement (no offset to bridge with a constant velocity)
+                expanded += [("doppler", i, float(f_at_t), 1.0, 0.0), ("aoa", i, float(theta_at_t), 0.0)]
+            else:
+                expanded += [("doppler", i, float(freqs[k]), 1.0, off),
+                             ("aoa", i, float(thetas[k]), off)]
+        for m in expanded:
+            name = self.links[m[1]].name
             if m[0] == "doppler":
                 _, i, f, w, off = m
-                if not (math.isfinite(f) and w > 0):
-                    continue
-                l = self.links[i]
-                p = self.x[:2] + self.x[2:] * off
-                v = self.x[2:]
-                dt_, dr = p - l.tx, p - l.rx
-                rt, rr = np.linalg.norm(dt_), np.linalg.norm(dr)
-                if rt < 1e-6 or rr < 1e-6:
-                    continue
-                ut, ur = dt_ / rt, dr / rr
-                row = -(ut + ur) / l.wavelength
-                hp = -((v - ut * (ut @ v)) / rt + (v - ur * (ur @ v)) / rr) / l.wavelength
-                H = np.concatenate([hp, row + hp * off])
-                if not self._update(f, float(row @ v), H, self.r_dop / w):
-                    flags.append(f"{l.name}:doppler_outlier")
+                dm = self._doppler_model(i, off) if math.isfinite(f) and w > 0 else None
+                if dm is not None and not self._update(f, dm[0], dm[1], self.r_dop / w):
+                    flags.append(f"{name}:doppler_outlier")
             else:
                 _, i, theta, off = m
-                l = self.links[i]
-                if not math.isfinite(theta):
-                    continue
-                p = self.x[:2] + self.x[2:] * off
-                d = p - l.rx
-                r2 = float(d @ d)
-                if r2 < 1e-6:
-                    continue
-                h = math.atan2(d[1], d[0])
-                # the ULA's side is the predicted position's: the track may cross the axis line
-                side = side_of_position(p, l)
-                z = math.radians(l.axis_deg + side * theta)
-                Hp = np.array([-d[1], d[0]]) / r2
-                H = np.concatenate([Hp, Hp * off])
-                # a ULA's angle error grows as 1/sin(theta) toward endfire
-                R = self.r_aoa / max(math.sin(math.radians(theta)), 0.25) ** 2
-                if not self._update(z, h, H, R, angle=True):
-                    flags.append(f"{l.name}:aoa_outlier")
+                am = self._aoa_model(i, theta, off)
+                if am is not None and not self._update(*am, angle=True):
+                    flags.append(f"{name}:aoa_outlier")
         self.hist.append((t, xp, Pp, self.x.copy(), self.P.copy(), F))
         return flags
 
@@ -390,7 +442,8 @@ class Tracker:
                  doppler_sigma_hz=0.5, doppler_accel_hz_per_s2=100.0,
                  fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=2.0, accel_mps2=3.0,
                  start_sigma_m=1.0, max_cond=25.0, aoa_window_s=3.0, mirror_window_s=8.0,
-                 integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0):
+                 integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
+                 start_speed_mps=6.0):
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
         if not (hop_s > 0 and math.isfinite(hop_s)):
@@ -428,11 +481,13 @@ class Tracker:
         self.aoa_window_s = float(max(aoa_window_s, mirror_window_s) if offline else aoa_window_s)
         self.integration = integration
         self.max_speed_mps = float(max_speed_mps)
+        self.start_speed_mps = float(start_speed_mps)
         self.start_sigma_m = float(start_sigma_m)
         self.lag = None if offline else int(lag_hops)
         lat = None if offline else int(latency_hops)
-        self.fillers = [gapfill.DopplerGapFiller(n, alpha, gate_hz, max_rate_hz_per_s, lat)
-                        for n in self.names]
+        self.fillers = [gapfill.DopplerGapFiller(n, alpha, gate_hz, max_rate_hz_per_s, lat,
+                                                 start_check=self._start_check(l))
+                        for n, l in zip(self.names, self.links)]
         self.smoothers = [doppler_kalman.DopplerSmoother(doppler_sigma_hz, doppler_accel_hz_per_s2,
                                                          self.lag if self.lag is not None else 0)
                           for _ in self.names]
@@ -455,6 +510,21 @@ class Tracker:
         self.num_backwards = 0
         self._rows_out = []
         self._state = {}
+
+    def _start_check(self, link, tolerance_deg=10.0):
+        """With a known start and an array: the gap filler starts only on a detection whose
+        AoA is the start's, widened by how far the drone can have flown since (other movers,
+        a walker or a car, are often stronger than the drone)."""
+        if self.p_init is None or link.estimator is None:
+            return None
+        expected = float(aoa.true_angle_from_axis_deg(self.p_init, link.rx, link.axis_deg))
+        range_m = float(np.linalg.norm(self.p_init - link.rx))
+
+        def check(t, snapshot):
+            th = link.estimator.estimate(snapshot)
+            moved = math.degrees(self.start_speed_mps * max(0.0, t - self.t_init) / range_m)
+            return math.isfinite(th) and abs(th - expected) <= tolerance_deg + moved
+        return check
 
     # ---- input --------------------------------------------------------------
     def push(self, det):
@@ -521,6 +591,14 @@ class Tracker:
                     and len(h["snapshot"]) == l.estimator.num_elements:
                 th = l.estimator.estimate(h["snapshot"])
             h["aoa_deg"] = th
+            # fusion associates detections itself: every detection's Doppler and AoA
+            cands = h.get("candidates")
+            if self.method == "fusion" and cands is not None:
+                fc, snaps, mag = cands
+                ok = l.estimator is not None and snaps is not None and len(snaps) == len(fc)
+                h["cand"] = (np.asarray(fc, float),
+                             np.array([l.estimator.estimate(s) for s in snaps] if ok
+                                      else [math.nan] * len(fc), float), np.asarray(mag, float))
             self._hops[i].append(h)
             self._times[i].append(h["time_s"])
 
@@ -579,7 +657,7 @@ class Tracker:
         j = bisect.bisect_left(times, t - 1e-9)
         if times[j] <= t + 1e-9:
             h = hops[j]
-            return h["doppler_hz"], set(h["flags"]), h["aoa_deg"], 0.0
+            return h["doppler_hz"], set(h["flags"]), h["aoa_deg"], 0.0, self._cand(h, t)
         a, b = hops[j - 1], hops[j]
         w = (t - a["time_s"]) / (b["time_s"] - a["time_s"])
         f = (1 - w) * a["doppler_hz"] + w * b["doppler_hz"]
@@ -590,7 +668,15 @@ class Tracker:
         else:
             near = a if w < 0.5 else b
             th = near["aoa_deg"] if abs(near["time_s"] - t) <= 0.5 * self.hop_s else math.nan
-        return f, flags, th, 0.0
+        near = a if w < 0.5 else b
+        cand = self._cand(near, t) if abs(near["time_s"] - t) <= 0.5 * self.hop_s else None
+        return f, flags, th, 0.0, cand
+
+    @staticmethod
+    def _cand(h, t):
+        """(Doppler array, AoA array, time offset from t) of a hop's detections, or None."""
+        c = h.get("cand")
+        return None if c is None else (c[0], c[1], h["time_s"] - t, c[2])
 
     def _advance(self, final=False):
         if self._grid_t0 is None:
@@ -714,6 +800,23 @@ class Tracker:
         else:
             self._fusion_step(t, f, theta, vals, flags)
 
+    def _velocity_from_aoa_match(self, p, vals, tolerance_deg=10.0):
+        """(v0, sigma) from each receiver's strongest detection whose AoA points at p (the
+        echo's LTE ghosts share its AoA but are 20 dB weaker); (0, start speed) if a
+        receiver has none or the velocity is implausible."""
+        f = []
+        for l, v in zip(self.links, vals):
+            freqs, thetas, _, mags = v[4]
+            err = np.abs(thetas - aoa.true_angle_from_axis_deg(p, l.rx, l.axis_deg))
+            inside = np.isfinite(err) & (err <= tolerance_deg)
+            if not inside.any():
+                return np.zeros(2), self.start_speed_mps
+            f.append(freqs[int(np.argmax(np.where(inside, mags, -np.inf)))])
+        v0, _, _ = velocity_from_doppler(p, np.array(f), self.links, None, self.max_cond)
+        if not (np.all(np.isfinite(v0)) and np.linalg.norm(v0) <= self.max_speed_mps):
+            return np.zeros(2), self.start_speed_mps
+        return v0, 1.0
+
     def _integrate_one(self, t, f):
         st = self._state
         dt = t - st["t"]
@@ -730,14 +833,27 @@ class Tracker:
 
     def _fusion_step(self, t, f, theta, vals, flags):
         st = self._state
+        associate = all(v[4] is not None for v in vals) and \
+            all(l.estimator is not None for l in self.links)
         if "ekf" not in st:
             ekf = FusionEKF(self.links, self.sides, **self.ekf_args)
-            v0, _, _ = velocity_from_doppler(st["p"], f, self.links, None, self.max_cond)
-            ekf.start(st["t"], st["p"], self.start_sigma_m, v0, 1.0)
+            if associate:
+                # the detections whose AoA points at the start give the first velocity; if a
+                # receiver has none, the velocity is left open for the first updates to set
+                v0, v_sigma = self._velocity_from_aoa_match(st["p"], vals)
+            else:
+                v0, _, _ = velocity_from_doppler(st["p"], f, self.links, None, self.max_cond)
+                v_sigma = 1.0
+            ekf.start(st["t"], st["p"], self.start_sigma_m, v0, v_sigma)
             st["ekf"], st["pending"] = ekf, []
         ekf = st["ekf"]
         meas = []
         for i, v in enumerate(vals):
+            if associate:
+                # all of the hop's detections: the EKF takes the one its prediction explains
+                # (a walker's or a car's echo is often stronger than the drone's)
+                meas.append(("detections", i) + v[4][:3] + (v[0], v[2]))
+                continue
             # a gap-filled Doppler is a guess: the EKF's own motion model bridges misses better
             filled = "interpolated" in v[1] or "extrapolated" in v[1]
             meas.append(("doppler", i, v[0], 0.0 if filled else 1.0, 0.0))

@@ -25,7 +25,9 @@ namespace bistatic {
  * exp(-j 2 pi f n Ts) (Hann taper), tau = 0..delay_bins-1, |f| <= max_doppler_hz,
  * reusing per-hop decimated partial products, and applies the paper's adaptive
  * threshold beta = gamma/(2P+1) sum_{p=-P..P} |R(f + p df)| (guard cells and
- * the |f| < min_doppler_hz notch excluded from the sum and from detection).
+ * the |f| < min_doppler_hz notch excluded from the sum and from detection; the
+ * censor_cells largest neighbours left out too, so that a strong echo nearby
+ * does not mask a weaker one).
  *
  * Output 0: float vector of doppler_bins() = 2*floor(max_doppler_hz*window_s)+1,
  * bins 1/window_s apart centred on 0 Hz: 20 log10 of the detection statistic
@@ -51,11 +53,13 @@ public:
      * \param hop_s           hop between windows, s (hop_s*sample_rate_hz integer)
      * \param max_doppler_hz  Doppler span +-max_doppler_hz (<= sample_rate_hz/6)
      * \param delay_bins      delays 0..delay_bins-1 samples searched (max over delay)
-     * \param gamma           threshold scale, 1 < gamma < 1 + 2*(cfar_cells - guard_cells)
+     * \param gamma           threshold scale,
+     *                        1 < gamma < 1 + 2*(cfar_cells - guard_cells) - censor_cells
      * \param cfar_cells      P: cells each side in the threshold sum
      * \param guard_cells     cells each side next to the cell left out of the sum
      * \param min_doppler_hz  |f| below this is not detected (canceller notch), Hz
      * \param receiver        receiver name put in every message
+     * \param censor_cells    largest neighbour cells left out of the sum (0: the paper's)
      */
     static sptr make(double sample_rate_hz,
                      int num_surveillance = 1,
@@ -63,11 +67,12 @@ public:
                      double hop_s = 0.05,
                      double max_doppler_hz = 200.0,
                      int delay_bins = 4,
-                     double gamma = 2.5,
+                     double gamma = 2.6,
                      int cfar_cells = 8,
                      int guard_cells = 2,
                      double min_doppler_hz = 2.0,
-                     const std::string& receiver = "rx1");
+                     const std::string& receiver = "rx1",
+                     int censor_cells = 2);
 
     virtual void set_gamma(double gamma) = 0;
     virtual double gamma() const = 0;
@@ -81,6 +86,7 @@ public:
     virtual int delay_bins() const = 0;
     virtual int cfar_cells() const = 0;
     virtual int guard_cells() const = 0;
+    virtual int censor_cells() const = 0;
     //! Rate of the decimated products the window FFT sees, Hz.
     virtual double decimated_rate_hz() const = 0;
     //! Decimation filter delay included in time_s, s.

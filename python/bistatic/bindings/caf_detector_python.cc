@@ -12,7 +12,7 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(caf_detector.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(808b15bf1c9c86c317879e9a0e635ab0)                     */
+/* BINDTOOL_HEADER_FILE_HASH(dac0c69e06e82f0cef3aa21d3c257aaf)                     */
 /***********************************************************************************/
 // Hand-written in bindtool's style: bindtool's castxml fails on this platform's
 // libstdc++ headers (clang "non-usual operator delete" errors).
@@ -47,11 +47,12 @@ void bind_caf_detector(py::module& m)
              py::arg("hop_s") = 0.05,
              py::arg("max_doppler_hz") = 200.0,
              py::arg("delay_bins") = 4,
-             py::arg("gamma") = 2.5,
+             py::arg("gamma") = 2.6,
              py::arg("cfar_cells") = 8,
              py::arg("guard_cells") = 2,
              py::arg("min_doppler_hz") = 2.0,
              py::arg("receiver") = "rx1",
+             py::arg("censor_cells") = 2,
              D(caf_detector, make))
 
 
@@ -97,6 +98,9 @@ void bind_caf_detector(py::module& m)
 
 
         .def("guard_cells", &caf_detector::guard_cells, D(caf_detector, guard_cells))
+
+
+        .def("censor_cells", &caf_detector::censor_cells, D(caf_detector, censor_cells))
 
         ;
 }

@@ -59,3 +59,6 @@ static const char* __doc_gr_bistatic_caf_detector_cfar_cells = R"doc()doc";
 
 
 static const char* __doc_gr_bistatic_caf_detector_guard_cells = R"doc()doc";
+
+
+static const char* __doc_gr_bistatic_caf_detector_censor_cells = R"doc()doc";
