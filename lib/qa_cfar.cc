@@ -8,6 +8,7 @@
 // Known-answer tests of the adaptive threshold and the sub-bin refinement.
 
 #include "cfar.h"
+#include <algorithm>
 #include <boost/test/unit_test.hpp>
 #include <cmath>
 #include <complex>
@@ -175,4 +176,35 @@ BOOST_AUTO_TEST_CASE(parabola_on_log_is_exact_for_a_gaussian)
     const double d = cfar::parabolic_log(g.data(), 11, 5, &pk);
     BOOST_CHECK_SMALL(5 + d - mu, 1e-5);
     BOOST_CHECK_CLOSE(pk, 1.0, 1e-3);
+}
+
+BOOST_AUTO_TEST_CASE(censored_cells_keep_a_strong_neighbour_from_masking)
+{
+    // a walker's echo (|R| 40) four bins from the drone's (|R| 6) on unit noise
+    std::vector<float> x(2 * K + 1, 1.0f);
+    x[120] = 6.0f;
+    x[124] = 40.0f;
+    x[123] = x[125] = 20.0f; // its Hann main lobe
+    const cfar paper(K, df, 1, 2.6, 8, 2, 0.0, 0);
+    const cfar censored(K, df, 1, 2.6, 8, 2, 0.0, 2);
+    // paper: beta = 2.6/13 * (6 + 9*1 + 20 + 40 + 20) = 19 > 6: the drone is masked
+    BOOST_CHECK_CLOSE(paper.threshold(x.data(), 120), 2.6 / 13.0 * 95.0, 1e-9);
+    // censored: the two largest neighbours (40, 20) out: 2.6/11 * (6 + 9*1 + 20) = 8.3
+    BOOST_CHECK_CLOSE(censored.threshold(x.data(), 120), 2.6 / 11.0 * 35.0, 1e-9);
+    auto bins = [](const std::vector<cfar_detection>& d) {
+        std::vector<int> b;
+        for (const auto& e : d)
+            b.push_back(e.bin);
+        return b;
+    };
+    const auto p = bins(detect(paper, x));
+    BOOST_CHECK(std::find(p.begin(), p.end(), 120) == p.end());
+    BOOST_CHECK(std::find(p.begin(), p.end(), 124) != p.end());
+    x[120] = 12.0f; // twice as strong: beta 2.6/11 * 41 = 9.7 -> detected with censoring
+    const auto c = bins(detect(censored, x));
+    BOOST_CHECK(std::find(c.begin(), c.end(), 120) != c.end());
+    BOOST_CHECK(std::find(c.begin(), c.end(), 124) != c.end());
+    // the gamma bound counts the censored cells
+    BOOST_CHECK_THROW(cfar(K, df, 1, 11.0, 8, 2, 0.0, 2), std::invalid_argument);
+    BOOST_CHECK_THROW(cfar(K, df, 1, 2.6, 8, 2, 0.0, 12), std::invalid_argument);
 }

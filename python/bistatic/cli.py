@@ -11,6 +11,7 @@ import logging
 import os
 import sys
 import time
+import warnings
 
 log = logging.getLogger("gr-bistatic")
 
@@ -20,6 +21,19 @@ PRESETS = ("u-shape", "triangle")
 
 class CliError(Exception):
     """A user-facing error: printed as one line."""
+
+
+_nonfinite = []   # NaN/Inf warnings of the recordings read in this run
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """Warnings as one line each; NaN/Inf in a recording is kept for the exit status."""
+    from .sigmf_io import NonFiniteSamplesWarning
+    text = str(message).strip().splitlines()[0] if str(message).strip() else category.__name__
+    if issubclass(category, NonFiniteSamplesWarning):
+        _nonfinite.append(text)
+        return
+    sys.stderr.write(f"gr-bistatic: warning: {text}\n")
 
 
 class Progress:
@@ -71,6 +85,9 @@ def cmd_track(a):
     dt = time.monotonic() - t0
     print(f"wrote {out}: {result['rows']} rows, {result['duration_s']:.1f} s of recording "
           f"in {dt:.1f} s ({result['duration_s'] / max(dt, 1e-9):.1f}x real time)")
+    if _nonfinite:  # the track is written; the bad samples still deserve a failing exit
+        raise CliError(f"{_nonfinite[0].split(' (')[0]}: the CAF windows holding them were "
+                       f"flagged and left out of the track ({out})")
     return 0
 
 
@@ -163,6 +180,7 @@ def main(argv=None):
     if not args.debug:  # GNU Radio's buffer and scheduler notices are not for the user
         from gnuradio import gr
         gr.logging().set_default_level(gr.log_levels.err)
+    warnings.showwarning = _show_warning
     try:
         return args.func(args)
     except KeyboardInterrupt:

@@ -177,6 +177,8 @@ def write_scenario(path, receivers, initial_position_m=None, processing=None):
         arr = r.get("array")
         if arr is not None:
             entry["array"] = {"spacing_m": float(arr["spacing_m"]), "axis_deg": float(arr["axis_deg"])}
+            if r.get("num_elements"):
+                entry["array"]["num_elements"] = int(r["num_elements"])
         out.append(entry)
     doc = {"receivers": out}
     if initial_position_m is not None:

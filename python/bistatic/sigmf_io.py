@@ -33,6 +33,11 @@ class RecordingError(ValueError):
     """A recording that cannot be used; the message is one line and names the file."""
 
 
+class NonFiniteSamplesWarning(UserWarning):
+    """A recording holds NaN/Inf samples: they pass through and the receiver flags the
+    CAF windows holding them; `gr-bistatic track` then exits non-zero after writing."""
+
+
 def recording_paths(path):
     """(meta_path, data_path) from NAME, NAME.sigmf-meta or NAME.sigmf-data."""
     path = os.fspath(path)
@@ -119,6 +124,10 @@ class SigmfRecording:
         if declared is not None and declared > have:
             raise RecordingError(f"{self.data_path}: truncated: metadata says {declared} samples, "
                                  f"the file holds {have}")
+        if declared is not None and have > declared:
+            raise RecordingError(f"{self.data_path}: {size} bytes where the metadata says "
+                                 f"{declared} samples of {nch} channels ({declared * frame} bytes): "
+                                 f"core:num_channels or core:datatype wrong?")
         if declared is None and size % frame:
             warnings.warn(f"{self.data_path}: {size % frame} trailing bytes ignored "
                           f"(not a whole sample of {nch} channels)")
@@ -161,7 +170,7 @@ class SigmfRecording:
                 if not np.isfinite(out[c][:count].view(np.float32)).all():
                     self._nan_warned = True
                     warnings.warn(f"{self.data_path}: NaN/Inf samples (passed through, "
-                                  f"the receiver flags them)")
+                                  f"the receiver flags them)", NonFiniteSamplesWarning)
                     break
         return out
 

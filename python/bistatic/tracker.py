@@ -782,7 +782,9 @@ class Tracker:
             st["p"], st["v"], st["t"] = P[0], V[0], t
             self._emit(t, P[0], V[0], f, flags + fl[0])
         elif self.method == "aoa":
-            p = triangulate_sides(self.links, theta, self.sides)
+            # each array's side is the last position's: the track may cross an axis line
+            sides = self.sides if st["first"] else [side_of_position(st["p"], l) for l in self.links]
+            p = triangulate_sides(self.links, theta, sides)
             if p is None:
                 p = st["p"]
                 flags.append("aoa_failed")
@@ -919,12 +921,16 @@ class tracker(gr.basic_block):
         processing.tracker entries are keyword arguments)."""
         gr.basic_block.__init__(self, name="tracker", in_sig=None, out_sig=None)
         if isinstance(receivers, str):
+            import inspect
+            from .receiver_chain import block_overrides
             from .scenario import read_scenario
             scn = read_scenario(receivers)
             receivers = scn.receivers
             if isinstance(initial_position_m, str) and initial_position_m == "scenario":
                 initial_position_m = scn.initial_position_m
-            kwargs = {**dict(scn.processing.get("tracker") or {}), **kwargs}
+            known = set(inspect.signature(Tracker.__init__).parameters) - {
+                "self", "receivers", "method", "initial_position_m", "hop_s", "offline"}
+            kwargs = {**block_overrides(scn, "tracker", known), **kwargs}
             hop_s = float((scn.processing.get("caf_detector") or {}).get("hop_s", hop_s))
         self.engine = Tracker(receivers, method, initial_position_m, hop_s, offline, **kwargs)
         self.num_bad = 0
