@@ -122,6 +122,18 @@ add_custom_target(uninstall
 ########################################################################
 # Add subdirectories
 ########################################################################
+# The shared real LTE captures the tests use as an illuminator (../shared/data next to the
+# checkout on the development machines); without them those tests are skipped, loudly.
+set(_shared_default "${PROJECT_SOURCE_DIR}/../shared")
+if(NOT EXISTS "${_shared_default}/data" AND EXISTS "/work/shared/data")
+    set(_shared_default "/work/shared")
+endif()
+set(BISTATIC_SHARED_DIR "${_shared_default}" CACHE PATH "folder holding data/ (real LTE captures for the tests)")
+if(NOT EXISTS "${BISTATIC_SHARED_DIR}/data")
+    message(WARNING "no ${BISTATIC_SHARED_DIR}/data: the tests on real LTE captures will be skipped "
+                    "(set -DBISTATIC_SHARED_DIR=...)")
+endif()
+
 add_subdirectory(include/gnuradio/bistatic)
 add_subdirectory(lib)
 add_subdirectory(apps)

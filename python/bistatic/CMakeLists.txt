@@ -26,6 +26,7 @@ add_custom_target(
 )
 
 file(GLOB bistatic_qa_files RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS qa_*.py)
+set(GR_TEST_ENVIRONS "BISTATIC_SHARED_DIR=${BISTATIC_SHARED_DIR}")
 foreach(qa_file ${bistatic_qa_files})
     get_filename_component(qa_name ${qa_file} NAME_WE)
     GR_ADD_TEST(${qa_name} ${PYTHON_EXECUTABLE} -B ${CMAKE_CURRENT_SOURCE_DIR}/${qa_file})

@@ -181,10 +181,11 @@ class qa_caf_detector(gr_unittest.TestCase):
             self.assertAlmostEqual(vecs[i].max(), 20 * np.log10(0.01), delta=1.0)
 
     def test_002_real_capture_reference(self):
-        files = sorted(glob.glob("/work/shared/data/*strong*.bin")) or sorted(
-            glob.glob("/work/shared/data/*.bin"))
+        data = os.path.join(os.environ.get("BISTATIC_SHARED_DIR", "/work/shared"), "data")
+        files = sorted(glob.glob(os.path.join(data, "*strong*.bin"))) or sorted(
+            glob.glob(os.path.join(data, "*.bin")))
         if not files:
-            self.skipTest("no capture in /work/shared/data")
+            self.skipTest(f"no capture in {data}")
         raw = np.fromfile(files[0], np.uint8, offset=128).astype(np.float32)
         ref = ((raw[0::2] - 127.5) + 1j * (raw[1::2] - 127.5)).astype(np.complex64) / 128
         fs = 1.92e6

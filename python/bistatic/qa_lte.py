@@ -12,7 +12,7 @@ from gnuradio import gr_unittest
 
 from gnuradio.bistatic import lte, lte_capture
 
-DATA = "/work/shared/data"
+DATA = os.path.join(os.environ.get("BISTATIC_SHARED_DIR", "/work/shared"), "data")
 STRONG = os.path.join(DATA, "f1860_s1.92_g0_1s_strong.bin")
 WEAK = os.path.join(DATA, "f1860_s1.92_g0_1s.bin")
 

@@ -3,6 +3,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Scene model and echo synthesis: known answers from the geometry module."""
 
+import os
+
 import numpy as np
 from gnuradio import gr_unittest
 
@@ -118,7 +120,8 @@ class qa_scene(gr_unittest.TestCase):
 
     def test_capture_illuminator(self):
         # the real downlink as the illuminator: same physics, the echo's Doppler still exact
-        cap = "capture:/work/shared/data/f1860_s1.92_g0_1s_strong.bin"
+        cap = "capture:" + os.path.join(os.environ.get("BISTATIC_SHARED_DIR", "/work/shared"),
+                                        "data", "f1860_s1.92_g0_1s_strong.bin")
         sc = echo_only(duration_s=0.6)
         syn = scene.ReceiverSynth(sc, 0, FS, seed=5, illuminator=cap)
         y = syn.generate(int(0.6 * FS))
@@ -186,7 +189,6 @@ class qa_scene(gr_unittest.TestCase):
             scene.preset_trajectory("circle")
 
     def test_scene_file(self):
-        import os
         import tempfile
         import warnings
         from gnuradio.bistatic import simulate
