@@ -42,7 +42,7 @@ documentation: |-
   The recording: core:datatype cf32_le or ci16_le (ci16 scaled by 1/32768),
   core:sample_rate, core:num_channels = 1 + M interleaved, captures[0]
   core:frequency = carrier in Hz. Outputs: out0 the reference channel, out1..M the
-  surveillance elements (gr_complex), read in chunks from a memory map. Channels
+  surveillance elements (gr_complex), streamed by the C++ Recording Source. Channels
   (1 + M) must equal the recording's core:num_channels (checked at construction).
 
   End of stream: the last item of every output carries the tag "eos" (PMT_T), then

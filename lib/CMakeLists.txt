@@ -17,6 +17,7 @@ list(APPEND bistatic_sources
     cfar.cc
     multicit_canceller_impl.cc
     caf_detector_impl.cc
+    recording_source_impl.cc
 )
 
 set(bistatic_sources "${bistatic_sources}" PARENT_SCOPE)

@@ -154,6 +154,27 @@ class qa_sigmf_io(gr_unittest.TestCase):
         with self.assertRaises(RecordingError):
             sigmf_io.sigmf_source(os.path.join(self.dir, "none.sigmf-meta"))
 
+    def test_recording_source_cf32_repeat_and_errors(self):
+        from gnuradio.bistatic import recording_source
+        x = test_block(3, 1000)
+        meta = self.write("raw", x, "cf32_le")
+        data = meta.replace(".sigmf-meta", ".sigmf-data")
+        tb = gr.top_block()
+        src = recording_source(data, 3, False, 1000, True)  # loops forever
+        head = [blocks.head(gr.sizeof_gr_complex, 2500) for _ in range(3)]
+        sinks = [blocks.vector_sink_c() for _ in range(3)]
+        for c in range(3):
+            tb.connect((src, c), head[c], sinks[c])
+        tb.run()
+        for c, s in enumerate(sinks):
+            np.testing.assert_array_equal(np.array(s.data(), np.complex64),
+                                          np.tile(x[c].astype(np.complex64), 3)[:2500])
+            self.assertEqual([t for t in s.tags() if pmt.symbol_to_string(t.key) == "eos"], [])
+        with self.assertRaisesRegex(RuntimeError, "shorter"):
+            recording_source(data, 3, False, 1001)
+        with self.assertRaisesRegex(RuntimeError, "nothere"):
+            recording_source(os.path.join(self.dir, "nothere.sigmf-data"), 3, False, 10)
+
     def test_sink_block(self):
         x = test_block(3, 5000)
         tb = gr.top_block()

@@ -12,8 +12,9 @@ core:sample_count N, label "recording"): a data file shorter than that is
 reported as truncated. Metadata is read liberally (plain JSON, only what we
 need is required) and written strictly (validated by the sigmf package).
 
-sigmf_source: GR source, 1 + M complex outputs, the "eos" tag (PMT_T) on the
-last item of every output. sigmf_sink: GR sink, writes the channels
+sigmf_source: GR source (metadata checked here, samples streamed by the C++
+recording_source), 1 + M complex outputs, the "eos" tag (PMT_T) on the last item
+of every output. sigmf_sink: GR sink, writes the channels
 interleaved; metadata written at construction (no length yet) and completed
 at "eos" and by close().
 """
@@ -174,6 +175,20 @@ class SigmfRecording:
                     break
         return out
 
+    def warn_nonfinite(self, chunk=1 << 20):
+        """One NonFiniteSamplesWarning, before a run, if the samples hold NaN or Inf."""
+        if self.datatype != "cf32_le" or self._nan_warned:
+            return
+        flat = self._mm.reshape(-1).view(np.float32)
+        for i in range(0, len(flat), chunk):
+            ok = np.isfinite(flat[i:i + chunk])
+            if not ok.all():
+                self._nan_warned = True
+                t = (i + int(np.argmin(ok))) // (2 * self.num_channels) / self.sample_rate_hz
+                warnings.warn(f"{self.data_path}: NaN/Inf samples from {t:.3f} s (passed "
+                              f"through, the receiver flags them)", NonFiniteSamplesWarning)
+                return
+
     def close(self):
         self._mm = None
 
@@ -295,17 +310,20 @@ except ImportError:  # the plain classes above work without GNU Radio
     gr = None
 
 if gr is not None:
-    class sigmf_source(gr.sync_block):
+    class sigmf_source(gr.hier_block2):
         """SigMF recording -> 1 + M complex streams (out0 reference, out1..M surveillance).
 
         Adds the stream tag "eos" (PMT_T) on the last item of every output, then
         ends the flowgraph. repeat=True loops forever (no "eos").
         length_multiple: play only a whole number of these items (the CAF detector's hop),
         so that the "eos" tag falls on an item the detector consumes.
+        The metadata is checked here; the samples stream from the C++ recording_source
+        (no Python, and no GIL, in the sample path).
         """
 
         def __init__(self, meta_path, repeat=False, min_channels=2, expected_channels=None,
                      length_multiple=1):
+            from .bistatic_python import recording_source
             self.recording = rec = SigmfRecording(meta_path, min_channels=min_channels)
             if expected_channels is not None and int(expected_channels) != rec.num_channels:
                 raise RecordingError(f"{rec.meta_path}: {rec.num_channels} channels, the block "
@@ -316,39 +334,20 @@ if gr is not None:
             if self.num_samples == 0:
                 raise RecordingError(f"{rec.data_path}: {rec.num_samples} samples, shorter than "
                                      f"one hop of {int(length_multiple)}")
-            gr.sync_block.__init__(self, name="bistatic_sigmf_source", in_sig=None,
-                                   out_sig=[np.complex64] * rec.num_channels)
+            nch = rec.num_channels
+            gr.hier_block2.__init__(self, "bistatic_sigmf_source", gr.io_signature(0, 0, 0),
+                                    gr.io_signature(nch, nch, gr.sizeof_gr_complex))
             self.repeat = bool(repeat)
-            self._pos = 0
-            self._emitted = 0
-            self.set_output_multiple(1)
-            self.set_min_output_buffer(1 << 15)
+            if rec.datatype == "cf32_le":
+                rec.warn_nonfinite()
+            self.source = recording_source(rec.data_path, nch, rec.datatype == "ci16_le",
+                                           self.num_samples, self.repeat)
+            for c in range(nch):
+                self.connect((self.source, c), (self, c))
 
         @property
         def sample_rate_hz(self):
             return self.recording.sample_rate_hz
-
-        def work(self, input_items, output_items):
-            rec = self.recording
-            n = len(output_items[0])
-            if not self.repeat:
-                n = min(n, self.num_samples - self._pos)
-                if n <= 0:
-                    return -1
-            done = 0
-            while done < n:
-                k = min(n - done, self.num_samples - self._pos)
-                rec.read(self._pos, k, out=[o[done:done + k] for o in output_items])
-                done += k
-                self._pos += k
-                if self._pos >= self.num_samples and self.repeat:
-                    self._pos = 0
-            if not self.repeat and self._pos >= self.num_samples:
-                last = self._emitted + n - 1
-                for c in range(rec.num_channels):
-                    self.add_item_tag(c, last, pmt.intern("eos"), pmt.PMT_T)
-            self._emitted += n
-            return n
 
     class sigmf_sink(gr.sync_block):
         """num_channels complex streams -> one SigMF recording (interleaved channels).

@@ -12,5 +12,6 @@
 install(FILES
     api.h
     multicit_canceller.h
-    caf_detector.h DESTINATION include/gnuradio/bistatic
+    caf_detector.h
+    recording_source.h DESTINATION include/gnuradio/bistatic
 )

@@ -23,6 +23,7 @@ namespace py = pybind11;
 // BINDING_FUNCTION_PROTOTYPES(
     void bind_multicit_canceller(py::module& m);
     void bind_caf_detector(py::module& m);
+    void bind_recording_source(py::module& m);
 // ) END BINDING_FUNCTION_PROTOTYPES
 
 
@@ -53,5 +54,6 @@ PYBIND11_MODULE(bistatic_python, m)
     // BINDING_FUNCTION_CALLS(
     bind_multicit_canceller(m);
     bind_caf_detector(m);
+    bind_recording_source(m);
     // ) END BINDING_FUNCTION_CALLS
 }

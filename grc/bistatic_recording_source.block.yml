@@ -1,0 +1,64 @@
+id: bistatic_recording_source
+label: Bistatic Recording Source (raw interleaved)
+category: '[bistatic]'
+flags: [python, cpp]
+
+parameters:
+- id: data_path
+  label: Data file
+  dtype: file_open
+  default: ''
+- id: num_channels
+  label: Channels
+  dtype: int
+  default: '5'
+- id: ci16
+  label: Sample type
+  dtype: bool
+  default: 'True'
+  options: ['True', 'False']
+  option_labels: [ci16_le, cf32_le]
+- id: num_samples
+  label: Samples (per channel)
+  dtype: int
+  default: '2500000'
+- id: repeat
+  label: Repeat
+  dtype: bool
+  default: 'False'
+  options: ['True', 'False']
+
+asserts:
+- ${ num_channels >= 1 }
+- ${ num_samples >= 1 }
+
+outputs:
+- label: out
+  domain: stream
+  dtype: complex
+  multiplicity: ${ num_channels }
+
+templates:
+  imports: from gnuradio import bistatic
+  make: bistatic.recording_source(${data_path}, ${num_channels}, ${ci16}, ${num_samples}, ${repeat})
+
+cpp_templates:
+  includes: ['#include <gnuradio/bistatic/recording_source.h>']
+  declarations: 'gr::bistatic::recording_source::sptr ${id};'
+  make: 'this->${id} = gr::bistatic::recording_source::make("${data_path}", ${num_channels}, ${ci16}, ${num_samples}, ${repeat});'
+  link: ['gnuradio::gnuradio-bistatic']
+
+documentation: |-
+  Streams the data file of a multi-channel recording: num_samples frames of num_channels
+  interleaved complex samples, cf32_le or ci16_le (scaled by 1/32768). Output c is channel c.
+
+  This is the sample path of the Bistatic SigMF Source, which reads and checks the SigMF
+  metadata and should normally be used instead; this block takes the layout as parameters
+  (for raw files from other recorders).
+
+  Without Repeat the last item of every output carries the tag "eos" (PMT_T) and the block
+  finishes (the CAF detector then closes its message stream); with Repeat the file loops.
+  A file shorter than num_samples frames, or one that cannot be opened, fails at construction
+  with a one-line error naming the file.
+
+file_format: 1

@@ -1,0 +1,139 @@
+/* -*- c++ -*- */
+/*
+ * Copyright 2026 gr-bistatic authors.
+ *
+ * SPDX-License-Identifier: GPL-3.0-or-later
+ */
+
+#include "recording_source_impl.h"
+#include <gnuradio/io_signature.h>
+#include <volk/volk.h>
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+namespace gr {
+namespace bistatic {
+
+namespace {
+int checked_channels(int n)
+{
+    if (n < 1)
+        throw std::invalid_argument("recording_source: num_channels must be >= 1");
+    return n;
+}
+} // namespace
+
+recording_source::sptr recording_source::make(const std::string& data_path,
+                                              int num_channels,
+                                              bool ci16,
+                                              uint64_t num_samples,
+                                              bool repeat)
+{
+    return gnuradio::make_block_sptr<recording_source_impl>(
+        data_path, num_channels, ci16, num_samples, repeat);
+}
+
+recording_source_impl::recording_source_impl(const std::string& data_path,
+                                             int num_channels,
+                                             bool ci16,
+                                             uint64_t num_samples,
+                                             bool repeat)
+    : gr::sync_block("recording_source",
+                     gr::io_signature::make(0, 0, 0),
+                     gr::io_signature::make(checked_channels(num_channels),
+                                            num_channels,
+                                            sizeof(gr_complex))),
+      d_path(data_path),
+      d_channels(num_channels),
+      d_ci16(ci16),
+      d_num_samples(num_samples),
+      d_repeat(repeat),
+      d_eos(pmt::intern("eos"))
+{
+    if (num_samples == 0)
+        throw std::invalid_argument("recording_source: " + data_path + ": no samples to play");
+    d_file = std::fopen(data_path.c_str(), "rb");
+    if (!d_file)
+        throw std::runtime_error("recording_source: " + data_path + ": " +
+                                 std::strerror(errno));
+    const long frame = (long)(d_ci16 ? 4 : 8) * d_channels;
+    if (std::fseek(d_file, 0, SEEK_END) != 0 ||
+        (uint64_t)std::ftell(d_file) < num_samples * (uint64_t)frame) {
+        std::fclose(d_file);
+        throw std::runtime_error("recording_source: " + data_path + ": shorter than " +
+                                 std::to_string(num_samples) + " samples of " +
+                                 std::to_string(d_channels) + " channels");
+    }
+    seek_start();
+    // large chunks: one fread and one conversion per channel per call
+    set_min_output_buffer(1 << 15);
+}
+
+recording_source_impl::~recording_source_impl()
+{
+    if (d_file)
+        std::fclose(d_file);
+}
+
+void recording_source_impl::seek_start()
+{
+    std::fseek(d_file, 0, SEEK_SET);
+    d_pos = 0;
+}
+
+int recording_source_impl::work(int noutput_items,
+                                gr_vector_const_void_star& input_items,
+                                gr_vector_void_star& output_items)
+{
+    const size_t frame = (d_ci16 ? 4 : 8) * (size_t)d_channels;
+    int done = 0;
+    while (done < noutput_items) {
+        if (d_pos >= d_num_samples) {
+            if (!d_repeat)
+                break;
+            seek_start();
+        }
+        const size_t n = (size_t)std::min<uint64_t>(noutput_items - done, d_num_samples - d_pos);
+        d_raw.resize(n * frame);
+        const size_t got = std::fread(d_raw.data(), frame, n, d_file);
+        if (got == 0) {
+            d_logger->error("{:s}: read failed at sample {:d}", d_path, d_pos);
+            break;
+        }
+        const float* src;
+        if (d_ci16) {
+            d_scaled.resize(got * 2 * d_channels);
+            volk_16i_s32f_convert_32f(d_scaled.data(),
+                                      reinterpret_cast<const int16_t*>(d_raw.data()),
+                                      32768.0f,
+                                      (unsigned)(got * 2 * d_channels));
+            src = d_scaled.data();
+        } else {
+            src = reinterpret_cast<const float*>(d_raw.data());
+        }
+        const gr_complex* frames = reinterpret_cast<const gr_complex*>(src);
+        for (int c = 0; c < d_channels; c++) {
+            gr_complex* out = static_cast<gr_complex*>(output_items[c]) + done;
+            for (size_t i = 0; i < got; i++)
+                out[i] = frames[i * d_channels + c];
+        }
+        done += (int)got;
+        d_pos += got;
+        if (got < n)
+            break;
+    }
+    d_played += done;
+    if (!d_repeat && d_pos >= d_num_samples && done > 0) {
+        const uint64_t last = nitems_written(0) + done - 1;
+        for (int c = 0; c < d_channels; c++)
+            add_item_tag(c, last, d_eos, pmt::PMT_T);
+    }
+    if (done == 0)
+        return WORK_DONE;
+    return done;
+}
+
+} // namespace bistatic
+} // namespace gr
