@@ -137,18 +137,21 @@ class qa_scene(gr_unittest.TestCase):
             scene.ReceiverSynth(sc, 0, FS, illuminator="radio")
 
     def test_chunking_does_not_change_samples(self):
+        # GNU Radio asks for whatever its buffers allow: the stream, noise included, must not
+        # depend on it (a simulation is reproducible from its seed)
         sc = scene.preset_scene("triangle", duration_s=0.2, extra_movers=True)
-        a = scene.ReceiverSynth(sc, 1, FS, seed=8, fresh_noise=True)
-        b = scene.ReceiverSynth(sc, 1, FS, seed=8, fresh_noise=True)
-        ya = a.generate(200000)
-        yb = np.concatenate([b.generate(n) for n in (65536, 65536, 68928)], axis=1)
-        # noise draws follow the chunks; the rest must agree: compare without noise
-        sc2 = scene.Scene(**{**sc.__dict__, "noise": False})
-        a2 = scene.ReceiverSynth(sc2, 1, FS, seed=8).generate(131072)
-        g = scene.ReceiverSynth(sc2, 1, FS, seed=8)
-        b2 = np.concatenate([g.generate(65536), g.generate(65536)], axis=1)
-        np.testing.assert_allclose(a2, b2, atol=1e-3)
-        self.assertEqual(ya.shape, yb.shape)
+        for fresh in (False, True):
+            a = scene.ReceiverSynth(sc, 1, FS, seed=8, fresh_noise=fresh)
+            b = scene.ReceiverSynth(sc, 1, FS, seed=8, fresh_noise=fresh)
+            ya = a.generate(300000)
+            yb = np.concatenate([b.generate(n) for n in (4096, 65536, 70001, 131072, 29295)],
+                                axis=1)
+            self.assertEqual(ya.shape, yb.shape)
+            # the noise is exact; the echo's in-chunk delay correction leaves < 0.03 (-33 dB
+            # below the unit noise); scene_source always asks for whole chunks (bit-exact)
+            np.testing.assert_allclose(ya, yb, atol=0.03)
+            c = scene.ReceiverSynth(sc, 1, FS, seed=9, fresh_noise=fresh).generate(300000)
+            self.assertGreater(np.max(np.abs(ya - c)), 1.0)  # another seed, other noise
 
     def test_presets_geometry(self):
         for name in scene.PRESETS:

@@ -337,30 +337,49 @@ class _NoisePool:
     per channel and chunk is white, and independent across channels and
     chunks for every correlation the receiver computes (two segments would
     have to start at the same pool offset to the sample). fresh=True draws
-    new noise for every sample instead.
+    new noise for every sample instead. The pieces sit at fixed absolute sample
+    positions and each piece's draw comes from its own seed (seed, channel,
+    piece), so the stream does not depend on how GNU Radio splits it into calls.
     """
 
     SIZE = 1 << 20
+    PIECE = 1 << 17
 
-    def __init__(self, rng, fresh=False):
-        self.rng, self.fresh = rng, fresh
+    def __init__(self, seed, fresh=False):
+        self.seed, self.fresh = list(seed), fresh
         if not fresh:
-            z = rng.standard_normal((2, self.SIZE + (1 << 17)), dtype=np.float32)
+            z = np.random.default_rng(self.seed).standard_normal((2, self.SIZE + self.PIECE),
+                                                                 dtype=np.float32)
             self.pool = ((z[0] + 1j * z[1]) * np.float32(math.sqrt(0.5))).astype(np.complex64)
 
-    def add_to(self, y):
+        self._pieces = {}   # channel -> (piece index, pool offset or fresh noise, phase)
+
+    def _piece(self, channel, piece):
+        """(pool offset or the piece's fresh noise, phase) of one channel's piece."""
+        cached = self._pieces.get(channel)
+        if cached is None or cached[0] != piece:
+            rng = np.random.default_rng(self.seed + [channel, piece])
+            if self.fresh:
+                z = rng.standard_normal((2, self.PIECE), dtype=np.float32)
+                src = (z[0] + 1j * z[1]) * np.float32(math.sqrt(0.5))
+                ph = np.complex64(1.0)
+            else:
+                src = int(rng.integers(0, self.SIZE))
+                ph = np.complex64(np.exp(2j * np.pi * rng.random()))
+            cached = self._pieces[channel] = (piece, src, ph)
+        return cached[1], cached[2]
+
+    def add_to(self, y, n0):
+        """Adds the noise of absolute samples n0 .. n0 + n to y (channels x n)."""
         n = y.shape[-1]
-        if self.fresh:
-            z = self.rng.standard_normal((2,) + y.shape, dtype=np.float32)
-            y += (z[0] + 1j * z[1]) * np.float32(math.sqrt(0.5))
-            return
-        for row in y.reshape(-1, n):
+        for c, row in enumerate(y.reshape(-1, n)):
             pos = 0
             while pos < n:
-                k = min(n - pos, 1 << 17)
-                off = int(self.rng.integers(0, self.SIZE))
-                ph = np.complex64(np.exp(2j * np.pi * self.rng.random()))
-                row[pos:pos + k] += self.pool[off:off + k] * ph
+                p, a = divmod(n0 + pos, self.PIECE)
+                k = min(n - pos, self.PIECE - a)
+                src, ph = self._piece(c, p)
+                seg = src[a:a + k] if self.fresh else self.pool[src + a:src + a + k]
+                row[pos:pos + k] += seg * ph
                 pos += k
 
 
@@ -450,7 +469,7 @@ class ReceiverSynth:
         self._n0 = 0
         self._arange = np.arange(self.CHUNK, dtype=float)
         self._cfo_step = np.exp(2j * np.pi * self.cfo_hz * np.arange(self.CHUNK) / fs).astype(np.complex64)
-        self._noise = _NoisePool(np.random.default_rng([int(seed), receiver_index, 0x401]),
+        self._noise = _NoisePool([int(seed), receiver_index, 0x401],
                                  fresh_noise) if scene.noise else None
         # rotors: rates spread around rotor_rate_hz, random phases
         nr = scene.rotors
@@ -571,7 +590,7 @@ class ReceiverSynth:
         for (traj, rcs, fine), span, dc in zip(scatterers, spans, delays):
             self._echo(y_all[span], traj, rcs, n0, n, dc, fine, y[1:])
         if self._noise is not None:
-            self._noise.add_to(y)
+            self._noise.add_to(y, self._n0)
         self._hist = x_rot[len(x_rot) - (self.num_taps - 1):]
         self._n0 += n
         return y

@@ -55,6 +55,7 @@ class scene_source(gr.sync_block):
                                out_sig=[np.complex64] * self.synth.num_channels)
         self.set_min_output_buffer(1 << 16)
         self._done = 0
+        self._pending, self._pending_pos = None, 0
 
     @property
     def num_channels(self):
@@ -69,16 +70,23 @@ class scene_source(gr.sync_block):
         return self._done
 
     def work(self, input_items, output_items):
-        n = min(len(output_items[0]), self.synth.CHUNK)
-        if self.total_samples is not None:
-            n = min(n, self.total_samples - self._done)
-            if n <= 0:
-                return -1
-        y = self.synth.generate(n)
-        if self.output_scale != 1:
-            y *= self.output_scale
+        if self.total_samples is not None and self._done >= self.total_samples:
+            return -1
+        if self._pending is None or self._pending_pos >= self._pending.shape[1]:
+            # synthesize whole chunks whatever GNU Radio asks for: the samples then do not
+            # depend on the scheduler's call sizes (a simulation is reproducible)
+            n = self.synth.CHUNK
+            if self.total_samples is not None:
+                n = min(n, self.total_samples - self._done)
+            self._pending = self.synth.generate(n)
+            if self.output_scale != 1:
+                self._pending *= self.output_scale
+            self._pending_pos = 0
+        a = self._pending_pos
+        n = min(len(output_items[0]), self._pending.shape[1] - a)
         for c in range(self.synth.num_channels):
-            output_items[c][:n] = y[c]
+            output_items[c][:n] = self._pending[c, a:a + n]
+        self._pending_pos += n
         self._done += n
         if self.total_samples is not None and self._done >= self.total_samples:
             for c in range(self.synth.num_channels):
