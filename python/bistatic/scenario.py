@@ -64,20 +64,29 @@ def _warn_unknown(path, where, d, known):
             warnings.warn(f"{path}: unknown key {where}{k!r} ignored")
 
 
-def read_scenario(path, open_recordings=True):
-    """Scenario from a YAML file; ScenarioError/RecordingError on bad input."""
-    path = os.fspath(path)
+def load_yaml_mapping(path, what, hint=""):
+    """The YAML mapping in a file ({} for an empty file); ScenarioError, one line naming the
+    file, when it cannot be read or is not a mapping. what: "scenario", "scene file"."""
     try:
         with open(path, "r", encoding="utf-8") as f:
             doc = yaml.safe_load(f)
     except FileNotFoundError:
-        raise ScenarioError(f"{path}: scenario file not found") from None
+        raise ScenarioError(f"{path}: {what} not found") from None
     except OSError as e:
-        raise ScenarioError(f"{path}: cannot read scenario ({e.strerror})") from None
+        raise ScenarioError(f"{path}: cannot read {what} ({e.strerror})") from None
     except yaml.YAMLError as e:
         raise ScenarioError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
+    if doc is None:
+        doc = {}
     if not isinstance(doc, dict):
-        raise ScenarioError(f"{path}: a scenario must be a YAML mapping with 'receivers'")
+        raise ScenarioError(f"{path}: a {what} must be a YAML mapping{hint}")
+    return doc
+
+
+def read_scenario(path, open_recordings=True):
+    """Scenario from a YAML file; ScenarioError/RecordingError on bad input."""
+    path = os.fspath(path)
+    doc = load_yaml_mapping(path, "scenario file", " with 'receivers'")
     _warn_unknown(path, "", doc, _TOP_KEYS)
     rxs = doc.get("receivers")
     if not rxs:

@@ -121,30 +121,17 @@ def read_scene(path, preset="u-shape", elements=4, extra_movers=False):
     array elements), without target.waypoints_m the preset's trajectory. Unknown keys are
     warned about and ignored; bad values raise ScenarioError naming the file.
     """
-    import warnings
-    import yaml
-    from .scenario import ScenarioError
+    from .scenario import ScenarioError, _warn_unknown, load_yaml_mapping
 
     path = os.fspath(path)
-    try:
-        with open(path, "r", encoding="utf-8") as f:
-            doc = yaml.safe_load(f) or {}
-    except OSError as e:
-        raise ScenarioError(f"{path}: cannot read scene file ({e.strerror})") from None
-    except yaml.YAMLError as e:
-        raise ScenarioError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
-    if not isinstance(doc, dict):
-        raise ScenarioError(f"{path}: a scene file must be a YAML mapping")
+    doc = load_yaml_mapping(path, "scene file")
 
     def section(d, where, known):
         if d is None:
             return {}
         if not isinstance(d, dict):
             raise ScenarioError(f"{path}: {where} must be a mapping")
-        for k in d:
-            if k not in known:
-                warnings.warn(f"{path}: unknown key {where}.{k} ignored" if where
-                              else f"{path}: unknown key {k} ignored")
+        _warn_unknown(path, f"{where}." if where else "", d, known)
         return d
 
     def number(v, where, positive=False):
