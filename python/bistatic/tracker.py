@@ -57,6 +57,15 @@ class Link:
     wavelength: float
     estimator: object = None      # aoa.AoaEstimator or None
     axis_deg: float = 0.0
+    # where the measured Doppler belongs: the array centre. The detector combines the elements
+    # non-coherently and element m's echo runs m*spacing*(du/dt . axis)/lambda ahead of element
+    # 0's (0.1-0.2 Hz for 4 elements at 30 m). Bearings stay rays from element 0 (rx), the
+    # phase reference of the plane-wave model.
+    doppler_rx: np.ndarray = None
+
+    def __post_init__(self):
+        if self.doppler_rx is None:
+            self.doppler_rx = self.rx
 
 
 def _point(v, what):
@@ -88,10 +97,13 @@ def make_links(receivers, aoa_method="beamscan"):
         m = int(r.get("num_elements", 1) or 1)
         arr = r.get("array")
         est, axis = None, 0.0
+        centre = rx
         if m >= 2 and arr:
             axis = float(arr.get("axis_deg", 0.0))
             est = aoa.AoaEstimator(m, float(arr["spacing_m"]), axis, carrier, aoa_method)
-        links.append(Link(name, rx, tx, carrier, geometry.wavelength_m(carrier), est, axis))
+            centre = rx + 0.5 * (m - 1) * float(arr["spacing_m"]) * np.array(
+                [math.cos(math.radians(axis)), math.sin(math.radians(axis))])
+        links.append(Link(name, rx, tx, carrier, geometry.wavelength_m(carrier), est, axis, centre))
     names = [l.name for l in links]
     if len(set(names)) != len(names):
         raise ValueError(f"receiver names must be unique, got {names}")
@@ -109,7 +121,7 @@ def make_links(receivers, aoa_method="beamscan"):
 
 
 def link_tuples(links):
-    return [(l.tx, l.rx, l.wavelength) for l in links]
+    return [(l.tx, l.doppler_rx, l.wavelength) for l in links]
 
 
 def velocity_from_doppler(p, f_hz, links, v_prev=None, max_cond=25.0):
@@ -193,7 +205,7 @@ def _doppler_misfit_hz(links, t, pc, ok, F, window_s=1.5):
         v = np.array([np.polyfit(tt, pc[near, c], 1)[0] for c in (0, 1)])
         for i, l in enumerate(links):
             if math.isfinite(F[k, i]):
-                row = geometry.doppler_row(pc[k], l.tx, l.rx, l.wavelength)
+                row = geometry.doppler_row(pc[k], l.tx, l.doppler_rx, l.wavelength)
                 res.append(abs(float(row @ v) - F[k, i]))
     return float(np.median(res)) if len(res) >= 5 else math.nan
 
@@ -315,7 +327,7 @@ class FusionEKF:
         l = self.links[i]
         p = self.x[:2] + self.x[2:] * off
         v = self.x[2:]
-        dt_, dr = p - l.tx, p - l.rx
+        dt_, dr = p - l.tx, p - l.doppler_rx
         rt, rr = np.linalg.norm(dt_), np.linalg.norm(dr)
         if rt < 1e-6 or rr < 1e-6:
             return None
@@ -1067,7 +1079,7 @@ def synthesize_detections(receivers, traj, hop_s=0.05, window_s=0.5, doppler_sig
         m = int(r.get("num_elements", 1) or 1)
         t = np.arange(window_s / 2 + offs.get(l.name, 0.0), traj.duration_s - window_s / 2, hop_s)
         P, V = traj.position(t), traj.velocity(t)
-        f_true = geometry.bistatic_doppler_hz(P, V, l.tx, l.rx, l.wavelength)
+        f_true = geometry.bistatic_doppler_hz(P, V, l.tx, l.doppler_rx, l.wavelength)
         theta = aoa.true_angle_from_axis_deg(P, l.rx, l.axis_deg)
         for k in range(len(t)):
             dets = []        # (f, magnitude, snapshot)
