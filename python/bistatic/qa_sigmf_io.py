@@ -175,6 +175,20 @@ class qa_sigmf_io(gr_unittest.TestCase):
         with self.assertRaisesRegex(RuntimeError, "nothere"):
             recording_source(os.path.join(self.dir, "nothere.sigmf-data"), 3, False, 10)
 
+    def test_sink_write_error_is_kept_not_raised(self):
+        import errno
+
+        def full(_):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        tb = gr.top_block()
+        src = blocks.vector_source_c([0j] * 10000)
+        snk = sigmf_io.sigmf_sink(os.path.join(self.dir, "full"), 2.5e6, 1.85e9, 1, "cf32_le")
+        snk.writer.write = full
+        tb.connect(src, snk)
+        tb.run()  # ends: the sink gave up instead of raising in the scheduler thread
+        self.assertIn("full.sigmf-data", snk.error)
+        self.assertIn("No space left", snk.error)
+
     def test_sink_block(self):
         x = test_block(3, 5000)
         tb = gr.top_block()

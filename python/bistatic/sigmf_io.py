@@ -368,6 +368,7 @@ if gr is not None:
             self.writer.open()
             self._closed = False
             self._written = 0
+            self.error = None      # why writing stopped (a full disk), for the job to report
             self._eos = False
 
         @property
@@ -392,7 +393,12 @@ if gr is not None:
                 return n
             tags = self.get_tags_in_window(0, 0, n, pmt.intern("eos"))
             end = n if not tags else int(min(t.offset for t in tags) - self.nitems_read(0)) + 1
-            self.writer.write([x[:end] for x in input_items])
+            try:
+                self.writer.write([x[:end] for x in input_items])
+            except OSError as e:  # a full disk: kept for the job to report, the block ends
+                self.error = f"{self.writer.data_path}: cannot write ({e.strerror})"
+                self._closed = True
+                return -1
             self._written += end
             if tags:
                 self._eos = True

@@ -76,6 +76,9 @@ def simulate(preset="u-shape", duration_s=None, elements=4, out_dir="sim", sampl
         last, last_change = -1, time.monotonic()
         while True:
             done = min(s.samples_written for s in sinks)
+            failed = [s.error for s in sinks if s.error]
+            if failed:
+                raise RuntimeError(failed[0])
             if all(s.finished for s in sinks):
                 break
             if done != last:

@@ -452,7 +452,7 @@ class Tracker:
                  offline=True, initial_time_s=0.0, alpha=0.5, gate_hz=4.0,
                  max_rate_hz_per_s=40.0, latency_hops=10, lag_hops=20,
                  doppler_sigma_hz=0.5, doppler_accel_hz_per_s2=100.0,
-                 fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=2.0, accel_mps2=3.0,
+                 fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=4.0, accel_mps2=3.0,
                  start_sigma_m=1.0, max_cond=25.0, aoa_window_s=3.0, mirror_window_s=8.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
                  start_speed_mps=6.0):

@@ -5,9 +5,10 @@
 the real LTE capture at 1.92 MS/s, 2-element rotated arrays, a weaker echo, a flight across
 the arrays' axis, extra movers), replay each with every method, print the p90 errors.
 
-    /usr/bin/python3 tests/bench/robustness.py [--out DIR] [NAME ...]
+    /usr/bin/python3 tests/bench/robustness.py [--out DIR] [--keep] [NAME ...]
 
-About 1 minute per variant on the 2-core machine (simulation included).
+About 1 minute per variant on the 2-core machine (simulation included). The recordings (about
+3 GB per variant) are deleted once tracked unless --keep; the tracks and truth stay.
 """
 
 import argparse
@@ -49,6 +50,7 @@ def variants():
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="robustness")
+    ap.add_argument("--keep", action="store_true", help="keep the recordings")
     ap.add_argument("names", nargs="*")
     a = ap.parse_args(argv)
     for name, kw in variants().items():
@@ -62,6 +64,10 @@ def main(argv):
         truth = os.path.join(folder, "truth.csv")
         p90 = " ".join(f"{m}-{s}={evaluate.evaluate(p, truth)['p90_m']:.3f}" for m, s, p in outputs)
         print(f"{name:24s} {time.monotonic() - t0:5.0f} s  p90 m: {p90}", flush=True)
+        if not a.keep:
+            for f in os.listdir(folder):
+                if f.endswith(".sigmf-data"):
+                    os.remove(os.path.join(folder, f))
 
 
 if __name__ == "__main__":
