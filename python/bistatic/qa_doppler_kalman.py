@@ -24,7 +24,7 @@ def truth_and_filled(seed, sigma=0.2):
     out = gapfill.fill_all([d for d in dets if d.receiver == l.name])
     t = np.array([h["time_s"] for h in out])
     truth = tracker.geometry.bistatic_doppler_hz(traj.position(t), traj.velocity(t),
-                                                 l.tx, l.rx, l.wavelength)
+                                                 l.tx, l.doppler_rx, l.wavelength)
     return t, out, truth
 
 

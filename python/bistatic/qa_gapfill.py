@@ -157,7 +157,7 @@ class qa_gapfill(gr_unittest.TestCase):
             out = gapfill.fill_all(mine)
             t = np.array([h["time_s"] for h in out])
             truth = tracker.geometry.bistatic_doppler_hz(traj.position(t), traj.velocity(t),
-                                                         l.tx, l.rx, l.wavelength)
+                                                         l.tx, l.doppler_rx, l.wavelength)
             err = np.abs(np.array([h["doppler_hz"] for h in out]) - truth)
             base = np.array([d.baseline_doppler_hz for d in mine if d.valid])
             berr = np.abs(base - truth[:len(base)])
