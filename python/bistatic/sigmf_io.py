@@ -140,40 +140,32 @@ class SigmfRecording:
         else:
             self._mm = np.memmap(self.data_path, np.int16, "r", shape=(self.num_samples, nch, 2))
         self._nan_warned = False
-        self._scratch = np.empty(0, np.float32)
 
     @property
     def duration_s(self):
         return self.num_samples / self.sample_rate_hz
 
-    def read(self, start, count, out=None):
-        """count samples of every channel from start: complex64 (num_channels, count).
-
-        out: optional sequence of num_channels complex64 arrays of at least count items
-        (a block's output buffers) to fill instead, in one pass per channel."""
+    def read(self, start, count):
+        """count samples of every channel from start: complex64 (num_channels, count)."""
         start, count = int(start), int(count)
         count = max(0, min(count, self.num_samples - start))
         block = self._mm[start:start + count]
-        if out is None:
+        if self.datatype == "cf32_le":
+            out = np.ascontiguousarray(block.T)
+            if not self._nan_warned:
+                finite = np.isfinite(np.asarray(block).view(np.float32)).all(axis=1)
+                if not finite.all():
+                    self._warn_nonfinite((start + int(np.argmin(finite))) / self.sample_rate_hz)
+        else:
             out = np.empty((self.num_channels, count), np.complex64)
-        if self.datatype == "ci16_le":
-            # scale the interleaved block in one contiguous pass, then pick the channels: a
-            # strided int16 -> float conversion per channel is five times slower
-            if len(self._scratch) < block.size:
-                self._scratch = np.empty(block.size, np.float32)
-            flat = self._scratch[:block.size]
-            np.multiply(block.reshape(-1), np.float32(1 / CI16_SCALE), out=flat)
-            block = flat.view(np.complex64).reshape(count, self.num_channels)
-        for c in range(self.num_channels):
-            out[c][:count] = block[:, c]
-        if self.datatype == "cf32_le" and not self._nan_warned:
-            for c in range(self.num_channels):
-                if not np.isfinite(out[c][:count].view(np.float32)).all():
-                    self._nan_warned = True
-                    warnings.warn(f"{self.data_path}: NaN/Inf samples (passed through, "
-                                  f"the receiver flags them)", NonFiniteSamplesWarning)
-                    break
+            v = out.view(np.float32).reshape(self.num_channels, count, 2)
+            np.multiply(block.transpose(1, 0, 2), np.float32(1 / CI16_SCALE), out=v)
         return out
+
+    def _warn_nonfinite(self, time_s):
+        self._nan_warned = True
+        warnings.warn(f"{self.data_path}: NaN/Inf samples from {time_s:.3f} s (passed "
+                      f"through, the receiver flags them)", NonFiniteSamplesWarning)
 
     def warn_nonfinite(self, chunk=1 << 20):
         """One NonFiniteSamplesWarning, before a run, if the samples hold NaN or Inf."""
@@ -183,10 +175,8 @@ class SigmfRecording:
         for i in range(0, len(flat), chunk):
             ok = np.isfinite(flat[i:i + chunk])
             if not ok.all():
-                self._nan_warned = True
-                t = (i + int(np.argmin(ok))) // (2 * self.num_channels) / self.sample_rate_hz
-                warnings.warn(f"{self.data_path}: NaN/Inf samples from {t:.3f} s (passed "
-                              f"through, the receiver flags them)", NonFiniteSamplesWarning)
+                self._warn_nonfinite((i + int(np.argmin(ok))) // (2 * self.num_channels)
+                                     / self.sample_rate_hz)
                 return
 
     def close(self):

@@ -436,6 +436,10 @@ class FusionEKF:
 
 
 # -- the tracker --------------------------------------------------------------------
+# a detection "points at" a known start when its AoA is within this of the start's
+START_AOA_TOLERANCE_DEG = 10.0
+
+
 class Tracker:
     """Plain tracker: ``push(Detections) -> [TrackRow]``, ``finish() -> [TrackRow]``.
 
@@ -523,7 +527,7 @@ class Tracker:
         self._rows_out = []
         self._state = {}
 
-    def _start_check(self, link, tolerance_deg=10.0):
+    def _start_check(self, link, tolerance_deg=START_AOA_TOLERANCE_DEG):
         """With a known start and an array: the gap filler starts only on a detection whose
         AoA is the start's, widened by how far the drone can have flown since (other movers,
         a walker or a car, are often stronger than the drone)."""
@@ -661,7 +665,8 @@ class Tracker:
                 h["flags"] = tuple(h["flags"]) + ("smoothed",)
 
     def _interp(self, i, t):
-        """(doppler, flags, theta) of receiver i at grid time t, or None if not covered."""
+        """(doppler, flags, theta, 0.0, candidates) of receiver i at grid time t, or None if
+        not covered; candidates: _cand of the hop within half a hop of t, else None."""
         hops = self._hops[i]
         if not hops or hops[-1]["time_s"] < t - 1e-9 or hops[0]["time_s"] > t + 1e-9:
             return None
@@ -674,19 +679,19 @@ class Tracker:
         w = (t - a["time_s"]) / (b["time_s"] - a["time_s"])
         f = (1 - w) * a["doppler_hz"] + w * b["doppler_hz"]
         flags = set(a["flags"]) | set(b["flags"])
+        near = a if w < 0.5 else b
+        close = abs(near["time_s"] - t) <= 0.5 * self.hop_s
         ta, tb = a["aoa_deg"], b["aoa_deg"]
         if math.isfinite(ta) and math.isfinite(tb) and b["time_s"] - a["time_s"] < 2.5 * self.hop_s:
             th = (1 - w) * ta + w * tb
         else:
-            near = a if w < 0.5 else b
-            th = near["aoa_deg"] if abs(near["time_s"] - t) <= 0.5 * self.hop_s else math.nan
-        near = a if w < 0.5 else b
-        cand = self._cand(near, t) if abs(near["time_s"] - t) <= 0.5 * self.hop_s else None
-        return f, flags, th, 0.0, cand
+            th = near["aoa_deg"] if close else math.nan
+        return f, flags, th, 0.0, self._cand(near, t) if close else None
 
     @staticmethod
     def _cand(h, t):
-        """(Doppler array, AoA array, time offset from t) of a hop's detections, or None."""
+        """(Doppler array, AoA array, time offset from t, magnitudes) of a hop's detections,
+        or None."""
         c = h.get("cand")
         return None if c is None else (c[0], c[1], h["time_s"] - t, c[2])
 
@@ -814,7 +819,7 @@ class Tracker:
         else:
             self._fusion_step(t, f, theta, vals, flags)
 
-    def _velocity_from_aoa_match(self, p, vals, tolerance_deg=10.0):
+    def _velocity_from_aoa_match(self, p, vals, tolerance_deg=START_AOA_TOLERANCE_DEG):
         """(v0, sigma) from each receiver's strongest detection whose AoA points at p (the
         echo's LTE ghosts share its AoA but are 20 dB weaker); (0, start speed) if a
         receiver has none or the velocity is implausible."""
