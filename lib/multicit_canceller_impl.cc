@@ -70,9 +70,10 @@ multicit_canceller_impl::multicit_canceller_impl(double sample_rate_hz,
     // the output lags the consumed input by the estimation look-ahead, so tags are kept
     // here and re-attached when the items with the same absolute offset are produced
     set_tag_propagation_policy(TPP_DONT);
-    // the kernel works in FFT blocks of thousands of samples: small buffers mean many
-    // short work() calls (measured, file_source -> canceller: 15-20x -> 21-29x real time)
-    set_min_output_buffer(1 << 15);
+    // the kernel works in FFT blocks of ~1000 samples and the look-ahead is 0.5 s: small
+    // buffers only add work() calls and thread switches (tests/bench/run, one core, chain
+    // scheduler time 0.25 s -> 0.06 s per 40 s of signal with 2^18 instead of 2^15 items)
+    set_min_output_buffer(1 << 18);
 }
 
 multicit_canceller_impl::~multicit_canceller_impl() {}

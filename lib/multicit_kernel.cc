@@ -72,6 +72,7 @@ namespace {
 typedef std::complex<float> cf;
 typedef std::complex<double> cd;
 typedef Eigen::Matrix<cd, Eigen::Dynamic, Eigen::Dynamic> MatXcd;
+constexpr int interp_steps = 64; // filter interpolation steps per segment
 
 void fail(const std::string& param, const std::string& why)
 {
@@ -142,18 +143,22 @@ struct multicit_kernel::impl {
     // the filtered block being popped: [stage_a, stage_a + stage_n)
     int64_t stage_a = 0, stage_n = 0;
     std::vector<std::vector<cf>> stage;
+    std::vector<cf> stage_ref; // the reference passed through, x[stage_a ..)
     std::map<int64_t, knot> knots;
     // work
     std::vector<std::vector<cf>> U, u; // per p, spectra and time samples
     std::vector<const cf*> Up;         // spectra in use (U[p], or fwd's buffer when Q = 1)
-    std::vector<cf> tmp, wb, acc, lin;
+    std::vector<cf> tmp, acc, lin;
+    // interpolated filter spectra (p, m) in use, for knot pair cached_j at step cached_step
+    std::vector<std::vector<cf>> winterp;
+    int64_t cached_j = -1, cached_step = -1;
 
     impl(int K_, int A_, int P, int M_, int H_)
         : K(K_),
           A(A_),
           Q(2 * P + 1),
           M(M_),
-          Nf(K_ <= 128 ? 2048 : next_pow2(16 * K_)),
+          Nf(K_ <= 64 ? 1024 : next_pow2(16 * K_)), // 1024: ~20 % faster than 2048 (measured)
           H(H_),
           L(2 * (int64_t)H_),
           fwd(Nf),
@@ -176,12 +181,13 @@ struct multicit_kernel::impl {
         for (auto& r : s)
             r.init(cap);
         stage.assign(M, std::vector<cf>(bl));
+        stage_ref.resize(bl);
         lin.resize(Nf);
         U.assign(Q, std::vector<cf>(Nf));
         Up.assign(Q, nullptr);
         u.assign(Q, std::vector<cf>(Nf));
         tmp.resize(Nf);
-        wb.resize(Nf);
+        winterp.assign(Q * M, std::vector<cf>(Nf));
         acc.resize(Nf);
         for (auto& r : stats) {
             r.auto_spec.assign(pair_p.size(), std::vector<cf>(Nf));
@@ -425,8 +431,16 @@ struct multicit_kernel::impl {
     // filter block [a, a+b) with weights interpolated at the block centre
     void filter_block(int64_t a, int b)
     {
-        if (!load_reference(a, b, false, false))
+        // x[a + i] = x'[a - A + i]: the samples loaded for the FFT already hold the
+        // passthrough (taken before any sanitizing: the output reference is the input)
+        const int64_t ofs = (K - 1) - A; // x'[a-K+1] is element 0 of the loaded samples
+        if (load_reference(a, b, false, false)) {
+            const cf* loaded = Q > 1 ? lin.data() : fwd.get_inbuf();
+            std::memcpy(stage_ref.data(), loaded + ofs, sizeof(cf) * b);
+        } else {
+            x.read(a - A, b, stage_ref.data());
             load_reference(a, b, true, false);
+        }
         const double t = a + 0.5 * b;
         knot* k0;
         knot* k1 = nullptr;
@@ -442,22 +456,30 @@ struct multicit_kernel::impl {
                 alpha = (t - (double)((2 * j + 1) * H)) / (double)L;
             }
         }
-        if (k1 && k0->dconj.empty()) {
-            // conj(W_{j+1} - W_j), once per filter pair, for a one-pass interpolation
-            k0->dconj.assign(Q * M, std::vector<cf>(Nf));
+        // The filter moves in interp_steps steps per segment (about every 10 blocks at the
+        // defaults) rather than every block: a step is |w_{j+1} - w_j| / 64, far below the
+        // noise for static clutter, and the interpolation pass is saved on most blocks.
+        const int64_t j0 = k1 ? (int64_t)std::floor((t - H) / (double)L) : -2;
+        const int64_t step = k1 ? (int64_t)std::lround(alpha * interp_steps) : 0;
+        if (k1 && (j0 != cached_j || step != cached_step)) {
+            if (k0->dconj.empty()) {
+                // conj(W_{j+1} - W_j), once per filter pair, for a one-pass interpolation
+                k0->dconj.assign(Q * M, std::vector<cf>(Nf));
+                for (int c = 0; c < Q * M; c++)
+                    for (int f = 0; f < Nf; f++)
+                        k0->dconj[c][f] = std::conj(k1->spec[c][f] - k0->spec[c][f]);
+            }
+            const lv_32fc_t a((float)step / interp_steps, 0);
             for (int c = 0; c < Q * M; c++)
-                for (int f = 0; f < Nf; f++)
-                    k0->dconj[c][f] = std::conj(k1->spec[c][f] - k0->spec[c][f]);
+                volk_32fc_x2_s32fc_multiply_conjugate_add_32fc(
+                    winterp[c].data(), k0->spec[c].data(), k0->dconj[c].data(), a, Nf);
+            cached_j = j0;
+            cached_step = step;
         }
         for (int m = 0; m < M; m++) {
             cf* sum = rev.get_inbuf();
             for (int qi = 0; qi < Q; qi++) {
-                const cf* W = k0->spec[qi * M + m].data();
-                if (k1) {
-                    volk_32fc_x2_s32fc_multiply_conjugate_add_32fc(
-                        wb.data(), W, k0->dconj[qi * M + m].data(), lv_32fc_t((float)alpha, 0), Nf);
-                    W = wb.data();
-                }
+                const cf* W = k1 ? winterp[qi * M + m].data() : k0->spec[qi * M + m].data();
                 if (qi == 0) {
                     volk_32fc_x2_multiply_32fc(sum, Up[qi], W, Nf);
                 } else {
@@ -656,8 +678,6 @@ void multicit_kernel::pop(cfloat* reference_out, cfloat* const* surveillance_out
     impl& I = *d;
     if (n > available())
         throw std::logic_error("multicit_kernel: pop() beyond available()");
-    if (reference_out)
-        I.x.read(I.popped - d_A, n, reference_out); // x[n] = x'[n - A]
     size_t done = 0;
     while (done < n) {
         if (I.popped >= I.stage_a + I.stage_n) {
@@ -671,6 +691,8 @@ void multicit_kernel::pop(cfloat* reference_out, cfloat* const* surveillance_out
         const size_t c = std::min<size_t>(n - done, (size_t)I.stage_n - off);
         for (int m = 0; m < d_M; m++)
             std::memcpy(surveillance_out[m] + done, I.stage[m].data() + off, c * sizeof(cfloat));
+        if (reference_out)
+            std::memcpy(reference_out + done, I.stage_ref.data() + off, c * sizeof(cfloat));
         done += c;
         I.popped += c;
     }

@@ -7,7 +7,6 @@
 
 #include "recording_source_impl.h"
 #include <gnuradio/io_signature.h>
-#include <volk/volk.h>
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
@@ -67,8 +66,8 @@ recording_source_impl::recording_source_impl(const std::string& data_path,
                                  std::to_string(d_channels) + " channels");
     }
     seek_start();
-    // large chunks: one fread and one conversion per channel per call
-    set_min_output_buffer(1 << 15);
+    // large chunks: one read and one conversion per channel per call, few thread switches
+    set_min_output_buffer(1 << 18);
 }
 
 recording_source_impl::~recording_source_impl()
@@ -88,6 +87,10 @@ int recording_source_impl::work(int noutput_items,
                                 gr_vector_void_star& output_items)
 {
     const size_t frame = (d_ci16 ? 4 : 8) * (size_t)d_channels;
+    // read and de-interleave in slices that stay in the L1/L2 cache (whole 2^18-item
+    // buffers made the strided pass run from L3: 15 -> 5 ns per 5-channel sample)
+    const size_t slice = 4096;
+    d_raw.resize(slice * frame);
     int done = 0;
     while (done < noutput_items) {
         if (d_pos >= d_num_samples) {
@@ -95,29 +98,26 @@ int recording_source_impl::work(int noutput_items,
                 break;
             seek_start();
         }
-        const size_t n = (size_t)std::min<uint64_t>(noutput_items - done, d_num_samples - d_pos);
-        d_raw.resize(n * frame);
+        const size_t n = (size_t)std::min<uint64_t>(
+            { (uint64_t)(noutput_items - done), d_num_samples - d_pos, slice });
         const size_t got = std::fread(d_raw.data(), frame, n, d_file);
         if (got == 0) {
             d_logger->error("{:s}: read failed at sample {:d}", d_path, d_pos);
             break;
         }
-        const float* src;
-        if (d_ci16) {
-            d_scaled.resize(got * 2 * d_channels);
-            volk_16i_s32f_convert_32f(d_scaled.data(),
-                                      reinterpret_cast<const int16_t*>(d_raw.data()),
-                                      32768.0f,
-                                      (unsigned)(got * 2 * d_channels));
-            src = d_scaled.data();
-        } else {
-            src = reinterpret_cast<const float*>(d_raw.data());
-        }
-        const gr_complex* frames = reinterpret_cast<const gr_complex*>(src);
-        for (int c = 0; c < d_channels; c++) {
+        const size_t C = (size_t)d_channels;
+        for (size_t c = 0; c < C; c++) {
             gr_complex* out = static_cast<gr_complex*>(output_items[c]) + done;
-            for (size_t i = 0; i < got; i++)
-                out[i] = frames[i * d_channels + c];
+            if (d_ci16) {
+                const int16_t* in = reinterpret_cast<const int16_t*>(d_raw.data()) + 2 * c;
+                const float k = 1.0f / 32768.0f;
+                for (size_t i = 0; i < got; i++)
+                    out[i] = gr_complex(k * in[2 * C * i], k * in[2 * C * i + 1]);
+            } else {
+                const gr_complex* in = reinterpret_cast<const gr_complex*>(d_raw.data()) + c;
+                for (size_t i = 0; i < got; i++)
+                    out[i] = in[C * i];
+            }
         }
         done += (int)got;
         d_pos += got;

@@ -28,7 +28,6 @@ private:
     uint64_t d_pos = 0;    // frame in the file
     uint64_t d_played = 0; // frames produced
     std::vector<char> d_raw;
-    std::vector<float> d_scaled;
     const pmt::pmt_t d_eos;
 
     void seek_start();

@@ -103,9 +103,9 @@ def parse_args():
     p.add_argument("--skip-gr", action="store_true", help="numpy and pyapril only")
     p.add_argument("--skip-pyapril", action="store_true")
     p.add_argument("--cpu", type=int, default=0, help="CPU to pin to")
-    p.add_argument("--buffer-items", type=int, default=0,
-                   help="min output buffer (items) of the sources and the canceller; "
-                        "0: GNU Radio's default")
+    p.add_argument("--buffer-items", type=int, default=1 << 18,
+                   help="min output buffer (items) of the harness's file sources, as large "
+                        "as our blocks' own (0: GNU Radio's default)")
     # internal: one GR measurement in a child process (see gr_child)
     p.add_argument("--gr-child", default="", help=argparse.SUPPRESS)
     p.add_argument("--gr-items", type=int, default=0, help=argparse.SUPPRESS)
@@ -330,7 +330,7 @@ class GrBench:
                 tb.connect(o, sinks[i])
         roles["sources/sinks"] += [v for k, v in sinks.items() if k != "msgs"]
         if self.buffer_items:
-            for blk in [ref, surv] + ([canc] if canc is not None else []):
+            for blk in [ref, surv]:
                 blk.set_min_output_buffer(self.buffer_items)
         return tb, sinks, roles
 
