@@ -37,6 +37,10 @@ target_include_directories(gnuradio-bistatic
     PUBLIC $<INSTALL_INTERFACE:include>
   )
 set_target_properties(gnuradio-bistatic PROPERTIES DEFINE_SYMBOL "gnuradio_bistatic_EXPORTS")
+# `#pragma omp simd` reductions in the CAF kernel's inner loop (no OpenMP runtime)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(gnuradio-bistatic PRIVATE -fopenmp-simd)
+endif()
 
 if(APPLE)
     set_target_properties(gnuradio-bistatic PROPERTIES

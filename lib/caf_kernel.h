@@ -146,7 +146,6 @@ private:
     double d_burst_ratio;
     // VOLK 2.5's unaligned dot-product kernels still load the taps aligned:
     // every tap array is volk-aligned.
-    volk::vector<float> d_w_tri;          // stage-1 triangle, sum 1
     volk::vector<float> d_taps2;          // stage-2 FIR, DC gain 1
     volk::vector<float> d_taper;          // Hann, sum 1
 
@@ -160,8 +159,8 @@ private:
     std::vector<gr_complex> d_stage_surv; // [M][D1]
     std::vector<const gr_complex*> d_stage_ptrs;
     std::vector<gr_complex> d_rext;       // reference with delay history in front
-    volk::vector<gr_complex> d_z;         // previous block + products of one chunk
-    std::vector<gr_complex> d_zprev;      // per channel, the last block of products
+    std::vector<gr_complex> d_moments;      // one pass's block moments [block][delay](S, T)
+    std::vector<gr_complex> d_prev_moments; // per channel, (S, T) of its previous block
     volk::vector<gr_complex> d_s2;         // per channel stage-2 line [channels][cap]
     size_t d_s2_cap;
     size_t d_s2_len;                      // shared fill (channels in lockstep)

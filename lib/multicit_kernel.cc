@@ -28,8 +28,9 @@ namespace bistatic {
  *   i.e. 2L samples, half a segment over each edge. Each sample's products are computed once
  *   (per half-segment) and reused by the two windows that contain it. Output between c_j and
  *   c_{j+1} uses w_j + alpha (w_{j+1} - w_j): the filter moves continuously, no steps at the
- *   segment edges. The interpolation is applied per FFT block (~2k samples, a staircase of
- *   ~L/2k steps of |w_{j+1} - w_j| / (L/2k) each), far below the noise.
+ *   segment edges. The interpolation moves in 64 steps per segment (|w_{j+1} - w_j| / 64 each,
+ *   far below the noise), applied per FFT block (~1k samples): the interpolated spectra are
+ *   recomputed only when the step changes.
  *
  * - Doppler taps. x[n-k] e^{j w_p n} = (x e^{j w_p .})[n-k] e^{j w_p k}: a column shifted in
  *   Doppler is a delayed copy of the modulated reference x_p = x e^{j w_p n}, up to a constant
@@ -49,7 +50,7 @@ namespace bistatic {
  *   channel. W_p already carries the -1/N_f factor, so out = s + ifft.
  *
  * - Decimation d: the correlations are accumulated on every d-th block (contiguous runs of
- *   ~2k samples, 1/d of the samples). Contiguous runs keep the Gram matrix exact and the
+ *   ~1k samples, 1/d of the samples). Contiguous runs keep the Gram matrix exact and the
  *   FFTs of the skipped blocks are saved; sample-strided sets would need K times more work
  *   for an exact Gram matrix (a Toeplitz shortcut on strided samples mismatches X^H s and
  *   limits the depth to ~10 log10(d K / N) dB).

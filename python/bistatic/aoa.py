@@ -28,6 +28,8 @@ from . import geometry, gapfill
 
 log = logging.getLogger(__name__)
 
+FINE_STEP_DEG = 0.01  # refinement grid around the coarse peak
+
 
 class AoaEstimator:
     """Angle from the array axis, deg in [0, 180], of a ULA snapshot (M complex values)."""
@@ -54,6 +56,11 @@ class AoaEstimator:
         self.method = method
         self.grid = np.arange(0.0, 180.0 + 1e-9, grid_step_deg)
         self._a_grid = self._steer(self.grid)
+        # the refinement grid is steered once here, not per call: estimate() runs for every
+        # detection of every hop
+        self._fine = np.arange(0.0, 180.0 + 1e-9, FINE_STEP_DEG)
+        self._a_fine = self._steer(self._fine)
+        self._memo = {}  # snapshot bytes -> angle: the tracker asks again for the same ones
 
     def _steer(self, theta_deg):
         m = np.arange(self.num_elements)
@@ -76,15 +83,26 @@ class AoaEstimator:
     def estimate(self, snapshots):
         """Angle from the axis (deg, [0, 180]) or NaN for a useless snapshot."""
         x = np.asarray(snapshots, complex)
+        key = x.tobytes()
+        th = self._memo.get(key)
+        if th is None:
+            if len(self._memo) >= 256:
+                self._memo.clear()
+            th = self._memo[key] = self._estimate(x)
+        return th
+
+    def _estimate(self, x):
         if x.size == 0 or x.size % self.num_elements or not np.all(np.isfinite(x)) \
                 or not np.any(np.abs(x) > 0):
             return math.nan
         spec = self._spectrum_fn(x)
         i = int(np.argmax(spec(self._a_grid)))
+        # refine: the fine grid one coarse step either side of the peak, then a parabola
         step = self.grid[1] - self.grid[0]
-        # refine: a 0.01 deg grid around the coarse peak, then a parabola through the top
-        fine = np.linspace(max(0.0, self.grid[i] - step), min(180.0, self.grid[i] + step), 101)
-        s = spec(self._steer(fine))
+        lo = max(0, int(round((self.grid[i] - step) / FINE_STEP_DEG)))
+        hi = min(len(self._fine) - 1, int(round((self.grid[i] + step) / FINE_STEP_DEG)))
+        fine = self._fine[lo:hi + 1]
+        s = spec(self._a_fine[lo:hi + 1])
         j = int(np.argmax(s))
         th = fine[j]
         if 0 < j < len(fine) - 1:
