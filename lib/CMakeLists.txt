@@ -60,6 +60,11 @@ GR_LIBRARY_FOO(gnuradio-bistatic)
 message(STATUS "Using install prefix: ${CMAKE_INSTALL_PREFIX}")
 message(STATUS "Building for version: ${VERSION} / ${LIBVER}")
 
+# per-sample cost of the kernels alone, for tests/bench (not installed, not a test)
+add_executable(bench_kernels ${PROJECT_SOURCE_DIR}/tests/bench/kernels.cc)
+target_include_directories(bench_kernels PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(bench_kernels gnuradio-bistatic)
+
 ########################################################################
 # Build and register unit test
 ########################################################################

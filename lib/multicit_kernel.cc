@@ -444,7 +444,8 @@ struct multicit_kernel::impl {
         }
         const double t = a + 0.5 * b;
         knot* k0;
-        knot* k1 = nullptr;
+        knot* k1 = nullptr; // with k1: between knots j0 and j0 + 1
+        int64_t j0 = -1;
         double alpha = 0.0;
         if (t < H) {
             k0 = &knots.at(0);
@@ -454,14 +455,14 @@ struct multicit_kernel::impl {
             auto it = knots.find(j + 1);
             if (it != knots.end()) {
                 k1 = &it->second;
+                j0 = j;
                 alpha = (t - (double)((2 * j + 1) * H)) / (double)L;
             }
         }
         // The filter moves in interp_steps steps per segment (about every 10 blocks at the
         // defaults) rather than every block: a step is |w_{j+1} - w_j| / 64, far below the
         // noise for static clutter, and the interpolation pass is saved on most blocks.
-        const int64_t j0 = k1 ? (int64_t)std::floor((t - H) / (double)L) : -2;
-        const int64_t step = k1 ? (int64_t)std::lround(alpha * interp_steps) : 0;
+        const int64_t step = std::lround(alpha * interp_steps);
         if (k1 && (j0 != cached_j || step != cached_step)) {
             if (k0->dconj.empty()) {
                 // conj(W_{j+1} - W_j), once per filter pair, for a one-pass interpolation
