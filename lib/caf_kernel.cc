@@ -90,10 +90,9 @@ volk::vector<float> kaiser_lowpass(double rate_hz, double pass_hz, double stop_h
  * Stage-1 moments of the products z_g[n] = s[n] conj(r[n - g]) of one element with
  * `group` consecutive delays, per block of d1 samples: S = sum z, T = sum i z (i = 0..d1-1).
  * The triangle (CIC-2) output of block b is then (T_{b-1} + S_{b-1} + (d1-1) S_b - T_b) / d1^2,
- * so the products are never stored: one pass over the samples for all the delays (2x
- * fewer memory passes and no per-block dot-product calls, measured ~1.4x on M = 1).
- * r points at the sample of delay group-1 (r[i + group-1-g] is r[n - g]); out holds
- * [block][g] pairs (S, T).
+ * so the products are never stored: one pass over the samples for four delays (measured
+ * 1.2-1.25x faster than storing them and one dot product per block). r points at the
+ * sample of delay 3 (r[i + 3 - g] is r[n - g]); out holds [block][g] pairs (S, T).
  */
 BISTATIC_SIMD_CLONES
 void block_moments_4(const gr_complex* s, const gr_complex* r, int d1, size_t nblocks,
@@ -126,28 +125,6 @@ void block_moments_4(const gr_complex* s, const gr_complex* r, int d1, size_t nb
         gr_complex* o = out + 8 * b;
         o[0] = { s0r, s0i }, o[1] = { t0r, t0i }, o[2] = { s1r, s1i }, o[3] = { t1r, t1i };
         o[4] = { s2r, s2i }, o[5] = { t2r, t2i }, o[6] = { s3r, s3i }, o[7] = { t3r, t3i };
-    }
-}
-
-BISTATIC_SIMD_CLONES
-void block_moments_1(const gr_complex* s, const gr_complex* r, int d1, size_t nblocks,
-                     gr_complex* out)
-{
-    const float* sf = reinterpret_cast<const float*>(s);
-    const float* rf = reinterpret_cast<const float*>(r);
-    for (size_t b = 0; b < nblocks; b++) {
-        const float* sb = sf + 2 * b * d1;
-        const float* rb = rf + 2 * b * d1;
-        float s0r = 0, s0i = 0, t0r = 0, t0i = 0;
-#pragma omp simd reduction(+ : s0r, s0i, t0r, t0i)
-        for (int i = 0; i < d1; i++) {
-            const float a = sb[2 * i], q = sb[2 * i + 1], fi = (float)i;
-            const float c = rb[2 * i], d = rb[2 * i + 1];
-            const float zr = a * c + q * d, zi = q * c - a * d;
-            s0r += zr, s0i += zi, t0r += fi * zr, t0i += fi * zi;
-        }
-        out[2 * b] = { s0r, s0i };
-        out[2 * b + 1] = { t0r, t0i };
     }
 }
 
@@ -268,7 +245,9 @@ caf_kernel::caf_kernel(double sample_rate_hz,
     d_stage_ptrs.resize(d_num_elements);
     for (int m = 0; m < d_num_elements; m++)
         d_stage_ptrs[m] = &d_stage_surv[(size_t)m * d_d1];
-    d_rext.assign(d_delay_bins - 1 + chunk_blocks * d_d1, 0);
+    // the moments take four delays at a time: at least 3 samples of history
+    d_rext_hist = std::max(d_delay_bins, 4) - 1;
+    d_rext.assign(d_rext_hist + chunk_blocks * d_d1, 0);
     d_moments.assign(8 * chunk_blocks, 0);
     d_prev_moments.assign(2 * (size_t)d_channels, 0);
     d_s2_cap = l2 - 1 + 4 * chunk_blocks + 16;
@@ -298,7 +277,7 @@ void caf_kernel::reset_filters()
     for (int c = 0; c < d_channels; c++)
         std::fill_n(&d_s2[c * d_s2_cap], l2 - 1, gr_complex(0));
     d_s2_len = l2 - 1;
-    std::fill_n(d_rext.begin(), d_delay_bins - 1, gr_complex(0));
+    std::fill_n(d_rext.begin(), d_rext_hist, gr_complex(0));
 }
 
 void caf_kernel::mark_gap()
@@ -357,7 +336,7 @@ void caf_kernel::process_blocks(const gr_complex* ref,
                                 size_t nblocks)
 {
     const size_t len = nblocks * d_d1;
-    const size_t hist = d_delay_bins - 1;
+    const size_t hist = d_rext_hist;
     const int l2 = (int)d_taps2.size();
 
     // hop statistics: sum |x|^2 (NaN/Inf propagate into it)
@@ -385,15 +364,13 @@ void caf_kernel::process_blocks(const gr_complex* ref,
     const int d1 = d_d1;
     const float inv_d1sq = 1.0f / ((float)d1 * (float)d1);
     for (int m = 0; m < d_num_elements; m++) {
-        for (int tau0 = 0; tau0 < d_delay_bins;) {
-            const int group = d_delay_bins - tau0 >= 4 ? 4 : 1;
-            const gr_complex* r = &d_rext[hist - tau0 - (group - 1)];
-            if (group == 4)
-                block_moments_4(surv[m], r, d1, nblocks, d_moments.data());
-            else
-                block_moments_1(surv[m], r, d1, nblocks, d_moments.data());
-            for (int g = 0; g < group; g++) {
-                const int c = (tau0 + g) * d_num_elements + m;
+        for (int next = 0; next < d_delay_bins;) {
+            // delays t0..t0+3; the last group may overlap the previous one (or reach past
+            // delay_bins - 1 when it is < 4): only the delays not done yet are kept
+            const int t0 = std::min(next, (int)hist - 3);
+            block_moments_4(surv[m], &d_rext[hist - t0 - 3], d1, nblocks, d_moments.data());
+            for (int tau = next; tau < std::min(t0 + 4, d_delay_bins); tau++) {
+                const int g = tau - t0, c = tau * d_num_elements + m;
                 gr_complex prev_s = d_prev_moments[2 * c], prev_t = d_prev_moments[2 * c + 1];
                 gr_complex* s2 = &d_s2[c * d_s2_cap];
                 gr_complex* ring = &d_ring[(size_t)c * d_ndec];
@@ -401,7 +378,7 @@ void caf_kernel::process_blocks(const gr_complex* ref,
                 phase = d_s2_phase;
                 ring_pos = d_ring_pos;
                 for (size_t b = 0; b < nblocks; b++) {
-                    const gr_complex* mo = &d_moments[2 * (b * group + g)];
+                    const gr_complex* mo = &d_moments[2 * (4 * b + g)];
                     s2[s2_len++] =
                         (prev_t + prev_s + (float)(d1 - 1) * mo[0] - mo[1]) * inv_d1sq;
                     prev_s = mo[0];
@@ -417,7 +394,7 @@ void caf_kernel::process_blocks(const gr_complex* ref,
                 d_prev_moments[2 * c] = prev_s;
                 d_prev_moments[2 * c + 1] = prev_t;
             }
-            tau0 += group;
+            next = t0 + 4;
         }
     }
     d_s2_len = s2_len;

@@ -11,6 +11,7 @@
 #include "caf_kernel.h"
 #include "cfar.h"
 #include <boost/test/unit_test.hpp>
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -236,6 +237,51 @@ BOOST_AUTO_TEST_CASE(doppler_accuracy_high_snr)
             }
             BOOST_CHECK_EQUAL(checked, 5);
         }
+    }
+}
+
+// The products are reduced four delays per pass; with delay_bins not a multiple of four the
+// last pass overlaps the one before (6) or reaches past the last delay (1, 2): every delay's
+// statistic must be what an 8-delay kernel computes for it, and an echo at the last delay
+// must show there at its Doppler.
+BOOST_AUTO_TEST_CASE(delay_counts_not_a_multiple_of_four)
+{
+    const size_t n = 125000 * 12;
+    auto ref = white(n, 7);
+    auto surv = white(n, 8);
+    for (auto& v : surv)
+        v *= 0.03f;
+    add_echo(surv, ref, 1.0, 61.5, 5, 0.2);
+    add_echo(surv, ref, 0.5, -33.0, 1, 1.0);
+    std::vector<std::vector<float>> full; // 8 delays, last valid hop
+    for (int bins : { 8, 6, 2, 1 }) {
+        caf_kernel k(fs, 1, 0.5, 0.05, 200.0, bins);
+        std::vector<std::vector<float>> last;
+        auto cb = [&](const caf_kernel& kk) {
+            if (!kk.window_valid())
+                return;
+            last.assign(bins, {});
+            for (int t = 0; t < bins; t++)
+                last[t].assign(kk.fine_stat(t), kk.fine_stat(t) + kk.fine_bins());
+        };
+        const gr_complex* p = surv.data();
+        k.process(ref.data(), &p, n, cb);
+        BOOST_REQUIRE_EQUAL(last.size(), (size_t)bins);
+        if (bins == 8) {
+            full = last;
+            // the echoes at their delays and Doppler: 61.5 Hz at delay 5, -33 Hz at delay 1
+            for (auto [delay, f] : { std::pair<int, double>{ 5, 61.5 }, { 1, -33.0 } }) {
+                const auto& st = last[delay];
+                const int peak = (int)(std::max_element(st.begin(), st.end()) - st.begin());
+                const double f_peak =
+                    (peak - caf_kernel::oversample * k.half_bins()) * k.fine_bin_hz();
+                BOOST_CHECK_SMALL(f_peak - f, 1.0);
+            }
+            continue;
+        }
+        for (int t = 0; t < bins; t++)
+            for (int j = 0; j < k.fine_bins(); j++)
+                BOOST_REQUIRE_CLOSE(last[t][j], full[t][j], 1e-3);
     }
 }
 
