@@ -14,6 +14,7 @@ include(GrPlatform) #define LIB_SUFFIX
 list(APPEND bistatic_sources
     multicit_kernel.cc
     caf_kernel.cc
+    caf_moments.cc
     cfar.cc
     multicit_canceller_impl.cc
     caf_detector_impl.cc
@@ -37,7 +38,7 @@ target_include_directories(gnuradio-bistatic
     PUBLIC $<INSTALL_INTERFACE:include>
   )
 set_target_properties(gnuradio-bistatic PROPERTIES DEFINE_SYMBOL "gnuradio_bistatic_EXPORTS")
-# `#pragma omp simd` reductions in the CAF kernel's inner loop (no OpenMP runtime)
+# `#pragma omp simd` reductions in the portable CAF moments loop (no OpenMP runtime)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     target_compile_options(gnuradio-bistatic PRIVATE -fopenmp-simd)
 endif()

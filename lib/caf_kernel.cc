@@ -6,6 +6,7 @@
  */
 
 #include "caf_kernel.h"
+#include "caf_moments.h"
 #include <volk/volk.h>
 #include <algorithm>
 #include <cmath>
@@ -77,55 +78,6 @@ volk::vector<float> kaiser_lowpass(double rate_hz, double pass_hz, double stop_h
     for (int i = 0; i < n; i++)
         out[i] = (float)(h[i] / sum);
     return out;
-}
-
-// Multiversioned for the vector units GCC can target on x86-64 (picked at load time).
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
-#define BISTATIC_SIMD_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-#else
-#define BISTATIC_SIMD_CLONES
-#endif
-
-/*
- * Stage-1 moments of the products z_g[n] = s[n] conj(r[n - g]) of one element with
- * `group` consecutive delays, per block of d1 samples: S = sum z, T = sum i z (i = 0..d1-1).
- * The triangle (CIC-2) output of block b is then (T_{b-1} + S_{b-1} + (d1-1) S_b - T_b) / d1^2,
- * so the products are never stored: one pass over the samples for four delays (measured
- * 1.2-1.25x faster than storing them and one dot product per block). r points at the
- * sample of delay 3 (r[i + 3 - g] is r[n - g]); out holds [block][g] pairs (S, T).
- */
-BISTATIC_SIMD_CLONES
-void block_moments_4(const gr_complex* s, const gr_complex* r, int d1, size_t nblocks,
-                     gr_complex* out)
-{
-    const float* sf = reinterpret_cast<const float*>(s);
-    const float* rf = reinterpret_cast<const float*>(r);
-    for (size_t b = 0; b < nblocks; b++) {
-        const float* sb = sf + 2 * b * d1;
-        const float* rb = rf + 2 * b * d1;
-        float s0r = 0, s0i = 0, t0r = 0, t0i = 0, s1r = 0, s1i = 0, t1r = 0, t1i = 0;
-        float s2r = 0, s2i = 0, t2r = 0, t2i = 0, s3r = 0, s3i = 0, t3r = 0, t3i = 0;
-#pragma omp simd reduction(+ : s0r, s0i, t0r, t0i, s1r, s1i, t1r, t1i, s2r, s2i, t2r, t2i, \
-                               s3r, s3i, t3r, t3i)
-        for (int i = 0; i < d1; i++) {
-            const float a = sb[2 * i], q = sb[2 * i + 1], fi = (float)i;
-            float c = rb[2 * i + 6], d = rb[2 * i + 7];
-            float zr = a * c + q * d, zi = q * c - a * d;
-            s0r += zr, s0i += zi, t0r += fi * zr, t0i += fi * zi;
-            c = rb[2 * i + 4], d = rb[2 * i + 5];
-            zr = a * c + q * d, zi = q * c - a * d;
-            s1r += zr, s1i += zi, t1r += fi * zr, t1i += fi * zi;
-            c = rb[2 * i + 2], d = rb[2 * i + 3];
-            zr = a * c + q * d, zi = q * c - a * d;
-            s2r += zr, s2i += zi, t2r += fi * zr, t2i += fi * zi;
-            c = rb[2 * i], d = rb[2 * i + 1];
-            zr = a * c + q * d, zi = q * c - a * d;
-            s3r += zr, s3i += zi, t3r += fi * zr, t3i += fi * zi;
-        }
-        gr_complex* o = out + 8 * b;
-        o[0] = { s0r, s0i }, o[1] = { t0r, t0i }, o[2] = { s1r, s1i }, o[3] = { t1r, t1i };
-        o[4] = { s2r, s2i }, o[5] = { t2r, t2i }, o[6] = { s3r, s3i }, o[7] = { t3r, t3i };
-    }
 }
 
 } // namespace
@@ -249,6 +201,7 @@ caf_kernel::caf_kernel(double sample_rate_hz,
     d_rext_hist = std::max(d_delay_bins, 4) - 1;
     d_rext.assign(d_rext_hist + chunk_blocks * d_d1, 0);
     d_moments.assign(8 * chunk_blocks, 0);
+    d_moments_fn = caf_moments_best();
     d_prev_moments.assign(2 * (size_t)d_channels, 0);
     d_s2_cap = l2 - 1 + 4 * chunk_blocks + 16;
     d_s2.assign(d_s2_cap * d_channels, 0);
@@ -368,7 +321,7 @@ void caf_kernel::process_blocks(const gr_complex* ref,
             // delays t0..t0+3; the last group may overlap the previous one (or reach past
             // delay_bins - 1 when it is < 4): only the delays not done yet are kept
             const int t0 = std::min(next, (int)hist - 3);
-            block_moments_4(surv[m], &d_rext[hist - t0 - 3], d1, nblocks, d_moments.data());
+            d_moments_fn(surv[m], &d_rext[hist - t0 - 3], d1, nblocks, d_moments.data());
             for (int tau = next; tau < std::min(t0 + 4, d_delay_bins); tau++) {
                 const int g = tau - t0, c = tau * d_num_elements + m;
                 gr_complex prev_s = d_prev_moments[2 * c], prev_t = d_prev_moments[2 * c + 1];

@@ -9,6 +9,7 @@
 // Run with --log_level=message to see the measured alias-rejection table.
 
 #include "caf_kernel.h"
+#include "caf_moments.h"
 #include "cfar.h"
 #include <boost/test/unit_test.hpp>
 #include <algorithm>
@@ -236,6 +237,35 @@ BOOST_AUTO_TEST_CASE(doppler_accuracy_high_snr)
                 checked++;
             }
             BOOST_CHECK_EQUAL(checked, 5);
+        }
+    }
+}
+
+// Both implementations of the stage-1 moments against the definition, in double precision:
+// S_g = sum_i z_g[i], T_g = sum_i i z_g[i], z_g[n] = s[n] conj(r[n - g]); odd and even d1.
+BOOST_AUTO_TEST_CASE(stage1_moments_match_their_definition)
+{
+    for (int d1 : { 50, 7 }) {
+        const size_t nblocks = 9, n = nblocks * d1;
+        auto s = white(n, 11), r = white(n + 3, 12);
+        for (auto fn : { caf_moments_portable, caf_moments_best() }) {
+            std::vector<gr_complex> out(8 * nblocks);
+            fn(s.data(), r.data(), d1, nblocks, out.data());
+            for (size_t b = 0; b < nblocks; b++)
+                for (int g = 0; g < 4; g++) {
+                    std::complex<double> S = 0, T = 0;
+                    for (int i = 0; i < d1; i++) {
+                        const size_t k = b * d1 + i;
+                        const std::complex<double> z = std::complex<double>(s[k]) *
+                                                       std::conj(std::complex<double>(r[k + 3 - g]));
+                        S += z;
+                        T += (double)i * z;
+                    }
+                    BOOST_REQUIRE_SMALL(std::abs(std::complex<double>(out[8 * b + 2 * g]) - S),
+                                        1e-4 * (1 + std::abs(S)) + 1e-4);
+                    BOOST_REQUIRE_SMALL(std::abs(std::complex<double>(out[8 * b + 2 * g + 1]) - T),
+                                        1e-4 * d1 * (1 + std::abs(S)));
+                }
         }
     }
 }
