@@ -6,7 +6,6 @@
  */
 
 #include "caf_kernel.h"
-#include "caf_moments.h"
 #include <volk/volk.h>
 #include <algorithm>
 #include <cmath>

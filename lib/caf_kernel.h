@@ -8,6 +8,7 @@
 #ifndef INCLUDED_BISTATIC_CAF_KERNEL_H
 #define INCLUDED_BISTATIC_CAF_KERNEL_H
 
+#include "caf_moments.h"
 #include <gnuradio/bistatic/api.h>
 #include <gnuradio/fft/fft.h>
 #include <volk/volk_alloc.hh>
@@ -161,7 +162,7 @@ private:
     std::vector<gr_complex> d_rext;       // reference with delay history in front
     int d_rext_hist;                      // history samples: max(delay_bins, 4) - 1
     std::vector<gr_complex> d_moments;      // one pass's block moments [block][delay](S, T)
-    void (*d_moments_fn)(const gr_complex*, const gr_complex*, int, size_t, gr_complex*);
+    caf_moments_fn d_moments_fn;            // stage-1 moments for this CPU
     std::vector<gr_complex> d_prev_moments; // per channel, (S, T) of its previous block
     volk::vector<gr_complex> d_s2;         // per channel stage-2 line [channels][cap]
     size_t d_s2_cap;
