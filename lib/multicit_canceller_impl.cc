@@ -86,24 +86,28 @@ void multicit_canceller_impl::set_regularization(double regularization)
 
 double multicit_canceller_impl::regularization() const { return d_kernel.regularization(); }
 
-bool multicit_canceller_impl::inputs_done() const
+bool multicit_canceller_impl::stream_ended() const
 {
+    // The joint stream ends with its first input that is done and drained: no sample can
+    // be paired with the others' any more, whatever they still hold or will write.
     auto det = detail();
     if (!det)
         return false;
     for (int i = 0; i < det->ninputs(); i++) {
         auto r = det->input(i);
         // done() first: once the writer is done, items_available() is final
-        if (!r->done() || r->items_available() > 0)
-            return false;
+        if (r->done() && r->items_available() == 0)
+            return true;
     }
-    return true;
+    return false;
 }
 
 void multicit_canceller_impl::forecast(int noutput_items, gr_vector_int& ninput_items_required)
 {
-    // ready outputs (or the end-of-stream flush) need no new input; otherwise any input helps
-    const bool can_work = d_kernel.available() > 0 || (!d_flushed && inputs_done());
+    // Ready outputs, or the end-of-stream flush, need no new input; otherwise any input
+    // helps. Asking for input on an ended stream would let the scheduler end the block
+    // with the look-ahead tail still held.
+    const bool can_work = d_kernel.available() > 0 || (!d_flushed && stream_ended());
     for (auto& n : ninput_items_required)
         n = can_work ? 0 : 1;
 }
@@ -138,7 +142,7 @@ int multicit_canceller_impl::general_work(int noutput_items,
             surv[m] = static_cast<const gr_complex*>(input_items[m + 1]);
         nin = (int)d_kernel.push(static_cast<const gr_complex*>(input_items[0]), surv.data(), nin);
         consume_each(nin);
-    } else if (nin == 0 && !d_flushed && inputs_done()) {
+    } else if (nin == 0 && !d_flushed && stream_ended()) {
         d_kernel.finish(); // end of stream: the held-back tail is released
         d_flushed = true;
     }

@@ -22,7 +22,7 @@ private:
     // tags read when their input items are consumed, written when the same items are produced
     std::deque<std::pair<int, gr::tag_t>> d_pending_tags;
     bool d_flushed = false;
-    bool inputs_done() const;
+    bool stream_ended() const;
 
 public:
     multicit_canceller_impl(double sample_rate_hz,

@@ -101,6 +101,27 @@ class qa_multicit_canceller(gr_unittest.TestCase):
         self.assertEqual([t.offset for t in t1], [250001])
         self.assertEqual(len([t for t in sinks[2].tags() if pmt.symbol_to_string(t.key) == "marker"]), 0)
 
+    def test_005_stream_ends_with_its_shortest_input(self):
+        # The joint stream ends when one input ends: here the surveillance source has 20000
+        # items more than the reference. Every sample the two share must come out, the tail
+        # the canceller holds back (its look-ahead) included, whatever the other input does.
+        fs, n = 1e6, 200000
+        ref, chans, noises, interf = self._scene(n + 20000, 1)
+        src0 = blocks.vector_source_c(ref[:n].tolist())
+        src1 = blocks.vector_source_c(chans[0].tolist())
+        canc = multicit_canceller(fs, 1, 16, 0.02)
+        sinks = [blocks.vector_sink_c() for _ in range(2)]
+        for i, src in enumerate([src0, src1]):
+            self.tb.connect(src, (canc, i))
+            self.tb.connect((canc, i), sinks[i])
+        self.tb.run()
+        out = [np.array(s.data(), np.complex64) for s in sinks]
+        self.assertEqual([len(o) for o in out], [n, n])
+        np.testing.assert_array_equal(out[0], ref[:n])
+        resid = out[1][-5000:] - noises[0][n - 5000:n]  # the held-back tail is cancelled too
+        depth = 10 * np.log10(np.mean(np.abs(interf[0][n - 5000:n]) ** 2) / np.mean(np.abs(resid) ** 2))
+        self.assertGreater(depth, 40.0)
+
     def test_002_nan_burst_does_not_poison_later_output(self):
         fs, n = 1e6, 300000
         ref, chans, noises, interf = self._scene(n, 5)
