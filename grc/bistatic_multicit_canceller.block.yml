@@ -131,7 +131,8 @@ documentation: |-
   Latency and end of stream
     An output item is final once 2*T_c + A samples of later input have arrived (the block
     holds up to ~2*T_c + 0.05 s of input internally). At end of stream the held samples are flushed with
-    the last filters: every input item gets an output item.
+    the last filters: every input item gets an output item. The stream ends with its shortest
+    input (the others' surplus items are dropped).
 
   Bad input
     Windows containing NaN/Inf samples (or sums that overflow) are not used for estimation:
