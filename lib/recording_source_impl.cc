@@ -16,6 +16,10 @@ namespace gr {
 namespace bistatic {
 
 namespace {
+// read and de-interleave in slices that stay in the L1/L2 cache (whole 2^18-item buffers
+// made the strided pass run from L3: 15 -> 5 ns per 5-channel sample)
+constexpr size_t slice_samples = 4096;
+
 int checked_channels(int n)
 {
     if (n < 1)
@@ -47,6 +51,7 @@ recording_source_impl::recording_source_impl(const std::string& data_path,
       d_path(data_path),
       d_channels(num_channels),
       d_ci16(ci16),
+      d_frame((ci16 ? 4 : 8) * (size_t)num_channels),
       d_num_samples(num_samples),
       d_repeat(repeat),
       d_eos(pmt::intern("eos"))
@@ -57,15 +62,15 @@ recording_source_impl::recording_source_impl(const std::string& data_path,
     if (!d_file)
         throw std::runtime_error("recording_source: " + data_path + ": " +
                                  std::strerror(errno));
-    const long frame = (long)(d_ci16 ? 4 : 8) * d_channels;
     if (std::fseek(d_file, 0, SEEK_END) != 0 ||
-        (uint64_t)std::ftell(d_file) < num_samples * (uint64_t)frame) {
+        (uint64_t)std::ftell(d_file) < num_samples * (uint64_t)d_frame) {
         std::fclose(d_file);
         throw std::runtime_error("recording_source: " + data_path + ": shorter than " +
                                  std::to_string(num_samples) + " samples of " +
                                  std::to_string(d_channels) + " channels");
     }
     seek_start();
+    d_raw.resize(slice_samples * d_frame);
     // large chunks: one read and one conversion per channel per call, few thread switches
     set_min_output_buffer(1 << 18);
 }
@@ -86,11 +91,6 @@ int recording_source_impl::work(int noutput_items,
                                 gr_vector_const_void_star& input_items,
                                 gr_vector_void_star& output_items)
 {
-    const size_t frame = (d_ci16 ? 4 : 8) * (size_t)d_channels;
-    // read and de-interleave in slices that stay in the L1/L2 cache (whole 2^18-item
-    // buffers made the strided pass run from L3: 15 -> 5 ns per 5-channel sample)
-    const size_t slice = 4096;
-    d_raw.resize(slice * frame);
     int done = 0;
     while (done < noutput_items) {
         if (d_pos >= d_num_samples) {
@@ -99,8 +99,8 @@ int recording_source_impl::work(int noutput_items,
             seek_start();
         }
         const size_t n = (size_t)std::min<uint64_t>(
-            { (uint64_t)(noutput_items - done), d_num_samples - d_pos, slice });
-        const size_t got = std::fread(d_raw.data(), frame, n, d_file);
+            { (uint64_t)(noutput_items - done), d_num_samples - d_pos, slice_samples });
+        const size_t got = std::fread(d_raw.data(), d_frame, n, d_file);
         if (got == 0) {
             d_logger->error("{:s}: read failed at sample {:d}", d_path, d_pos);
             break;

@@ -23,6 +23,7 @@ private:
     const std::string d_path;
     const int d_channels;
     const bool d_ci16;
+    const size_t d_frame; // bytes per sample of all channels
     const uint64_t d_num_samples;
     const bool d_repeat;
     uint64_t d_pos = 0;    // frame in the file
