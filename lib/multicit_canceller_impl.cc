@@ -74,6 +74,9 @@ multicit_canceller_impl::multicit_canceller_impl(double sample_rate_hz,
     // buffers only add work() calls and thread switches (tests/bench/run, one core, chain
     // scheduler time 0.25 s -> 0.06 s per 40 s of signal with 2^18 instead of 2^15 items)
     set_min_output_buffer(1 << 18);
+    // the 0.5 s look-ahead stays in the input buffers (no copy of our own): GNU Radio keeps
+    // history() - 1 consumed items readable in front of the new ones
+    set_history((unsigned)d_kernel.history_samples() + 1);
 }
 
 multicit_canceller_impl::~multicit_canceller_impl() {}
@@ -95,8 +98,9 @@ bool multicit_canceller_impl::stream_ended() const
         return false;
     for (int i = 0; i < det->ninputs(); i++) {
         auto r = det->input(i);
-        // done() first: once the writer is done, items_available() is final
-        if (r->done() && r->items_available() == 0)
+        // done() first: once the writer is done, items_available() is final (it counts
+        // the history, which is never consumed)
+        if (r->done() && r->items_available() <= (int)history() - 1)
             return true;
     }
     return false;
@@ -109,7 +113,7 @@ void multicit_canceller_impl::forecast(int noutput_items, gr_vector_int& ninput_
     // with the look-ahead tail still held.
     const bool can_work = d_kernel.available() > 0 || (!d_flushed && stream_ended());
     for (auto& n : ninput_items_required)
-        n = can_work ? 0 : 1;
+        n = (int)history() - 1 + (can_work ? 0 : 1);
 }
 
 int multicit_canceller_impl::general_work(int noutput_items,
@@ -121,13 +125,22 @@ int multicit_canceller_impl::general_work(int noutput_items,
     const int M = d_kernel.num_surveillance();
     const int nports = M + 1;
 
-    int nin = *std::min_element(ninput_items.begin(), ninput_items.end());
-    // the kernel's look-ahead ring is bounded: take what fits, pop below makes room
-    nin = (int)std::min<size_t>((size_t)nin, d_kernel.space());
-    if (nin > 0 && !d_flushed) {
+    // in[0] is sample nitems_read - (history - 1): the kernel's view of the look-ahead
+    const int hist = (int)history() - 1;
+    const int avail = *std::min_element(ninput_items.begin(), ninput_items.end());
+    const uint64_t read = nitems_read(0);
+    std::vector<const gr_complex*> surv_in(M);
+    for (int m = 0; m < M; m++)
+        surv_in[m] = static_cast<const gr_complex*>(input_items[m + 1]);
+    // takes what the history can hold; pop below makes room
+    const int nin = (int)d_kernel.push((int64_t)read - hist,
+                                       static_cast<const gr_complex*>(input_items[0]),
+                                       surv_in.data(),
+                                       (size_t)std::max(avail, 0));
+    if (nin > 0) {
         std::vector<gr::tag_t> tags;
         for (int i = 0; i < nports; i++) {
-            get_tags_in_range(tags, i, nitems_read(i), nitems_read(i) + nin);
+            get_tags_in_range(tags, i, read, read + nin);
             for (auto& t : tags)
                 d_pending_tags.emplace_back(i, t);
         }
@@ -137,12 +150,8 @@ int multicit_canceller_impl::general_work(int noutput_items,
                             const std::pair<int, gr::tag_t>& b) {
                              return a.second.offset < b.second.offset;
                          });
-        std::vector<const gr_complex*> surv(M);
-        for (int m = 0; m < M; m++)
-            surv[m] = static_cast<const gr_complex*>(input_items[m + 1]);
-        nin = (int)d_kernel.push(static_cast<const gr_complex*>(input_items[0]), surv.data(), nin);
         consume_each(nin);
-    } else if (nin == 0 && !d_flushed && stream_ended()) {
+    } else if (!d_flushed && stream_ended()) {
         d_kernel.finish(); // end of stream: the held-back tail is released
         d_flushed = true;
     }

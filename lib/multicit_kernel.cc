@@ -57,10 +57,10 @@ namespace bistatic {
  *
  * - Lead taps A. The surveillance may lead the reference (fractional delays spread a path
  *   over +-4 samples; cables). Rather than a second code path for negative lags, the reference
- *   ring holds x'[n] = x[n+A] (written A samples earlier than the surveillance) and the kernel
- *   runs with K+A causal lags of x'. Output and surveillance indices are unchanged (output n
- *   <-> input n); only the passthrough reads the reference ring A samples back, and the
- *   joint stream is complete A samples behind the surveillance (ready()). At end of stream
+ *   is read as x'[n] = x[n+A] (A samples ahead of the surveillance) and the kernel runs with
+ *   K+A causal lags of x'. Output and surveillance indices are unchanged (output n <-> input
+ *   n); only the passthrough reads x itself, and the joint stream is complete A samples
+ *   behind the surveillance (ready()). At end of stream
  *   the unknown x[N..N+A-1] are zeros (the last A outputs are cancelled with what is known).
  *
  * - Bad data. A block whose FFT DC bin (the sum of its samples) is not finite has a NaN/Inf
@@ -80,24 +80,28 @@ void fail(const std::string& param, const std::string& why)
     throw std::invalid_argument("multicit_canceller: " + param + " " + why);
 }
 
-// ring of samples addressed by absolute index (capacity a power of two); no compaction copies
-struct ring {
-    std::vector<cf> v;
-    int64_t mask = 0;
-    void init(int64_t cap) { v.assign(cap, cf(0)); mask = cap - 1; }
-    void write(int64_t at, const cf* src, int64_t n)
+// One channel of the caller's memory: sample i of the stream is p[i - first]. The kernel
+// keeps no copy of its look-ahead (0.5 s of every channel at the defaults: copying it into a
+// ring of our own and back out was ~40 % of the canceller's time, perf on bench_kernels).
+struct view {
+    const cf* p = nullptr;
+    int64_t first = 0;
+    // samples [i, i + n) into dst; those outside [0, end) (before the stream start, or past
+    // the end of the stream) read as zero
+    void read(int64_t i, int64_t n, int64_t end, cf* dst) const
     {
-        const int64_t i = at & mask, first = std::min(n, (int64_t)v.size() - i);
-        std::memcpy(v.data() + i, src, first * sizeof(cf));
-        if (n > first)
-            std::memcpy(v.data(), src + first, (n - first) * sizeof(cf));
-    }
-    void read(int64_t at, int64_t n, cf* dst) const
-    {
-        const int64_t i = at & mask, first = std::min(n, (int64_t)v.size() - i);
-        std::memcpy(dst, v.data() + i, first * sizeof(cf));
-        if (n > first)
-            std::memcpy(dst + first, v.data(), (n - first) * sizeof(cf));
+        const int64_t lo = std::max<int64_t>(i, 0), hi = std::min(i + n, end);
+        if (hi <= lo) {
+            std::fill(dst, dst + n, cf(0));
+            return;
+        }
+        if (lo < first)
+            throw std::logic_error("multicit_kernel: sample " + std::to_string(lo) +
+                                   " is no longer in the caller's memory (starts at " +
+                                   std::to_string(first) + ")");
+        std::fill(dst, dst + (lo - i), cf(0));
+        std::memcpy(dst + (lo - i), p + (lo - first), (hi - lo) * sizeof(cf));
+        std::fill(dst + (hi - i), dst + n, cf(0));
     }
 };
 
@@ -133,13 +137,13 @@ struct multicit_kernel::impl {
     gr::fft::fft_complex_fwd fwd, fwd_s;
     gr::fft::fft_complex_rev rev;
     std::vector<int> pair_p, pair_q; // pair list p <= p'
-    // stream rings (absolute sample index; indices < 0 read as zero)
-    ring x;
-    std::vector<ring> s;
-    int64_t cap;
+    // the caller's samples (absolute index; outside [0, in_count) read as zero)
+    view x;
+    std::vector<view> s;
+    int64_t history; // samples before the newest the caller keeps (see push())
     int64_t in_count = 0, next_half = 0, next_out = 0, popped = 0, last_knot = -1;
     bool finished = false;
-    bool tail_padded = false; // x'[in_count-A .. in_count) zeroed at end of stream
+    bool tail_padded = false; // end of stream: x'[in_count-A .. in_count) read as zero
     half_stats stats[4];
     // the filtered block being popped: [stage_a, stage_a + stage_n)
     int64_t stage_a = 0, stage_n = 0;
@@ -175,12 +179,8 @@ struct multicit_kernel::impl {
                 pair_q.push_back(q);
             }
         // look-ahead 4H, one block being popped, the push granule, margin
-        cap = next_pow2((int)std::min<int64_t>(4 * (int64_t)H + 4 * bl + 4 * K + A + (1 << 17),
-                                               1 << 30));
-        x.init(cap);
-        s.assign(M, ring());
-        for (auto& r : s)
-            r.init(cap);
+        history = 4 * (int64_t)H + 4 * bl + 4 * K + A + (1 << 17);
+        s.assign(M, view());
         stage.assign(M, std::vector<cf>(bl));
         stage_ref.resize(bl);
         lin.resize(Nf);
@@ -204,16 +204,16 @@ struct multicit_kernel::impl {
     bool load_reference(int64_t a, int b, bool sanitize, bool keep_time)
     {
         const int lu = b + K - 1;
-        // the ring holds zeros before the stream start (indices -K+1..-1 map to its tail)
+        // x'[i] = x[i + A]
         if (Q > 1)
-            x.read(a - (K - 1), lu, lin.data());
+            x.read(a - (K - 1) + A, lu, in_count, lin.data());
         const cf* src = lin.data();
         bool ok = true;
         for (int qi = 0; qi < Q; qi++) {
             cf* in = fwd.get_inbuf();
             const int p = doppler_index_to_p(qi);
             if (p == 0) {
-                x.read(a - (K - 1), lu, in);
+                x.read(a - (K - 1) + A, lu, in_count, in);
             } else {
                 // phase from the absolute sample index (mod L) so it is continuous
                 const int64_t n0 = a - (K - 1);
@@ -311,7 +311,7 @@ struct multicit_kernel::impl {
                                Up[pair_p[pi]]);
                 for (int m = 0; m < M; m++) {
                     cf* in = fwd_s.get_inbuf();
-                    s[m].read(a, b, in);
+                    s[m].read(a, b, in_count, in);
                     std::fill(in + b, in + Nf, cf(0));
                     fwd_s.execute();
                     const cf* V = fwd_s.get_outbuf();
@@ -439,7 +439,7 @@ struct multicit_kernel::impl {
             const cf* loaded = Q > 1 ? lin.data() : fwd.get_inbuf();
             std::memcpy(stage_ref.data(), loaded + ofs, sizeof(cf) * b);
         } else {
-            x.read(a - A, b, stage_ref.data());
+            x.read(a, b, in_count, stage_ref.data());
             load_reference(a, b, true, false);
         }
         const double t = a + 0.5 * b;
@@ -493,7 +493,7 @@ struct multicit_kernel::impl {
             rev.execute();
             const cf* yf = rev.get_outbuf() + (K - 1);
             cf* o = stage[m].data();
-            s[m].read(a, b, o);
+            s[m].read(a, b, in_count, o);
             volk_32f_x2_add_32f((float*)o, (const float*)o, (const float*)yf, 2 * b);
         }
         stage_a = a;
@@ -601,7 +601,7 @@ size_t multicit_kernel::space() const
     const impl& I = *d;
     if (I.finished)
         return 0;
-    return (size_t)(I.cap - (I.in_count - I.oldest()));
+    return (size_t)(I.history - (I.in_count - I.oldest()));
 }
 
 void multicit_kernel::solve_knot(int64_t j)
@@ -622,18 +622,27 @@ void multicit_kernel::solve_knot(int64_t j)
     I.last_knot = j;
 }
 
-size_t multicit_kernel::push(const cfloat* reference, const cfloat* const* surveillance, size_t n)
+size_t multicit_kernel::history_samples() const { return (size_t)d->history; }
+
+size_t multicit_kernel::push(int64_t first,
+                             const cfloat* reference,
+                             const cfloat* const* surveillance,
+                             size_t count)
 {
     impl& I = *d;
-    if (I.finished)
-        throw std::logic_error("multicit_kernel: push() after finish()");
-    n = std::min(n, space());
-    // x' = x advanced by A: reference item i goes to ring index i - A (indices -A..-1 hold
-    // x[0..A-1]; lower ones read as zero)
-    I.x.write(I.in_count - d_A, reference, n);
+    const int64_t end = first + (int64_t)count, needed = std::max<int64_t>(0, I.in_count - I.history);
+    if (first > needed || end < I.in_count)
+        throw std::logic_error("multicit_kernel: push() must cover samples " +
+                               std::to_string(needed) + " .. " +
+                               std::to_string(I.in_count) + ", got " + std::to_string(first) +
+                               " .. " + std::to_string(end));
+    const size_t n = std::min((size_t)(end - I.in_count), space());
+    if (I.finished && n > 0)
+        throw std::logic_error("multicit_kernel: new samples after finish()");
+    I.x = { reference, first };
     for (int m = 0; m < d_M; m++)
-        I.s[m].write(I.in_count, surveillance[m], n);
-    I.in_count += n;
+        I.s[m] = { surveillance[m], first };
+    I.in_count += (int64_t)n;
     estimate_complete_halves();
     return n;
 }
@@ -655,12 +664,7 @@ void multicit_kernel::finish()
     impl& I = *d;
     if (I.finished)
         return;
-    if (d_A > 0) {
-        // the reference after the end is unknown: zeros (overwrites stale ring contents)
-        const std::vector<cfloat> zeros(d_A, cfloat(0));
-        I.x.write(I.in_count - d_A, zeros.data(), d_A);
-    }
-    I.tail_padded = true;
+    I.tail_padded = true; // the reference after the end is unknown: it reads as zero
     estimate_complete_halves(); // the last A samples may complete a half-segment
     if (I.in_count > I.next_half * (int64_t)d_H) {
         I.estimate_half(I.next_half, I.in_count, d_decim);
@@ -718,14 +722,13 @@ void multicit_kernel::process_all(const std::vector<cfloat>& reference,
     cleaned.assign(d_M, std::vector<cfloat>(n));
     std::vector<const cfloat*> in(d_M);
     std::vector<cfloat*> out(d_M);
+    for (int m = 0; m < d_M; m++)
+        in[m] = surveillance[m].data();
     size_t done = 0, pos = 0;
-    const size_t chunk = 1 << 16;
+    const size_t chunk = 1 << 16; // streamed as a block would see it
     while (pos < n || done < n) {
         if (pos < n) {
-            const size_t c = std::min(chunk, n - pos);
-            for (int m = 0; m < d_M; m++)
-                in[m] = surveillance[m].data() + pos;
-            pos += push(reference.data() + pos, in.data(), c);
+            pos += push(0, reference.data(), in.data(), std::min(n, pos + chunk));
             if (pos == n)
                 finish();
         }

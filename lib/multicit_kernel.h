@@ -34,6 +34,7 @@ namespace bistatic {
  *
  * Streaming use: push() input, pop() what available() says, finish() at end of stream (then
  * every pushed sample can be popped: nothing is lost). Output sample n belongs to input n.
+ * The input stays in the caller's memory (see push()).
  */
 class BISTATIC_API multicit_kernel
 {
@@ -52,11 +53,21 @@ public:
     multicit_kernel(const multicit_kernel&) = delete;
     multicit_kernel& operator=(const multicit_kernel&) = delete;
 
-    //! append up to n samples of the reference and of each of the M surveillance channels;
-    //! returns how many were taken (at most space(): the look-ahead ring is bounded, pop()
-    //! to make room)
-    size_t push(const cfloat* reference, const cfloat* const* surveillance, size_t n);
-    //! how many samples push() can take now
+    //! Samples in the caller's memory: sample i of the stream (absolute index from 0) is
+    //! reference[i - first] and surveillance[m][i - first] for first <= i < first + count.
+    //! Those past the ones given before are new; up to space() of them are taken (returned).
+    //! The kernel reads its look-ahead there instead of keeping a copy, so the view must
+    //! reach back history_samples() before the newest sample taken so far (first may be
+    //! negative: those samples are never read) and stay where it is until the next push();
+    //! pop() and finish() read it too. A GNU Radio input buffer with
+    //! set_history(history_samples() + 1) is such a view (push it on every work call).
+    size_t push(int64_t first,
+                const cfloat* reference,
+                const cfloat* const* surveillance,
+                size_t count);
+    //! how far back push() must reach (samples before the newest one taken)
+    size_t history_samples() const;
+    //! how many new samples push() can take now
     size_t space() const;
     //! end of stream: make every pushed sample available (tail uses the last filters)
     void finish();

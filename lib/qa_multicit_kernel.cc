@@ -244,7 +244,7 @@ BOOST_AUTO_TEST_CASE(t4_nan_and_zero_segments_do_not_poison_later_output)
 
 BOOST_AUTO_TEST_CASE(t5_streaming_in_odd_chunks_matches_one_shot)
 {
-    // lead 3: the reference ring runs ahead of the surveillance, alignment must not change
+    // lead 3: the reference is read ahead of the surveillance, alignment must not change
     for (int lead : { 0, 3 }) {
         BOOST_TEST_CONTEXT("lead_taps " << lead)
         {
@@ -258,12 +258,22 @@ BOOST_AUTO_TEST_CASE(t5_streaming_in_odd_chunks_matches_one_shot)
             cvec got, got_ref;
             std::mt19937 g(3);
             std::uniform_int_distribution<int> len(1, 30000);
+            // each push gets a fresh copy of just the samples the kernel may read, and the
+            // previous copy is poisoned: a read outside the view, or of a stale view, shows
+            const int64_t hist = (int64_t)b.history_samples();
+            cvec ref_view, surv_view;
             size_t pos = 0;
             while (pos < n) {
                 const size_t c = std::min<size_t>(len(g), n - pos);
-                const cf* sp = sc.surv.data() + pos;
-                const size_t took = b.push(sc.ref.data() + pos, &sp, c);
-                BOOST_REQUIRE_EQUAL(took, c); // ring large enough when popping after each push
+                const int64_t first = std::max<int64_t>(0, (int64_t)pos - hist);
+                std::fill(ref_view.begin(), ref_view.end(), cf(NAN, NAN));
+                std::fill(surv_view.begin(), surv_view.end(), cf(NAN, NAN));
+                ref_view.assign(sc.ref.begin() + first, sc.ref.begin() + pos + c);
+                surv_view.assign(sc.surv.begin() + first, sc.surv.begin() + pos + c);
+                const cf* sp = surv_view.data();
+                const size_t took =
+                    b.push(first, ref_view.data(), &sp, ref_view.size());
+                BOOST_REQUIRE_EQUAL(took, c); // history large enough when popping each time
                 pos += took;
                 if (pos == n)
                     b.finish();
@@ -470,11 +480,11 @@ BOOST_AUTO_TEST_CASE(t8_lead_taps_cancel_a_surveillance_that_leads_the_reference
 
 BOOST_AUTO_TEST_CASE(t9_lead_taps_stream_shorter_than_the_lead)
 {
-    // negative ring indices and the end-of-stream zero padding: nothing lost, aligned
+    // negative indices and the end-of-stream zero padding: nothing lost, aligned
     multicit_kernel k(1e6, 1, 4, 0.001, 0, 1e-6, 1, 4);
     const cf x[3] = { { 1, 0 }, { 0, 1 }, { -1, 0 } }, s[3] = { { 2, 0 }, { 0, 2 }, { -2, 0 } };
     const cf* sp = s;
-    BOOST_REQUIRE_EQUAL(k.push(x, &sp, 3), 3u);
+    BOOST_REQUIRE_EQUAL(k.push(0, x, &sp, 3), 3u);
     BOOST_CHECK_EQUAL(k.available(), 0u);
     k.finish();
     BOOST_REQUIRE_EQUAL(k.available(), 3u);

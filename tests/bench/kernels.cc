@@ -10,8 +10,11 @@
 // (not installed):
 //   bench_kernels canceller|detector [M] [seconds]      (taskset -c 0 for one core)
 // The input is 64 Ki samples of noise-like reference and surveillance (direct path + one
-// static path), cycled: it stays in the caches, as a GNU Radio input buffer does. Parameters
-// are the blocks' defaults. Best of three runs; constructors are not timed.
+// static path), cycled. The detector reads it in place (it stays in the caches, as a GNU
+// Radio input buffer does); the canceller reads its 0.5 s look-ahead from the caller's
+// memory, so it gets the whole run laid out in memory (tiled before the clock starts; cold
+// like the look-ahead in a GNU Radio buffer with history). Parameters are the blocks'
+// defaults. Best of three runs; constructors are not timed.
 
 #include "caf_kernel.h"
 #include "multicit_kernel.h"
@@ -59,6 +62,18 @@ int main(int argc, char** argv)
         double dt;
         if (what == "canceller") {
             gr::bistatic::multicit_kernel k(fs, M, 16, 0.25, 0, 1e-6, 8, 4);
+            if (run == 0) {
+                auto tile = [&](std::vector<cf>& v) {
+                    v.resize(total);
+                    for (size_t i = n; i < total; i++)
+                        v[i] = v[i % n];
+                };
+                tile(x);
+                for (auto& v : s)
+                    tile(v);
+                for (int m = 0; m < M; m++)
+                    in[m] = s[m].data();
+            }
             std::vector<std::vector<cf>> out(M, std::vector<cf>(4 * chunk));
             std::vector<cf> ref_out(4 * chunk);
             std::vector<cf*> op(M);
@@ -66,10 +81,7 @@ int main(int argc, char** argv)
                 op[m] = out[m].data();
             const double t0 = now_s();
             for (size_t done = 0; done < total;) {
-                const size_t off = done % (n - chunk);
-                for (int m = 0; m < M; m++)
-                    in[m] = s[m].data() + off;
-                done += k.push(x.data() + off, in.data(), chunk);
+                done += k.push(0, x.data(), in.data(), std::min(total, done + chunk));
                 for (size_t a; (a = std::min(k.available(), 4 * chunk)) > 0;)
                     k.pop(ref_out.data(), op.data(), a);
             }
