@@ -95,13 +95,17 @@ struct view {
             std::fill(dst, dst + n, cf(0));
             return;
         }
-        if (lo < first)
-            throw std::logic_error("multicit_kernel: sample " + std::to_string(lo) +
+        std::fill(dst, dst + (lo - i), cf(0));
+        std::memcpy(dst + (lo - i), at(lo), (hi - lo) * sizeof(cf));
+        std::fill(dst + (hi - i), dst + n, cf(0));
+    }
+    const cf* at(int64_t i) const
+    {
+        if (i < first)
+            throw std::logic_error("multicit_kernel: sample " + std::to_string(i) +
                                    " is no longer in the caller's memory (starts at " +
                                    std::to_string(first) + ")");
-        std::fill(dst, dst + (lo - i), cf(0));
-        std::memcpy(dst + (lo - i), p + (lo - first), (hi - lo) * sizeof(cf));
-        std::fill(dst + (hi - i), dst + n, cf(0));
+        return p + (i - first);
     }
 };
 
@@ -429,17 +433,18 @@ struct multicit_kernel::impl {
             }
     }
 
-    // filter block [a, a+b) with weights interpolated at the block centre
-    void filter_block(int64_t a, int b)
+    // filter block [a, a+b) (inside [0, in_count)) with weights interpolated at the block
+    // centre, into ref_out[0..b) (the passthrough) and surv_out[m][0..b)
+    void filter_block(int64_t a, int b, cf* ref_out, cf* const* surv_out)
     {
         // x[a + i] = x'[a - A + i]: the samples loaded for the FFT already hold the
         // passthrough (taken before any sanitizing: the output reference is the input)
         const int64_t ofs = (K - 1) - A; // x'[a-K+1] is element 0 of the loaded samples
         if (load_reference(a, b, false, false)) {
             const cf* loaded = Q > 1 ? lin.data() : fwd.get_inbuf();
-            std::memcpy(stage_ref.data(), loaded + ofs, sizeof(cf) * b);
+            std::memcpy(ref_out, loaded + ofs, sizeof(cf) * b);
         } else {
-            x.read(a, b, in_count, stage_ref.data());
+            x.read(a, b, in_count, ref_out);
             load_reference(a, b, true, false);
         }
         const double t = a + 0.5 * b;
@@ -492,12 +497,9 @@ struct multicit_kernel::impl {
             }
             rev.execute();
             const cf* yf = rev.get_outbuf() + (K - 1);
-            cf* o = stage[m].data();
-            s[m].read(a, b, in_count, o);
-            volk_32f_x2_add_32f((float*)o, (const float*)o, (const float*)yf, 2 * b);
+            volk_32f_x2_add_32f(
+                (float*)surv_out[m], (const float*)s[m].at(a), (const float*)yf, 2 * b);
         }
-        stage_a = a;
-        stage_n = b;
     }
 
     // samples where both x' (= x advanced by A) and the surveillance are known
@@ -685,13 +687,29 @@ void multicit_kernel::pop(cfloat* reference_out, cfloat* const* surveillance_out
     if (n > available())
         throw std::logic_error("multicit_kernel: pop() beyond available()");
     size_t done = 0;
+    std::vector<cfloat*> direct(d_M), staged(d_M);
+    for (int m = 0; m < d_M; m++)
+        staged[m] = I.stage[m].data();
     while (done < n) {
         if (I.popped >= I.stage_a + I.stage_n) {
-            // filter the next block of the grid (blocks never straddle a half-segment)
+            // filter the next block of the grid (blocks never straddle a half-segment),
+            // straight into the outputs when it fits, else into the stage
             const int64_t a = I.next_out, hh = a / d_H;
             const int64_t e = std::min<int64_t>({ a + I.bl, (hh + 1) * d_H, I.limit() });
-            I.filter_block(a, (int)(e - a));
+            const int b = (int)(e - a);
             I.next_out = e;
+            I.stage_a = a;
+            I.stage_n = b;
+            if ((size_t)b <= n - done) {
+                for (int m = 0; m < d_M; m++)
+                    direct[m] = surveillance_out[m] + done;
+                I.filter_block(a, b, reference_out ? reference_out + done : I.stage_ref.data(),
+                               direct.data());
+                done += b;
+                I.popped += b;
+                continue;
+            }
+            I.filter_block(a, b, I.stage_ref.data(), staged.data());
         }
         const size_t off = (size_t)(I.popped - I.stage_a);
         const size_t c = std::min<size_t>(n - done, (size_t)I.stage_n - off);
