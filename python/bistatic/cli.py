@@ -15,6 +15,24 @@ import warnings
 
 log = logging.getLogger("gr-bistatic")
 
+
+def _command_start():
+    """time.monotonic() when this command started, so the speed it reports counts start-up and
+    imports: passed on by ./gr-bistatic's exec after its build step, else the process start."""
+    passed = os.environ.pop("GR_BISTATIC_T0", None)  # not for our child processes
+    try:
+        if passed:
+            return float(passed)
+        with open("/proc/self/stat") as f:
+            ticks = int(f.read().rsplit(")", 1)[1].split()[19])  # field 22, starttime
+        age_s = time.clock_gettime(time.CLOCK_BOOTTIME) - ticks / os.sysconf("SC_CLK_TCK")
+        return time.monotonic() - max(age_s, 0.0)
+    except (OSError, ValueError, IndexError):
+        return time.monotonic()
+
+
+_T_START = _command_start()
+
 METHODS = ("fusion", "paper", "baseline", "aoa")
 PRESETS = ("u-shape", "triangle")
 
@@ -78,11 +96,10 @@ def cmd_simulate(a):
 def cmd_track(a):
     from . import replay
     out = a.out or "track.csv"
-    t0 = time.monotonic()
     with Progress("track") as progress:
         result = replay.track(a.scenario, out, method=a.method, start=a.start,
                               raster_dir=a.raster_dir, progress=progress)
-    dt = time.monotonic() - t0
+    dt = time.monotonic() - _T_START  # start-up and imports included
     print(f"wrote {out}: {result['rows']} rows, {result['duration_s']:.1f} s of recording "
           f"in {dt:.1f} s ({result['duration_s'] / max(dt, 1e-9):.1f}x real time)")
     if _nonfinite:  # the track is written; the bad samples still deserve a failing exit
@@ -196,5 +213,16 @@ def main(argv=None):
         return 1
 
 
+def run(argv=None):
+    """main(), then exit without the interpreter's tear-down: releasing GNU Radio's buffers and
+    the numpy/scipy modules takes ~0.15 s, 5 % of a 30 s track at 10x real time. Every output
+    file is closed by then (the subcommands close what they write)."""
+    code = main(argv)
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    run(sys.argv[1:])

@@ -24,13 +24,12 @@ Online (``DopplerSmoother.push``): forward filter, optionally a fixed-lag RTS
 over the last ``lag_hops`` hops (output delayed by lag_hops).
 """
 
+import importlib.util
 import logging
 import math
 
 import numpy as np
 import pmt
-from filterpy.common import Q_discrete_white_noise
-from filterpy.kalman import KalmanFilter
 from gnuradio import gr
 
 from . import gapfill
@@ -45,6 +44,19 @@ def _check(sigma_hz, accel):
         raise ValueError(f"accel_sigma_hz_per_s2 must be positive, got {accel}")
 
 
+if importlib.util.find_spec("filterpy") is None:  # fail at import, not in a running flowgraph
+    raise ImportError("gr-bistatic needs filterpy (pip install filterpy==2.0.0, see README.md)")
+
+
+def _filterpy():
+    """filterpy's pieces, imported at the first filter step rather than with the module:
+    filterpy.kalman pulls in scipy.stats (0.2-0.3 s), and a flowgraph should not wait for it
+    before its first sample."""
+    from filterpy.common import Q_discrete_white_noise
+    from filterpy.kalman import KalmanFilter
+    return KalmanFilter, Q_discrete_white_noise
+
+
 class DopplerKalman:
     """Plain Kalman filter on [f, f_dot] of one receiver's Doppler."""
 
@@ -57,7 +69,7 @@ class DopplerKalman:
 
     def _mats(self, dt):
         F = np.array([[1.0, dt], [0.0, 1.0]])
-        Q = Q_discrete_white_noise(dim=2, dt=dt, var=self.accel ** 2)
+        Q = _filterpy()[1](dim=2, dt=dt, var=self.accel ** 2)
         return F, Q
 
     def step(self, t, f_hz, weight=1.0):
@@ -67,7 +79,7 @@ class DopplerKalman:
         A non-finite f only predicts.
         """
         if self.kf is None:
-            kf = KalmanFilter(dim_x=2, dim_z=1)
+            kf = _filterpy()[0](dim_x=2, dim_z=1)
             kf.x = np.array([[f_hz if math.isfinite(f_hz) else 0.0], [0.0]])
             # start: the first measurement, Doppler rate unknown within a drone's
             kf.P = np.diag([self.sigma_hz ** 2, 40.0 ** 2])
