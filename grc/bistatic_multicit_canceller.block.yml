@@ -107,7 +107,7 @@ documentation: |-
     onto x[n-k] exp(+-j 2 pi p n / T_c), p = 1..P) and the projection is subtracted. Each filter is estimated on 2*T_c centred on its sub-CIT (half a sub-CIT over
     each edge) and the filters are interpolated between sub-CIT centres: no steps at the
     edges. Diagonal loading = regularization * mean(diag(X^H X)): scale invariant.
-    Correlations are exact, by FFT; estimation_decimation d uses every d-th block of ~2000
+    Correlations are exact, by FFT; estimation_decimation d uses every d-th block of ~1000
     samples.
 
   Parameters
@@ -115,7 +115,7 @@ documentation: |-
     Surveillance elements M: number of surveillance inputs/outputs (>= 1).
     Taps K: delays 0..K-1 samples (K >= 1; 16 at 2.5 MS/s = 6.4 us = 1.9 km excess path).
     Sub-CIT T_c (s): > 0 and at least 4*(K+A) samples. Echoes in the tap span with
-      |f_D| < ~0.34/T_c lose more than 3 dB (3.4 Hz at the default 0.1 s).
+      |f_D| < ~0.34/T_c lose more than 3 dB (1.4 Hz at the default 0.25 s).
     Doppler taps P: >= 0; widens the notch to about (P + 0.34)/T_c, for moving clutter.
     Regularization: >= 0, fraction of the mean diagonal (default 1e-6; the loading bias
       limits the depth to ~80 dB at 1e-4, ~60 dB at 1e-3).
@@ -129,8 +129,10 @@ documentation: |-
       the reference after its end.
 
   Latency and end of stream
-    An output item is final once 2*T_c + A samples of later input have arrived (the block
-    holds up to ~2*T_c + 0.05 s of input internally). At end of stream the held samples are flushed with
+    An output item is final once 2*T_c + A samples of later input have arrived. The block
+    keeps that look-ahead in its input buffers, not in a copy (GNU Radio history of
+    ~2*T_c + 0.05 s: the upstream buffers grow to ~2x that, ~22 MB per channel at 2.5 MS/s
+    and the defaults). At end of stream the held samples are flushed with
     the last filters: every input item gets an output item. The stream ends with its shortest
     input (the others' surplus items are dropped).
 
@@ -146,7 +148,8 @@ documentation: |-
   direct-to-noise: direct path + static clutter removed to ~90 dB (synthetic LTE-like OFDM)
   and ~90 dB (real LTE capture) below the direct path, i.e. the output is the noise floor;
   a surveillance leading the reference by 0.4 samples: 0.25 dB over the noise (27 dB with
-  lead taps 0); Doppler notch edge (3 dB loss of an echo inside the taps) 0.34/T_c = 3.3 Hz;
-  ~100-140 MS/s single-threaded (M = 1).
+  lead taps 0); Doppler notch edge (3 dB loss of an echo inside the taps) 0.34/T_c = 1.4 Hz;
+  the kernel alone ~4.5 ns per sample single-threaded with M = 1, ~12-16 ns with M = 4
+  (tests/bench/README.md).
 
 file_format: 1
