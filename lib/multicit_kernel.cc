@@ -632,7 +632,8 @@ size_t multicit_kernel::push(int64_t first,
                              size_t count)
 {
     impl& I = *d;
-    const int64_t end = first + (int64_t)count, needed = std::max<int64_t>(0, I.in_count - I.history);
+    const int64_t end = first + (int64_t)count;
+    const int64_t needed = std::max<int64_t>(0, I.in_count - I.history);
     if (first > needed || end < I.in_count)
         throw std::logic_error("multicit_kernel: push() must cover samples " +
                                std::to_string(needed) + " .. " +
