@@ -221,7 +221,7 @@ def run(argv=None):
     logging.shutdown()
     sys.stdout.flush()
     sys.stderr.flush()
-    os._exit(code)
+    os._exit(int(code or 0))
 
 
 if __name__ == "__main__":
