@@ -149,9 +149,11 @@ struct multicit_kernel::impl {
     bool finished = false;
     bool tail_padded = false; // end of stream: x'[in_count-A .. in_count) read as zero
     half_stats stats[4];
-    // the filtered block being popped: [stage_a, stage_a + stage_n)
+    // the last filtered block, [stage_a, stage_a + stage_n): in stage when it did not fit in
+    // the pop() request, else already in the caller's outputs
     int64_t stage_a = 0, stage_n = 0;
     std::vector<std::vector<cf>> stage;
+    std::vector<cf*> stage_ptr, out_ptr; // per channel: into stage, into a pop()'s outputs
     std::vector<cf> stage_ref; // the reference passed through, x[stage_a ..)
     std::map<int64_t, knot> knots;
     // work
@@ -186,6 +188,9 @@ struct multicit_kernel::impl {
         history = 4 * (int64_t)H + 4 * bl + 4 * K + A + (1 << 17);
         s.assign(M, view());
         stage.assign(M, std::vector<cf>(bl));
+        for (auto& v : stage)
+            stage_ptr.push_back(v.data());
+        out_ptr.resize(M);
         stage_ref.resize(bl);
         lin.resize(Nf);
         U.assign(Q, std::vector<cf>(Nf));
@@ -688,9 +693,6 @@ void multicit_kernel::pop(cfloat* reference_out, cfloat* const* surveillance_out
     if (n > available())
         throw std::logic_error("multicit_kernel: pop() beyond available()");
     size_t done = 0;
-    std::vector<cfloat*> direct(d_M), staged(d_M);
-    for (int m = 0; m < d_M; m++)
-        staged[m] = I.stage[m].data();
     while (done < n) {
         if (I.popped >= I.stage_a + I.stage_n) {
             // filter the next block of the grid (blocks never straddle a half-segment),
@@ -703,14 +705,14 @@ void multicit_kernel::pop(cfloat* reference_out, cfloat* const* surveillance_out
             I.stage_n = b;
             if ((size_t)b <= n - done) {
                 for (int m = 0; m < d_M; m++)
-                    direct[m] = surveillance_out[m] + done;
+                    I.out_ptr[m] = surveillance_out[m] + done;
                 I.filter_block(a, b, reference_out ? reference_out + done : I.stage_ref.data(),
-                               direct.data());
+                               I.out_ptr.data());
                 done += b;
                 I.popped += b;
                 continue;
             }
-            I.filter_block(a, b, I.stage_ref.data(), staged.data());
+            I.filter_block(a, b, I.stage_ref.data(), I.stage_ptr.data());
         }
         const size_t off = (size_t)(I.popped - I.stage_a);
         const size_t c = std::min<size_t>(n - done, (size_t)I.stage_n - off);
