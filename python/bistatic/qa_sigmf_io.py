@@ -127,7 +127,7 @@ class qa_sigmf_io(gr_unittest.TestCase):
     def test_nan_passes_through_with_one_warning(self):
         x = test_block(2, 1000)
         x[1, 10] = np.nan
-        meta = self.write("nan", x, "cf32_le", chunks=1)
+        meta = self.write("nan", x, "cf32_le", fs=1000.0, chunks=1)
         r = SigmfRecording(meta)
         with warnings.catch_warnings(record=True) as w:
             warnings.simplefilter("always")
@@ -135,6 +135,14 @@ class qa_sigmf_io(gr_unittest.TestCase):
             r.read(0, 500)
         self.assertTrue(np.isnan(a[1, 10]))
         self.assertEqual(sum("NaN" in str(i.message) for i in w), 1)
+        # the scan before a run finds the same sample, also across its chunks
+        r = SigmfRecording(meta)
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            r.warn_nonfinite(chunk_samples=7)
+            r.read(0, 500)
+        self.assertEqual([str(i.message).split(" from ")[1].split(" s ")[0] for i in w],
+                         ["0.010"])  # sample 10 at 1 kHz
 
     def test_source_block_eos(self):
         x = test_block(3, 12345)

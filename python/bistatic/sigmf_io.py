@@ -152,31 +152,32 @@ class SigmfRecording:
         block = self._mm[start:start + count]
         if self.datatype == "cf32_le":
             out = np.ascontiguousarray(block.T)
-            if not self._nan_warned:
-                finite = np.isfinite(np.asarray(block).view(np.float32)).all(axis=1)
-                if not finite.all():
-                    self._warn_nonfinite((start + int(np.argmin(finite))) / self.sample_rate_hz)
+            self._check_finite(start, block)
         else:
             out = np.empty((self.num_channels, count), np.complex64)
             v = out.view(np.float32).reshape(self.num_channels, count, 2)
             np.multiply(block.transpose(1, 0, 2), np.float32(1 / CI16_SCALE), out=v)
         return out
 
-    def _warn_nonfinite(self, time_s):
-        self._nan_warned = True
-        warnings.warn(f"{self.data_path}: NaN/Inf samples from {time_s:.3f} s (passed "
-                      f"through, the receiver flags them)", NonFiniteSamplesWarning)
-
-    def warn_nonfinite(self, chunk=1 << 20):
-        """One NonFiniteSamplesWarning, before a run, if the samples hold NaN or Inf."""
-        if self.datatype != "cf32_le" or self._nan_warned:
+    def _check_finite(self, start, block):
+        """One NonFiniteSamplesWarning per recording, if block (cf32 samples start.. of every
+        channel) holds NaN or Inf."""
+        if self._nan_warned:
             return
-        flat = self._mm.reshape(-1).view(np.float32)
-        for i in range(0, len(flat), chunk):
-            ok = np.isfinite(flat[i:i + chunk])
-            if not ok.all():
-                self._warn_nonfinite((i + int(np.argmin(ok))) // (2 * self.num_channels)
-                                     / self.sample_rate_hz)
+        finite = np.isfinite(np.asarray(block).view(np.float32)).all(axis=1)
+        if not finite.all():
+            self._nan_warned = True
+            time_s = (start + int(np.argmin(finite))) / self.sample_rate_hz
+            warnings.warn(f"{self.data_path}: NaN/Inf samples from {time_s:.3f} s (passed "
+                          f"through, the receiver flags them)", NonFiniteSamplesWarning)
+
+    def warn_nonfinite(self, chunk_samples=1 << 17):
+        """One NonFiniteSamplesWarning, before a run, if the samples hold NaN or Inf."""
+        if self.datatype != "cf32_le":
+            return
+        for start in range(0, self.num_samples, chunk_samples):
+            self._check_finite(start, self._mm[start:start + chunk_samples])
+            if self._nan_warned:
                 return
 
     def close(self):
