@@ -15,6 +15,11 @@ GR_PYTHON_INSTALL(
     FILES ${bistatic_py_files}
     DESTINATION ${GR_PYTHON_DIR}/gnuradio/bistatic
 )
+# GR_PYTHON_INSTALL leaves legacy foo.pyc beside foo.py, which Python 3 never reads: without a
+# __pycache__ (users cannot write one under /usr/local) every run compiles the package again,
+# ~50 ms of each `gr-bistatic track`
+install(CODE "execute_process(COMMAND ${PYTHON_EXECUTABLE} -m compileall -q
+    \"\$ENV{DESTDIR}${CMAKE_INSTALL_PREFIX}/${GR_PYTHON_DIR}/gnuradio/bistatic\")")
 
 include(GrTest)
 set(GR_TEST_TARGET_DEPS gnuradio-bistatic)

@@ -128,6 +128,22 @@ class qa_tracker(gr_unittest.TestCase):
         self.assertLess(max(lat), (10 + 20 + 2) * 0.05)
         self.assertLess(np.percentile(errors(rows, name), 90), 0.3)
 
+    def test_offline_steps_taken_while_streaming(self):
+        # offline, rows wait for the end, but the grid steps run as the hops arrive (at the
+        # end they were a serial tail of every `track`); paper's smoothing needs all hops first
+        name = "u-shape"
+        d = sorted(dets(name, True, seed=1), key=lambda x: x.time_s)
+        for method in T.METHODS:
+            tr = T.Tracker(REC, method, start(name))
+            self.assertEqual([r for x in d[:len(d) // 2] for r in tr.push(x)], [])
+            steps_at_half = tr._next_grid
+            rows = [r for x in d[len(d) // 2:] for r in tr.push(x)] + tr.finish()
+            self.assertGreater(len(rows), 250)
+            if method == "paper":
+                self.assertEqual(steps_at_half, 0)
+            else:
+                self.assertGreater(steps_at_half, 0.4 * len(rows), method)
+
     def test_near_singular_D_flagged_not_blown_up(self):
         # rows of D parallel: both links see the target straight "up"
         links = T.make_links([

@@ -15,11 +15,11 @@ import numpy as np
 from gnuradio import gr
 import pmt
 
-from . import scene as scene_mod
-
 
 def make_scene(scene="u-shape", elements=4, duration_s=None, extra_movers=False):
     """A Scene from a preset name (scene.PRESETS) or a Scene passed through."""
+    # imported here, not with the package: scene pulls in scipy (0.1 s of every `track`)
+    from . import scene as scene_mod
     if isinstance(scene, scene_mod.Scene):
         return scene
     if isinstance(scene, str):
@@ -40,6 +40,7 @@ class scene_source(gr.sync_block):
     def __init__(self, scene="u-shape", receiver_index=0, sample_rate_hz=2.5e6, seed=1,
                  duration_s=None, elements=4, extra_movers=False, illuminator="synthetic",
                  output_scale=1.0):
+        from . import scene as scene_mod
         endless = duration_s is not None and (duration_s <= 0 or math.isinf(duration_s))
         sc = make_scene(scene, elements, None if endless else duration_s, extra_movers)
         if duration_s is not None and not endless and isinstance(scene, scene_mod.Scene):

@@ -444,10 +444,11 @@ class Tracker:
     """Plain tracker: ``push(Detections) -> [TrackRow]``, ``finish() -> [TrackRow]``.
 
     offline=True: nothing comes out until every receiver sent "eos" (or finish()
-    is called); then all rows, whole-record smoothing. offline=False: rows come
-    out as soon as every receiver's Doppler covers them, delayed by at most
-    latency_hops (gap-fill look-ahead) + lag_hops (fixed-lag smoothing) hops,
-    plus aoa_window_s at the start when AoA is needed (start from AoA, or the
+    is called); then all rows, whole-record smoothing. The steps themselves run as
+    the hops arrive (paper's only at the end: it smooths the whole record first).
+    offline=False: rows come out as soon as every receiver's Doppler covers them,
+    delayed by at most latency_hops (gap-fill look-ahead) + lag_hops (fixed-lag
+    smoothing) hops, plus aoa_window_s at the start when AoA is needed (start from AoA, or the
     array sides for the aoa and fusion methods). Offline, the sides and the AoA
     start use the first max(aoa_window_s, mirror_window_s) seconds.
     """
@@ -569,10 +570,12 @@ class Tracker:
             self._end_receiver(i)
         if all(self._eos):
             return self.finish()
-        if self.offline:
-            return []
+        if self.offline and self.method == "paper":
+            return []  # its Doppler smoothing needs the whole record first
+        # offline too: the grid steps need only final hops, so they run while the detectors
+        # work (at the end they were a serial tail of the run); the rows wait for finish()
         self._advance()
-        return self._take_rows()
+        return [] if self.offline else self._take_rows()
 
     def _baseline_hop(self, i, det):
         if "eos" in det.flags and not det.valid:
