@@ -199,6 +199,7 @@ caf_kernel::caf_kernel(double sample_rate_hz,
     // the moments take four delays at a time: at least 3 samples of history
     d_rext_hist = std::max(d_delay_bins, 4) - 1;
     d_rext.assign(d_rext_hist + chunk_blocks * d_d1, 0);
+    d_rext_swapped.assign(d_rext.size(), 0);
     d_moments.assign(8 * chunk_blocks, 0);
     d_moments_fn = caf_moments_best();
     d_prev_moments.assign(2 * (size_t)d_channels, 0);
@@ -230,6 +231,7 @@ void caf_kernel::reset_filters()
         std::fill_n(&d_s2[c * d_s2_cap], l2 - 1, gr_complex(0));
     d_s2_len = l2 - 1;
     std::fill_n(d_rext.begin(), d_rext_hist, gr_complex(0));
+    std::fill_n(d_rext_swapped.begin(), d_rext_hist, gr_complex(0));
 }
 
 void caf_kernel::mark_gap()
@@ -301,6 +303,8 @@ void caf_kernel::process_blocks(const gr_complex* ref,
     }
 
     std::copy_n(ref, len, &d_rext[hist]);
+    for (size_t i = 0; i < len; i++)
+        d_rext_swapped[hist + i] = gr_complex(ref[i].imag(), ref[i].real());
     if (d_s2_len + nblocks > d_s2_cap) {
         for (int c = 0; c < d_channels; c++) {
             gr_complex* s2 = &d_s2[c * d_s2_cap];
@@ -320,7 +324,12 @@ void caf_kernel::process_blocks(const gr_complex* ref,
             // delays t0..t0+3; the last group may overlap the previous one (or reach past
             // delay_bins - 1 when it is < 4): only the delays not done yet are kept
             const int t0 = std::min(next, (int)hist - 3);
-            d_moments_fn(surv[m], &d_rext[hist - t0 - 3], d1, nblocks, d_moments.data());
+            d_moments_fn(surv[m],
+                         &d_rext[hist - t0 - 3],
+                         &d_rext_swapped[hist - t0 - 3],
+                         d1,
+                         nblocks,
+                         d_moments.data());
             for (int tau = next; tau < std::min(t0 + 4, d_delay_bins); tau++) {
                 const int g = tau - t0, c = tau * d_num_elements + m;
                 gr_complex prev_s = d_prev_moments[2 * c], prev_t = d_prev_moments[2 * c + 1];
@@ -352,8 +361,10 @@ void caf_kernel::process_blocks(const gr_complex* ref,
     d_s2_len = s2_len;
     d_s2_phase = phase;
     d_ring_pos = ring_pos;
-    if (hist > 0)
+    if (hist > 0) {
         std::copy_n(&d_rext[len], hist, d_rext.begin());
+        std::copy_n(&d_rext_swapped[len], hist, d_rext_swapped.begin());
+    }
     d_blocks_in_hop += (int)nblocks;
 }
 

@@ -160,6 +160,7 @@ private:
     std::vector<gr_complex> d_stage_surv; // [M][D1]
     std::vector<const gr_complex*> d_stage_ptrs;
     std::vector<gr_complex> d_rext;       // reference with delay history in front
+    std::vector<gr_complex> d_rext_swapped; // the same, real and imaginary parts exchanged
     int d_rext_hist;                      // history samples: max(delay_bins, 4) - 1
     std::vector<gr_complex> d_moments;      // one pass's block moments [block][delay](S, T)
     caf_moments_fn d_moments_fn;            // stage-1 moments for this CPU

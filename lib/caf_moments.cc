@@ -23,8 +23,12 @@ namespace bistatic {
 #endif
 
 BISTATIC_SIMD_CLONES
-void caf_moments_portable(
-    const gr_complex* s, const gr_complex* r, int d1, size_t nblocks, gr_complex* out)
+void caf_moments_portable(const gr_complex* s,
+                          const gr_complex* r,
+                          const gr_complex* /* r_swapped */,
+                          int d1,
+                          size_t nblocks,
+                          gr_complex* out)
 {
     const float* sf = reinterpret_cast<const float*>(s);
     const float* rf = reinterpret_cast<const float*>(r);
@@ -58,42 +62,54 @@ void caf_moments_portable(
 
 #ifdef BISTATIC_HAVE_AVX2_PATH
 // One sample per step: r[n-3..n] is one unaligned 256-bit load whose four complex lanes are
-// the delays 3, 2, 1, 0; s[n] is broadcast. z = s conj(x) per lane: (a c + q d, q c - a d)
-// = fmsubadd(q, swap(x), a x). Two accumulator sets (even, odd samples) hide FMA latency.
-__attribute__((target("avx2,fma"))) static inline __m256 product(const gr_complex* sn,
-                                                                  const gr_complex* rn)
+// the delays 3, 2, 1, 0; the same load of r_swapped gives them with re/im exchanged, and the
+// real and imaginary parts of s[n] are broadcast from memory. z = s conj(x) per lane:
+// (a c + q d, q c - a d) = fmsubadd(q, swap(x), a x). No shuffles: swapping and duplicating
+// in registers took 3-4 shuffle-port operations per sample and bound the kernel (perf).
+__attribute__((target("avx2,fma"))) static inline __m256 product(const float* sn,
+                                                                  const gr_complex* rn,
+                                                                  const gr_complex* rsn)
 {
     const __m256 x = _mm256_loadu_ps(reinterpret_cast<const float*>(rn));
-    const __m256 sv =
-        _mm256_castpd_ps(_mm256_broadcast_sd(reinterpret_cast<const double*>(sn)));
-    const __m256 a = _mm256_moveldup_ps(sv), q = _mm256_movehdup_ps(sv);
-    const __m256 xs = _mm256_permute_ps(x, 0xB1);
+    const __m256 xs = _mm256_loadu_ps(reinterpret_cast<const float*>(rsn));
+    const __m256 a = _mm256_broadcast_ss(sn), q = _mm256_broadcast_ss(sn + 1);
     return _mm256_fmsubadd_ps(q, xs, _mm256_mul_ps(a, x));
 }
 
-__attribute__((target("avx2,fma"))) static void caf_moments_avx2(
-    const gr_complex* s, const gr_complex* r, int d1, size_t nblocks, gr_complex* out)
+__attribute__((target("avx2,fma"))) static void caf_moments_avx2(const gr_complex* s,
+                                                                 const gr_complex* r,
+                                                                 const gr_complex* r_swapped,
+                                                                 int d1,
+                                                                 size_t nblocks,
+                                                                 gr_complex* out)
 {
+    const __m256 two = _mm256_set1_ps(2.0f);
     for (size_t b = 0; b < nblocks; b++) {
-        const gr_complex* sb = s + b * d1;
+        const float* sb = reinterpret_cast<const float*>(s + b * d1);
         const gr_complex* rb = r + b * d1;
-        __m256 S0 = _mm256_setzero_ps(), T0 = S0, S1 = S0, T1 = S0;
+        const gr_complex* rsb = r_swapped + b * d1;
+        // two accumulator sets (even, odd samples) hide the FMA latency; both weigh by the
+        // even index i, the odd set's missing 1 * z is its S, added at the end
+        __m256 S0 = _mm256_setzero_ps(), T0 = S0, S1 = S0, T1 = S0, idx = S0;
         int i = 0;
         for (; i + 1 < d1; i += 2) {
-            const __m256 z0 = product(sb + i, rb + i), z1 = product(sb + i + 1, rb + i + 1);
+            const __m256 z0 = product(sb + 2 * i, rb + i, rsb + i);
+            const __m256 z1 = product(sb + 2 * i + 2, rb + i + 1, rsb + i + 1);
             S0 = _mm256_add_ps(S0, z0);
-            T0 = _mm256_fmadd_ps(_mm256_set1_ps((float)i), z0, T0);
+            T0 = _mm256_fmadd_ps(idx, z0, T0);
             S1 = _mm256_add_ps(S1, z1);
-            T1 = _mm256_fmadd_ps(_mm256_set1_ps((float)(i + 1)), z1, T1);
+            T1 = _mm256_fmadd_ps(idx, z1, T1);
+            idx = _mm256_add_ps(idx, two);
         }
         if (i < d1) {
-            const __m256 z0 = product(sb + i, rb + i);
+            const __m256 z0 = product(sb + 2 * i, rb + i, rsb + i);
             S0 = _mm256_add_ps(S0, z0);
-            T0 = _mm256_fmadd_ps(_mm256_set1_ps((float)i), z0, T0);
+            T0 = _mm256_fmadd_ps(idx, z0, T0);
         }
         alignas(32) gr_complex sv[4], tv[4];
         _mm256_store_ps(reinterpret_cast<float*>(sv), _mm256_add_ps(S0, S1));
-        _mm256_store_ps(reinterpret_cast<float*>(tv), _mm256_add_ps(T0, T1));
+        _mm256_store_ps(reinterpret_cast<float*>(tv),
+                        _mm256_add_ps(_mm256_add_ps(T0, T1), S1));
         gr_complex* o = out + 8 * b;
         for (int g = 0; g < 4; g++) { // lane k holds delay 3 - k
             o[2 * g] = sv[3 - g];

@@ -248,9 +248,12 @@ BOOST_AUTO_TEST_CASE(stage1_moments_match_their_definition)
     for (int d1 : { 50, 7 }) {
         const size_t nblocks = 9, n = nblocks * d1;
         auto s = white(n, 11), r = white(n + 3, 12);
+        std::vector<gr_complex> rs;
+        for (auto v : r)
+            rs.push_back(gr_complex(v.imag(), v.real()));
         for (auto fn : { caf_moments_portable, caf_moments_best() }) {
             std::vector<gr_complex> out(8 * nblocks);
-            fn(s.data(), r.data(), d1, nblocks, out.data());
+            fn(s.data(), r.data(), rs.data(), d1, nblocks, out.data());
             for (size_t b = 0; b < nblocks; b++)
                 for (int g = 0; g < 4; g++) {
                     std::complex<double> S = 0, T = 0;
