@@ -55,11 +55,12 @@ class AoaEstimator:
                         self.spacing_m, self.wavelength / 2)
         self.method = method
         self.grid = np.arange(0.0, 180.0 + 1e-9, grid_step_deg)
-        self._a_grid = self._steer(self.grid)
-        # the refinement grid is steered once here, not per call: estimate() runs for every
-        # detection of every hop
+        self._step_deg = float(self.grid[1] - self.grid[0])
+        # conj(a(theta)) rows, steered once here, not per call: estimate() runs for every
+        # detection of every hop; the refinement grid too
+        self._ac_grid = self._steer(self.grid).conj()
         self._fine = np.arange(0.0, 180.0 + 1e-9, FINE_STEP_DEG)
-        self._a_fine = self._steer(self._fine)
+        self._ac_fine = self._steer(self._fine).conj()
         self._memo = {}  # snapshot bytes -> angle: the tracker asks again for the same ones
 
     def _steer(self, theta_deg):
@@ -68,17 +69,20 @@ class AoaEstimator:
         ph = 2 * np.pi * self.spacing_m * np.cos(np.radians(th))[:, None] * m / self.wavelength
         return np.exp(1j * ph)          # (len(theta), M), as geometry.steering_vector
 
-    def _spectrum_fn(self, snaps):
-        x = np.asarray(snaps, complex).reshape(-1, self.num_elements)
+    def _spectrum_fn(self, x):
+        """The pseudo-spectrum over rows Ac = conj(a(theta)) of snapshots x (N x M)."""
         if self.method == "beamscan":
+            if len(x) == 1:  # the tracker's case: one hop's snapshot
+                x0 = x[0]
+                return lambda Ac: np.abs(Ac @ x0) ** 2
             # mean over snapshots of |a^H x|^2, one matrix product
-            return lambda A: np.mean(np.abs(x @ A.conj().T) ** 2, axis=0)
+            return lambda Ac: np.mean(np.abs(x @ Ac.T) ** 2, axis=0)
         R = x.T @ x.conj() / len(x)
         J = np.eye(self.num_elements)[::-1]
         R = 0.5 * (R + J @ R.conj() @ J)          # forward-backward
         w, V = np.linalg.eigh(R)
         En = V[:, :-1]                               # all but the strongest: noise
-        return lambda A: 1.0 / np.maximum(np.sum(np.abs(A.conj() @ En) ** 2, axis=1), 1e-12)
+        return lambda Ac: 1.0 / np.maximum(np.sum(np.abs(Ac @ En) ** 2, axis=1), 1e-12)
 
     def estimate(self, snapshots):
         """Angle from the axis (deg, [0, 180]) or NaN for a useless snapshot."""
@@ -92,24 +96,25 @@ class AoaEstimator:
         return th
 
     def _estimate(self, x):
-        if x.size == 0 or x.size % self.num_elements or not np.all(np.isfinite(x)) \
-                or not np.any(np.abs(x) > 0):
+        if x.size == 0 or x.size % self.num_elements:
             return math.nan
-        spec = self._spectrum_fn(x)
-        i = int(np.argmax(spec(self._a_grid)))
+        mag = np.abs(x)
+        if not (np.isfinite(mag).all() and mag.any()):
+            return math.nan
+        spec = self._spectrum_fn(x.reshape(-1, self.num_elements))
+        i = int(np.argmax(spec(self._ac_grid)))
         # refine: the fine grid one coarse step either side of the peak, then a parabola
-        step = self.grid[1] - self.grid[0]
-        lo = max(0, int(round((self.grid[i] - step) / FINE_STEP_DEG)))
-        hi = min(len(self._fine) - 1, int(round((self.grid[i] + step) / FINE_STEP_DEG)))
-        fine = self._fine[lo:hi + 1]
-        s = spec(self._a_fine[lo:hi + 1])
+        peak, step = float(self.grid[i]), self._step_deg
+        lo = max(0, int(round((peak - step) / FINE_STEP_DEG)))
+        hi = min(len(self._fine) - 1, int(round((peak + step) / FINE_STEP_DEG)))
+        s = spec(self._ac_fine[lo:hi + 1])
         j = int(np.argmax(s))
-        th = fine[j]
-        if 0 < j < len(fine) - 1:
+        th = float(self._fine[lo + j])
+        if 0 < j < len(s) - 1:
             den = s[j - 1] - 2 * s[j] + s[j + 1]
             if den < 0:
-                th += 0.5 * (s[j - 1] - s[j + 1]) / den * (fine[1] - fine[0])
-        return float(np.clip(th, 0.0, 180.0))
+                th += 0.5 * float(s[j - 1] - s[j + 1]) / float(den) * FINE_STEP_DEG
+        return min(max(th, 0.0), 180.0)
 
     def bearings_deg(self, theta_deg):
         return candidate_bearings_deg(theta_deg, self.axis_deg)
