@@ -41,14 +41,23 @@ parameters:
   dtype: int
   default: '4'
   hide: part
+- id: input_type
+  label: Input type
+  dtype: enum
+  default: fc32
+  options: [fc32, sc16]
+  option_labels: [Complex float32, Complex int16]
+  option_attributes:
+    dtype: [complex, sc16]
+  hide: part
 
 inputs:
 - label: ref
   domain: stream
-  dtype: complex
+  dtype: ${ input_type.dtype }
 - label: surv
   domain: stream
-  dtype: complex
+  dtype: ${ input_type.dtype }
   multiplicity: ${ num_surveillance }
 
 outputs:
@@ -74,7 +83,7 @@ asserts:
 templates:
   imports: from gnuradio import bistatic
   make: bistatic.multicit_canceller(${sample_rate_hz}, ${num_surveillance}, ${taps}, ${cit_s},
-    ${doppler_taps}, ${regularization}, ${estimation_decimation}, ${lead_taps})
+    ${doppler_taps}, ${regularization}, ${estimation_decimation}, ${lead_taps}, '${input_type}')
   callbacks:
   - set_regularization(${regularization})
 
@@ -83,7 +92,7 @@ cpp_templates:
   declarations: 'gr::bistatic::multicit_canceller::sptr ${id};'
   make: 'this->${id} = gr::bistatic::multicit_canceller::make(${sample_rate_hz}, ${num_surveillance},
     ${taps}, ${cit_s}, ${doppler_taps}, ${regularization}, ${estimation_decimation},
-    ${lead_taps});'
+    ${lead_taps}, "${input_type}");'
   link: ['gnuradio::gnuradio-bistatic']
   callbacks:
   - set_regularization(${regularization})
@@ -93,8 +102,8 @@ documentation: |-
   (zero-Doppler) clutter from the surveillance channels before the CAF detector.
 
   Ports
-    in0  ref   : reference channel (aimed at the base station), complex
-    in1..inM   : surveillance elements, complex
+    in0  ref   : reference channel (aimed at the base station), complex float or int16
+    in1..inM   : surveillance elements, of the same type
     out0 ref   : the reference passed through unchanged (feed it to the CAF detector)
     out1..outM : cleaned surveillance
   Output item n belongs to input item n on every port; stream tags (rx_time ...) are
@@ -111,6 +120,10 @@ documentation: |-
     samples.
 
   Parameters
+    Input type: Complex float32 or Complex int16 (sc16: I, Q interleaved int16 as a UHD
+      source's sc16 output or a SigMF ci16_le file, read as value / 32768). int16 input
+      halves the memory for the look-ahead the block holds (and its traffic: the replay
+      of ci16 recordings runs ~10 % faster); the outputs are complex float either way.
     Sample rate (Hz): input rate.
     Surveillance elements M: number of surveillance inputs/outputs (>= 1).
     Taps K: delays 0..K-1 samples (K >= 1; 16 at 2.5 MS/s = 6.4 us = 1.9 km excess path).

@@ -27,30 +27,42 @@ parameters:
   dtype: bool
   default: 'False'
   options: ['True', 'False']
+- id: output_type
+  label: Output type
+  dtype: enum
+  default: fc32
+  options: [fc32, sc16]
+  option_labels: [Complex float32, Complex int16]
+  option_attributes:
+    dtype: [complex, sc16]
+  hide: part
 
 asserts:
 - ${ num_channels >= 1 }
 - ${ num_samples >= 1 }
+- ${ ci16 or output_type == 'fc32' }
 
 outputs:
 - label: out
   domain: stream
-  dtype: complex
+  dtype: ${ output_type.dtype }
   multiplicity: ${ num_channels }
 
 templates:
   imports: from gnuradio import bistatic
-  make: bistatic.recording_source(${data_path}, ${num_channels}, ${ci16}, ${num_samples}, ${repeat})
+  make: bistatic.recording_source(${data_path}, ${num_channels}, ${ci16}, ${num_samples}, ${repeat}, '${output_type}')
 
 cpp_templates:
   includes: ['#include <gnuradio/bistatic/recording_source.h>']
   declarations: 'gr::bistatic::recording_source::sptr ${id};'
-  make: 'this->${id} = gr::bistatic::recording_source::make("${data_path}", ${num_channels}, ${ci16}, ${num_samples}, ${repeat});'
+  make: 'this->${id} = gr::bistatic::recording_source::make("${data_path}", ${num_channels}, ${ci16}, ${num_samples}, ${repeat}, "${output_type}");'
   link: ['gnuradio::gnuradio-bistatic']
 
 documentation: |-
   Streams the data file of a multi-channel recording: num_samples frames of num_channels
-  interleaved complex samples, cf32_le or ci16_le (scaled by 1/32768). Output c is channel c.
+  interleaved complex samples, cf32_le or ci16_le (scaled by 1/32768). Output c is channel c,
+  complex float; with Output type Complex int16 (ci16_le files only) the int16 samples as they
+  are, for the Multi-CIT Canceller's int16 input.
 
   This is the sample path of the Bistatic SigMF Source, which reads and checks the SigMF
   metadata and should normally be used instead; this block takes the layout as parameters

@@ -21,6 +21,15 @@ parameters:
   dtype: bool
   default: 'False'
   options: ['True', 'False']
+- id: output_type
+  label: Output type
+  dtype: enum
+  default: fc32
+  options: [fc32, sc16]
+  option_labels: [Complex float32, Complex int16]
+  option_attributes:
+    dtype: [complex, sc16]
+  hide: part
 
 asserts:
 - ${ num_channels >= 2 }
@@ -29,12 +38,12 @@ asserts:
 outputs:
 - label: out
   domain: stream
-  dtype: complex
+  dtype: ${ output_type.dtype }
   multiplicity: ${ num_channels }
 
 templates:
   imports: from gnuradio import bistatic
-  make: bistatic.sigmf_source(${meta_path}, repeat=${repeat}, expected_channels=${num_channels}, length_multiple=${length_multiple})
+  make: bistatic.sigmf_source(${meta_path}, repeat=${repeat}, expected_channels=${num_channels}, length_multiple=${length_multiple}, output_type='${output_type}')
 
 documentation: |-
   Plays a receiver's SigMF recording (NAME.sigmf-meta + NAME.sigmf-data).
@@ -42,7 +51,9 @@ documentation: |-
   The recording: core:datatype cf32_le or ci16_le (ci16 scaled by 1/32768),
   core:sample_rate, core:num_channels = 1 + M interleaved, captures[0]
   core:frequency = carrier in Hz. Outputs: out0 the reference channel, out1..M the
-  surveillance elements (gr_complex), streamed by the C++ Recording Source. Channels
+  surveillance elements, streamed by the C++ Recording Source: complex float, or with
+  Output type Complex int16 (ci16_le recordings only) the int16 samples as they are, for the
+  Multi-CIT Canceller's int16 input (half the memory and traffic). Channels
   (1 + M) must equal the recording's core:num_channels (checked at construction).
 
   End of stream: the last item of every output carries the tag "eos" (PMT_T), then

@@ -22,7 +22,8 @@ multicit_canceller::sptr multicit_canceller::make(double sample_rate_hz,
                                                   int doppler_taps,
                                                   double regularization,
                                                   int estimation_decimation,
-                                                  int lead_taps)
+                                                  int lead_taps,
+                                                  const std::string& input_type)
 {
     return gnuradio::make_block_sptr<multicit_canceller_impl>(sample_rate_hz,
                                                               num_surveillance,
@@ -31,7 +32,8 @@ multicit_canceller::sptr multicit_canceller::make(double sample_rate_hz,
                                                               doppler_taps,
                                                               regularization,
                                                               estimation_decimation,
-                                                              lead_taps);
+                                                              lead_taps,
+                                                              input_type);
 }
 
 static int checked_ports(int num_surveillance)
@@ -43,6 +45,15 @@ static int checked_ports(int num_surveillance)
     return 1 + num_surveillance;
 }
 
+static bool is_sc16(const std::string& input_type)
+{
+    if (input_type != "fc32" && input_type != "sc16")
+        throw std::invalid_argument(
+            "multicit_canceller: input_type must be \"fc32\" or \"sc16\", got \"" +
+            input_type + "\"");
+    return input_type == "sc16";
+}
+
 multicit_canceller_impl::multicit_canceller_impl(double sample_rate_hz,
                                                  int num_surveillance,
                                                  int taps,
@@ -50,11 +61,13 @@ multicit_canceller_impl::multicit_canceller_impl(double sample_rate_hz,
                                                  int doppler_taps,
                                                  double regularization,
                                                  int estimation_decimation,
-                                                 int lead_taps)
+                                                 int lead_taps,
+                                                 const std::string& input_type)
     : gr::block("multicit_canceller",
                 gr::io_signature::make(checked_ports(num_surveillance),
                                        checked_ports(num_surveillance),
-                                       sizeof(gr_complex)),
+                                       is_sc16(input_type) ? sizeof(multicit_kernel::cshort)
+                                                           : sizeof(gr_complex)),
                 gr::io_signature::make(checked_ports(num_surveillance),
                                        checked_ports(num_surveillance),
                                        sizeof(gr_complex))),
@@ -65,7 +78,8 @@ multicit_canceller_impl::multicit_canceller_impl(double sample_rate_hz,
                doppler_taps,
                regularization,
                estimation_decimation,
-               lead_taps)
+               lead_taps),
+      d_sc16(is_sc16(input_type))
 {
     // the output lags the consumed input by the estimation look-ahead, so tags are kept
     // here and re-attached when the items with the same absolute offset are produced
@@ -116,6 +130,18 @@ void multicit_canceller_impl::forecast(int noutput_items, gr_vector_int& ninput_
         n = (int)history() - 1 + (can_work ? 0 : 1);
 }
 
+template <typename T>
+int multicit_canceller_impl::push_as(int64_t first,
+                                     const gr_vector_const_void_star& input_items,
+                                     int avail)
+{
+    std::vector<const T*> surv(input_items.size() - 1);
+    for (size_t m = 0; m < surv.size(); m++)
+        surv[m] = static_cast<const T*>(input_items[m + 1]);
+    return (int)d_kernel.push(
+        first, static_cast<const T*>(input_items[0]), surv.data(), (size_t)std::max(avail, 0));
+}
+
 int multicit_canceller_impl::general_work(int noutput_items,
                                           gr_vector_int& ninput_items,
                                           gr_vector_const_void_star& input_items,
@@ -129,14 +155,10 @@ int multicit_canceller_impl::general_work(int noutput_items,
     const int hist = (int)history() - 1;
     const int avail = *std::min_element(ninput_items.begin(), ninput_items.end());
     const uint64_t read = nitems_read(0);
-    std::vector<const gr_complex*> surv_in(M);
-    for (int m = 0; m < M; m++)
-        surv_in[m] = static_cast<const gr_complex*>(input_items[m + 1]);
+    const int64_t first = (int64_t)read - hist;
     // takes what the history can hold; pop below makes room
-    const int nin = (int)d_kernel.push((int64_t)read - hist,
-                                       static_cast<const gr_complex*>(input_items[0]),
-                                       surv_in.data(),
-                                       (size_t)std::max(avail, 0));
+    const int nin = d_sc16 ? push_as<multicit_kernel::cshort>(first, input_items, avail)
+                           : push_as<gr_complex>(first, input_items, avail);
     if (nin > 0) {
         std::vector<gr::tag_t> tags;
         for (int i = 0; i < nports; i++) {

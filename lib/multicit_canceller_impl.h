@@ -22,7 +22,10 @@ private:
     // tags read when their input items are consumed, written when the same items are produced
     std::deque<std::pair<int, gr::tag_t>> d_pending_tags;
     bool d_flushed = false;
+    const bool d_sc16; // complex int16 inputs
     bool stream_ended() const;
+    template <typename T>
+    int push_as(int64_t first, const gr_vector_const_void_star& input_items, int avail);
 
 public:
     multicit_canceller_impl(double sample_rate_hz,
@@ -32,7 +35,8 @@ public:
                             int doppler_taps,
                             double regularization,
                             int estimation_decimation,
-                            int lead_taps);
+                            int lead_taps,
+                            const std::string& input_type);
     ~multicit_canceller_impl() override;
 
     void forecast(int noutput_items, gr_vector_int& ninput_items_required) override;
@@ -50,6 +54,7 @@ public:
     double cit_s() const override { return d_kernel.cit_s(); }
     int doppler_taps() const override { return d_kernel.doppler_taps(); }
     int estimation_decimation() const override { return d_kernel.estimation_decimation(); }
+    std::string input_type() const override { return d_sc16 ? "sc16" : "fc32"; }
     int segment_samples() const override { return d_kernel.segment_samples(); }
     int latency_samples() const override { return d_kernel.latency_samples(); }
 };

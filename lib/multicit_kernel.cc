@@ -80,12 +80,17 @@ void fail(const std::string& param, const std::string& why)
     throw std::invalid_argument("multicit_canceller: " + param + " " + why);
 }
 
-// One channel of the caller's memory: sample i of the stream is p[i - first]. The kernel
-// keeps no copy of its look-ahead (0.5 s of every channel at the defaults: copying it into a
-// ring of our own and back out was ~40 % of the canceller's time, perf on bench_kernels).
+typedef multicit_kernel::cshort cs;
+constexpr float sc16_scale = 1.0f / 32768.0f;
+
+// One channel of the caller's memory: sample i of the stream is p[i - first], complex float
+// or (sc16) complex int16. The kernel keeps no copy of its look-ahead (0.5 s of every channel
+// at the defaults: copying it into a ring of our own and back out was ~40 % of the
+// canceller's time, perf on bench_kernels); int16 input halves that memory and its traffic.
 struct view {
-    const cf* p = nullptr;
+    const void* p = nullptr;
     int64_t first = 0;
+    bool sc16 = false;
     // samples [i, i + n) into dst; those outside [0, end) (before the stream start, or past
     // the end of the stream) read as zero
     void read(int64_t i, int64_t n, int64_t end, cf* dst) const
@@ -96,16 +101,40 @@ struct view {
             return;
         }
         std::fill(dst, dst + (lo - i), cf(0));
-        std::memcpy(dst + (lo - i), at(lo), (hi - lo) * sizeof(cf));
+        if (sc16)
+            to_float(lo, hi - lo, dst + (lo - i));
+        else
+            std::memcpy(dst + (lo - i), at<cf>(lo), (hi - lo) * sizeof(cf));
         std::fill(dst + (hi - i), dst + n, cf(0));
     }
-    const cf* at(int64_t i) const
+    // dst[0, n) = samples [i, i + n) + y[0, n)
+    void add(int64_t i, int n, const cf* y, cf* dst) const
+    {
+        if (!sc16) {
+            volk_32f_x2_add_32f((float*)dst, (const float*)at<cf>(i), (const float*)y, 2 * n);
+            return;
+        }
+        const int16_t* s = reinterpret_cast<const int16_t*>(at<cs>(i));
+        const float* yf = reinterpret_cast<const float*>(y);
+        float* d = reinterpret_cast<float*>(dst);
+        for (int k = 0; k < 2 * n; k++)
+            d[k] = sc16_scale * (float)s[k] + yf[k];
+    }
+    void to_float(int64_t i, int64_t n, cf* dst) const
+    {
+        const int16_t* s = reinterpret_cast<const int16_t*>(at<cs>(i));
+        float* d = reinterpret_cast<float*>(dst);
+        for (int64_t k = 0; k < 2 * n; k++)
+            d[k] = sc16_scale * (float)s[k];
+    }
+    template <typename T>
+    const T* at(int64_t i) const
     {
         if (i < first)
             throw std::logic_error("multicit_kernel: sample " + std::to_string(i) +
                                    " is no longer in the caller's memory (starts at " +
                                    std::to_string(first) + ")");
-        return p + (i - first);
+        return static_cast<const T*>(p) + (i - first);
     }
 };
 
@@ -501,9 +530,7 @@ struct multicit_kernel::impl {
                 }
             }
             rev.execute();
-            const cf* yf = rev.get_outbuf() + (K - 1);
-            volk_32f_x2_add_32f(
-                (float*)surv_out[m], (const float*)s[m].at(a), (const float*)yf, 2 * b);
+            s[m].add(a, b, rev.get_outbuf() + (K - 1), surv_out[m]);
         }
     }
 
@@ -636,6 +663,27 @@ size_t multicit_kernel::push(int64_t first,
                              const cfloat* const* surveillance,
                              size_t count)
 {
+    const size_t n = check_push(first, count, false);
+    d->x = { reference, first, false };
+    for (int m = 0; m < d_M; m++)
+        d->s[m] = { surveillance[m], first, false };
+    return accept(n);
+}
+
+size_t multicit_kernel::push(int64_t first,
+                             const cshort* reference,
+                             const cshort* const* surveillance,
+                             size_t count)
+{
+    const size_t n = check_push(first, count, true);
+    d->x = { reference, first, true };
+    for (int m = 0; m < d_M; m++)
+        d->s[m] = { surveillance[m], first, true };
+    return accept(n);
+}
+
+size_t multicit_kernel::check_push(int64_t first, size_t count, bool sc16)
+{
     impl& I = *d;
     const int64_t end = first + (int64_t)count;
     const int64_t needed = std::max<int64_t>(0, I.in_count - I.history);
@@ -644,13 +692,17 @@ size_t multicit_kernel::push(int64_t first,
                                std::to_string(needed) + " .. " +
                                std::to_string(I.in_count) + ", got " + std::to_string(first) +
                                " .. " + std::to_string(end));
+    if (I.in_count > 0 && sc16 != I.x.sc16)
+        throw std::logic_error("multicit_kernel: push() changed the input type mid-stream");
     const size_t n = std::min((size_t)(end - I.in_count), space());
     if (I.finished && n > 0)
         throw std::logic_error("multicit_kernel: new samples after finish()");
-    I.x = { reference, first };
-    for (int m = 0; m < d_M; m++)
-        I.s[m] = { surveillance[m], first };
-    I.in_count += (int64_t)n;
+    return n;
+}
+
+size_t multicit_kernel::accept(size_t n)
+{
+    d->in_count += (int64_t)n;
     estimate_complete_halves();
     return n;
 }

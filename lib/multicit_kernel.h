@@ -40,6 +40,7 @@ class BISTATIC_API multicit_kernel
 {
 public:
     typedef std::complex<float> cfloat;
+    typedef std::complex<int16_t> cshort; //!< sc16: read as value / 32768
 
     multicit_kernel(double sample_rate_hz,
                     int num_surveillance,
@@ -64,6 +65,12 @@ public:
     size_t push(int64_t first,
                 const cfloat* reference,
                 const cfloat* const* surveillance,
+                size_t count);
+    //! the same for complex int16 input (half the memory for the look-ahead); a stream
+    //! keeps the type of its first push()
+    size_t push(int64_t first,
+                const cshort* reference,
+                const cshort* const* surveillance,
                 size_t count);
     //! how far back push() must reach (samples before the newest one taken)
     size_t history_samples() const;
@@ -103,6 +110,8 @@ public:
     std::vector<cfloat> last_weights(int m) const;
 
 private:
+    size_t check_push(int64_t first, size_t count, bool sc16); // new samples to take
+    size_t accept(size_t n);
     void solve_knot(int64_t j);
     void estimate_complete_halves();
     struct impl;

@@ -496,3 +496,26 @@ BOOST_AUTO_TEST_CASE(t9_lead_taps_stream_shorter_than_the_lead)
         BOOST_CHECK_SMALL(std::abs(o[i]), 1e-3f); // s = 2 x exactly: fully removed
     }
 }
+
+BOOST_AUTO_TEST_CASE(t10_int16_input_reads_as_value_over_32768)
+{
+    // the same short stream as t9 in int16 (x * 16384): the passthrough is x / 2 exactly
+    // and the echo is removed; switching the type mid-stream is refused
+    multicit_kernel k(1e6, 1, 4, 0.001, 0, 1e-6, 1, 4);
+    typedef multicit_kernel::cshort cs;
+    const cs x[3] = { { 16384, 0 }, { 0, 16384 }, { -16384, 0 } };
+    const cs s[3] = { { 32000, 0 }, { 0, 32000 }, { -32000, 0 } };
+    const cs* sp = s;
+    BOOST_REQUIRE_EQUAL(k.push(0, x, &sp, 3), 3u);
+    const cf xf[3] = {}, * xfp = xf;
+    BOOST_CHECK_THROW(k.push(0, xf, &xfp, 3), std::logic_error);
+    k.finish();
+    BOOST_REQUIRE_EQUAL(k.available(), 3u);
+    cf r[3], o[3];
+    cf* op = o;
+    k.pop(r, &op, 3);
+    for (int i = 0; i < 3; i++) {
+        BOOST_CHECK(r[i] == cf(x[i].real() / 32768.0f, x[i].imag() / 32768.0f));
+        BOOST_CHECK_SMALL(std::abs(o[i]), 1e-3f);
+    }
+}

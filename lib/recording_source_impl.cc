@@ -26,34 +26,50 @@ int checked_channels(int n)
         throw std::invalid_argument("recording_source: num_channels must be >= 1");
     return n;
 }
+
+bool is_sc16(const std::string& output_type, bool ci16)
+{
+    if (output_type != "fc32" && output_type != "sc16")
+        throw std::invalid_argument(
+            "recording_source: output_type must be \"fc32\" or \"sc16\", got \"" +
+            output_type + "\"");
+    if (output_type == "sc16" && !ci16)
+        throw std::invalid_argument(
+            "recording_source: output_type \"sc16\" needs a ci16 recording");
+    return output_type == "sc16";
+}
 } // namespace
 
 recording_source::sptr recording_source::make(const std::string& data_path,
                                               int num_channels,
                                               bool ci16,
                                               uint64_t num_samples,
-                                              bool repeat)
+                                              bool repeat,
+                                              const std::string& output_type)
 {
     return gnuradio::make_block_sptr<recording_source_impl>(
-        data_path, num_channels, ci16, num_samples, repeat);
+        data_path, num_channels, ci16, num_samples, repeat, output_type);
 }
 
 recording_source_impl::recording_source_impl(const std::string& data_path,
                                              int num_channels,
                                              bool ci16,
                                              uint64_t num_samples,
-                                             bool repeat)
+                                             bool repeat,
+                                             const std::string& output_type)
     : gr::sync_block("recording_source",
                      gr::io_signature::make(0, 0, 0),
                      gr::io_signature::make(checked_channels(num_channels),
                                             num_channels,
-                                            sizeof(gr_complex))),
+                                            is_sc16(output_type, ci16) ? 4
+                                                                       : sizeof(gr_complex))),
       d_path(data_path),
       d_channels(num_channels),
       d_ci16(ci16),
       d_frame((ci16 ? 4 : 8) * (size_t)num_channels),
       d_num_samples(num_samples),
       d_repeat(repeat),
+      d_sc16(is_sc16(output_type, ci16)),
       d_eos(pmt::intern("eos"))
 {
     if (num_samples == 0)
@@ -107,6 +123,13 @@ int recording_source_impl::work(int noutput_items,
         }
         const size_t C = (size_t)d_channels;
         for (size_t c = 0; c < C; c++) {
+            if (d_sc16) { // one 32-bit move per complex int16
+                const uint32_t* in = reinterpret_cast<const uint32_t*>(d_raw.data()) + c;
+                uint32_t* out = static_cast<uint32_t*>(output_items[c]) + done;
+                for (size_t i = 0; i < got; i++)
+                    out[i] = in[C * i];
+                continue;
+            }
             gr_complex* out = static_cast<gr_complex*>(output_items[c]) + done;
             if (d_ci16) {
                 const int16_t* in = reinterpret_cast<const int16_t*>(d_raw.data()) + 2 * c;

@@ -26,6 +26,7 @@ private:
     const size_t d_frame; // bytes per sample of all channels
     const uint64_t d_num_samples;
     const bool d_repeat;
+    const bool d_sc16; // complex int16 outputs
     uint64_t d_pos = 0;    // frame in the file
     uint64_t d_played = 0; // frames produced
     std::vector<char> d_raw;
@@ -38,7 +39,8 @@ public:
                           int num_channels,
                           bool ci16,
                           uint64_t num_samples,
-                          bool repeat);
+                          bool repeat,
+                          const std::string& output_type);
     ~recording_source_impl() override;
 
     uint64_t samples_played() const override { return d_played; }

@@ -122,6 +122,35 @@ class qa_multicit_canceller(gr_unittest.TestCase):
         depth = 10 * np.log10(np.mean(np.abs(interf[0][n - 5000:n]) ** 2) / np.mean(np.abs(resid) ** 2))
         self.assertGreater(depth, 40.0)
 
+    def test_006_int16_input_is_the_same_stream(self):
+        # sc16 input (int16 I, Q as a ci16 recording or a UHD sc16 source gives it) is read
+        # as value / 32768: the outputs must be exactly those of the float input it stands for
+        fs, n = 1e6, 200000
+        ref, chans, noises, interf = self._scene(n, 2)
+        peak = max(np.abs(np.concatenate([ref.view(np.float32)] +
+                                         [c.view(np.float32) for c in chans])).max(), 1e-9)
+        q = [np.round(x.view(np.float32) / peak * 20000).astype(np.int16) for x in [ref] + chans]
+        outs = {}
+        for kind in ("fc32", "sc16"):
+            tb = gr.top_block()
+            canc = multicit_canceller(fs, 2, 16, 0.02, input_type=kind)
+            sinks = [blocks.vector_sink_c() for _ in range(3)]
+            for i, x in enumerate(q):
+                src = (blocks.vector_source_s(x.tolist(), False, 2) if kind == "sc16" else
+                       blocks.vector_source_c((x.astype(np.float32) / 32768).view(np.complex64)
+                                              .tolist()))
+                tb.connect(src, (canc, i))
+                tb.connect((canc, i), sinks[i])
+            tb.run()
+            outs[kind] = [np.array(s.data(), np.complex64) for s in sinks]
+        self.assertEqual(multicit_canceller(fs, 2, input_type="sc16").input_type(), "sc16")
+        for a, b in zip(outs["fc32"], outs["sc16"]):
+            self.assertEqual(len(b), n)
+            np.testing.assert_array_equal(a, b)
+        # and it cancels: the output is far below the input (55 dB interference-to-noise)
+        self.assertGreater(np.mean(np.abs(q[1].astype(float) / 32768) ** 2) /
+                           np.mean(np.abs(outs["sc16"][1]) ** 2), 10 ** 4.5)
+
     def test_002_nan_burst_does_not_poison_later_output(self):
         fs, n = 1e6, 300000
         ref, chans, noises, interf = self._scene(n, 5)
@@ -149,6 +178,7 @@ class qa_multicit_canceller(gr_unittest.TestCase):
         self.assertEqual(c.doppler_taps(), 0)
         self.assertEqual(c.lead_taps(), 4)
         self.assertEqual(multicit_canceller(1e6, 1, 16, 0.1, 0, 1e-6, 8, 2).lead_taps(), 2)
+        self.assertEqual(c.input_type(), "fc32")
         c.set_regularization(1e-3)
         self.assertAlmostEqual(c.regularization(), 1e-3)
         self.assertEqual(c.segment_samples() % 2, 0)
@@ -164,6 +194,7 @@ class qa_multicit_canceller(gr_unittest.TestCase):
             (dict(sample_rate_hz=1e6, lead_taps=-1), "lead_taps"),
             # 70 samples span 4*taps = 64 but not 4*(taps + lead_taps) = 80
             (dict(sample_rate_hz=1e6, taps=16, cit_s=70e-6), "cit_s"),
+            (dict(sample_rate_hz=1e6, input_type="cf32"), "input_type"),
         ]:
             with self.assertRaises((ValueError, RuntimeError)) as cm:
                 multicit_canceller(**kwargs)

@@ -162,6 +162,28 @@ class qa_sigmf_io(gr_unittest.TestCase):
         with self.assertRaises(RecordingError):
             sigmf_io.sigmf_source(os.path.join(self.dir, "none.sigmf-meta"))
 
+    def test_source_block_int16_output(self):
+        # output_type sc16: the file's int16 I, Q as they are (value / 32768 is what fc32
+        # gives), with the same "eos"; a cf32 recording cannot be played as sc16
+        x = test_block(3, 5000)
+        meta = self.write("s16", x, "ci16_le")
+        tb = gr.top_block()
+        src = sigmf_io.sigmf_source(meta, output_type="sc16")
+        sinks = [blocks.vector_sink_s(2) for _ in range(3)]
+        for c, s in enumerate(sinks):
+            tb.connect((src, c), s)
+        tb.run()
+        ref = SigmfRecording(meta).read(0, 5000)
+        for c, s in enumerate(sinks):
+            iq = np.array(s.data(), np.int16).astype(np.float32) / 32768
+            np.testing.assert_array_equal(iq.view(np.complex64), ref[c])
+            self.assertEqual([t.offset for t in s.tags() if pmt.symbol_to_string(t.key) == "eos"],
+                             [4999])
+        with self.assertRaisesRegex(RecordingError, "cf32_le samples, output type sc16"):
+            sigmf_io.sigmf_source(self.write("f32", x, "cf32_le"), output_type="sc16")
+        with self.assertRaisesRegex(ValueError, "output_type"):
+            sigmf_io.sigmf_source(meta, output_type="ci16")
+
     def test_recording_source_cf32_repeat_and_errors(self):
         from gnuradio.bistatic import recording_source
         x = test_block(3, 1000)
@@ -182,6 +204,8 @@ class qa_sigmf_io(gr_unittest.TestCase):
             recording_source(data, 3, False, 1001)
         with self.assertRaisesRegex(RuntimeError, "nothere"):
             recording_source(os.path.join(self.dir, "nothere.sigmf-data"), 3, False, 10)
+        with self.assertRaisesRegex(ValueError, "needs a ci16 recording"):
+            recording_source(data, 3, False, 1000, False, "sc16")
 
     def test_sink_write_error_is_kept_not_raised(self):
         import errno

@@ -308,14 +308,22 @@ if gr is not None:
         ends the flowgraph. repeat=True loops forever (no "eos").
         length_multiple: play only a whole number of these items (the CAF detector's hop),
         so that the "eos" tag falls on an item the detector consumes.
+        output_type: "fc32" (complex float) or, for a ci16_le recording, "sc16" (the complex
+        int16 samples as they are: half the bytes, for the multi-CIT canceller's sc16 input).
         The metadata is checked here; the samples stream from the C++ recording_source
         (no Python, and no GIL, in the sample path).
         """
 
         def __init__(self, meta_path, repeat=False, min_channels=2, expected_channels=None,
-                     length_multiple=1):
+                     length_multiple=1, output_type="fc32"):
             from .bistatic_python import recording_source
             self.recording = rec = SigmfRecording(meta_path, min_channels=min_channels)
+            if output_type not in ("fc32", "sc16"):
+                raise ValueError(f"output_type must be 'fc32' or 'sc16', got {output_type!r}")
+            if output_type == "sc16" and rec.datatype != "ci16_le":
+                raise RecordingError(f"{rec.meta_path}: {rec.datatype} samples, output type "
+                                     f"sc16 needs ci16_le")
+            self.output_type = output_type
             if expected_channels is not None and int(expected_channels) != rec.num_channels:
                 raise RecordingError(f"{rec.meta_path}: {rec.num_channels} channels, the block "
                                      f"is set for {int(expected_channels)}")
@@ -326,13 +334,14 @@ if gr is not None:
                 raise RecordingError(f"{rec.data_path}: {rec.num_samples} samples, shorter than "
                                      f"one hop of {int(length_multiple)}")
             nch = rec.num_channels
+            itemsize = 2 * gr.sizeof_short if output_type == "sc16" else gr.sizeof_gr_complex
             gr.hier_block2.__init__(self, "bistatic_sigmf_source", gr.io_signature(0, 0, 0),
-                                    gr.io_signature(nch, nch, gr.sizeof_gr_complex))
+                                    gr.io_signature(nch, nch, itemsize))
             self.repeat = bool(repeat)
             if rec.datatype == "cf32_le":
                 rec.warn_nonfinite()
             self.source = recording_source(rec.data_path, nch, rec.datatype == "ci16_le",
-                                           self.num_samples, self.repeat)
+                                           self.num_samples, self.repeat, output_type)
             for c in range(nch):
                 self.connect((self.source, c), (self, c))
 

@@ -10,6 +10,7 @@
 
 #include <gnuradio/bistatic/api.h>
 #include <gnuradio/block.h>
+#include <string>
 
 namespace gr {
 namespace bistatic {
@@ -55,9 +56,13 @@ public:
      * \param estimation_decimation correlations on every d-th block of ~2000 samples (>= 1)
      * \param lead_taps             A: extra copies advanced by 1..A samples (>= 0); cit_s must
      *                              span at least 4*(taps+lead_taps) samples
+     * \param input_type            "fc32" (complex float) or "sc16" (complex int16, I and Q
+     *                              interleaved as UHD's sc16 and SigMF ci16_le, read as
+     *                              value / 32768): half the memory for the look-ahead the
+     *                              block keeps; the outputs are complex float either way
      *
      * Defaults (docs/canceller.md): K = 16 (6.4 us, 1.9 km excess path at 2.5 MS/s),
-     * T_c = 0.1 s (notch edge 0.34/T_c = 3.4 Hz, inside the detector's 4 Hz exclusion; five
+     * T_c = 0.25 s (notch edge 0.34/T_c = 1.4 Hz, inside the detector's 2 Hz exclusion; two
      * sub-CITs per 0.5 s CAF window), loading 1e-6 (bias below -90 dB), d = 8 (same depth as d = 1),
      * A = 4 (a band-limited fractional delay or a lead of a few samples is cancelled).
      */
@@ -68,7 +73,8 @@ public:
                      int doppler_taps = 0,
                      double regularization = 1e-6,
                      int estimation_decimation = 8,
-                     int lead_taps = 4);
+                     int lead_taps = 4,
+                     const std::string& input_type = "fc32");
 
     virtual void set_regularization(double regularization) = 0;
     virtual double regularization() const = 0;
@@ -79,6 +85,8 @@ public:
     virtual double cit_s() const = 0;
     virtual int doppler_taps() const = 0;
     virtual int estimation_decimation() const = 0;
+    //! "fc32" or "sc16"
+    virtual std::string input_type() const = 0;
     //! sub-CIT length actually used, samples (even)
     virtual int segment_samples() const = 0;
     //! worst-case look-ahead before an output item is final, samples

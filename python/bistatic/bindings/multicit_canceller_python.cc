@@ -12,7 +12,7 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(multicit_canceller.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(7a574bcbb2941716edb59c412952f521)                     */
+/* BINDTOOL_HEADER_FILE_HASH(ea316f4bb67f18543f67720d36efbcab)                     */
 /***********************************************************************************/
 // Hand-written in bindtool's style: bindtool's castxml fails on this platform's
 // libstdc++ headers (clang "non-usual operator delete" errors).
@@ -48,6 +48,7 @@ void bind_multicit_canceller(py::module& m)
              py::arg("regularization") = 1e-6,
              py::arg("estimation_decimation") = 8,
              py::arg("lead_taps") = 4,
+             py::arg("input_type") = "fc32",
              D(multicit_canceller, make))
 
 
@@ -91,6 +92,11 @@ void bind_multicit_canceller(py::module& m)
         .def("estimation_decimation",
              &multicit_canceller::estimation_decimation,
              D(multicit_canceller, estimation_decimation))
+
+
+        .def("input_type",
+             &multicit_canceller::input_type,
+             D(multicit_canceller, input_type))
 
 
         .def("segment_samples",

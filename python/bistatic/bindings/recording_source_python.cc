@@ -12,7 +12,7 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(recording_source.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(7d05b928c168794269461e25ee300fb4)                     */
+/* BINDTOOL_HEADER_FILE_HASH(d7c5eed8a87af36d591ef54c50d5d5d5)                     */
 /***********************************************************************************/
 // Hand-written in bindtool's style (bindtool's castxml fails on this platform).
 
@@ -44,6 +44,7 @@ void bind_recording_source(py::module& m)
              py::arg("ci16"),
              py::arg("num_samples"),
              py::arg("repeat") = false,
+             py::arg("output_type") = "fc32",
              D(recording_source, make))
 
 

@@ -49,6 +49,9 @@
  static const char *__doc_gr_bistatic_multicit_canceller_estimation_decimation = R"doc()doc";
 
 
+ static const char *__doc_gr_bistatic_multicit_canceller_input_type = R"doc()doc";
+
+
  static const char *__doc_gr_bistatic_multicit_canceller_segment_samples = R"doc()doc";
 
 
