@@ -322,34 +322,43 @@ class FusionEKF:
         self.P = 0.5 * (self.P + self.P.T)
         return True
 
+    # The two models run for every detection of every step: plain float arithmetic on the 2-D
+    # vectors (numpy's per-call overhead on 2-element arrays was most of the tracker's time).
     def _doppler_model(self, i, off):
         """(predicted Doppler, H) of receiver i, or None at a degenerate position."""
         l = self.links[i]
-        p = self.x[:2] + self.x[2:] * off
-        v = self.x[2:]
-        dt_, dr = p - l.tx, p - l.doppler_rx
-        rt, rr = np.linalg.norm(dt_), np.linalg.norm(dr)
+        x, y, vx, vy = self.x.tolist()
+        px, py = x + vx * off, y + vy * off
+        tx, ty = px - float(l.tx[0]), py - float(l.tx[1])
+        rx, ry = px - float(l.doppler_rx[0]), py - float(l.doppler_rx[1])
+        rt, rr = math.hypot(tx, ty), math.hypot(rx, ry)
         if rt < 1e-6 or rr < 1e-6:
             return None
-        ut, ur = dt_ / rt, dr / rr
-        row = -(ut + ur) / l.wavelength
-        hp = -((v - ut * (ut @ v)) / rt + (v - ur * (ur @ v)) / rr) / l.wavelength
-        return float(row @ v), np.concatenate([hp, row + hp * off])
+        utx, uty, urx, ury = tx / rt, ty / rt, rx / rr, ry / rr
+        lam = l.wavelength
+        rowx, rowy = -(utx + urx) / lam, -(uty + ury) / lam
+        ut_v, ur_v = utx * vx + uty * vy, urx * vx + ury * vy
+        hpx = -((vx - utx * ut_v) / rt + (vx - urx * ur_v) / rr) / lam
+        hpy = -((vy - uty * ut_v) / rt + (vy - ury * ur_v) / rr) / lam
+        return rowx * vx + rowy * vy, np.array([hpx, hpy, rowx + hpx * off, rowy + hpy * off])
 
     def _aoa_model(self, i, theta, off):
         """(measured bearing, predicted bearing, H, R) of receiver i, or None."""
         l = self.links[i]
-        p = self.x[:2] + self.x[2:] * off
-        d = p - l.rx
-        r2 = float(d @ d)
+        x, y, vx, vy = self.x.tolist()
+        dx, dy = x + vx * off - float(l.rx[0]), y + vy * off - float(l.rx[1])
+        r2 = dx * dx + dy * dy
         if r2 < 1e-6 or not math.isfinite(theta):
             return None
         # the ULA's side is the predicted position's: the track may cross the axis line
-        z = math.radians(l.axis_deg + side_of_position(p, l) * theta)
-        Hp = np.array([-d[1], d[0]]) / r2
+        bearing = math.atan2(dy, dx)
+        a = math.degrees(bearing) - l.axis_deg
+        side = 1 if (a + 180.0) % 360.0 - 180.0 >= 0.0 else -1   # as side_of_position
+        z = math.radians(l.axis_deg + side * theta)
+        hx, hy = -dy / r2, dx / r2
         # a ULA's angle error grows as 1/sin(theta) toward endfire
         R = self.r_aoa / max(math.sin(math.radians(theta)), 0.25) ** 2
-        return z, math.atan2(d[1], d[0]), np.concatenate([Hp, Hp * off]), R
+        return z, bearing, np.array([hx, hy, hx * off, hy * off]), R
 
     def _distance2(self, z, h, H, R, angle=False):
         nu = z - h
