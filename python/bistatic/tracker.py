@@ -177,7 +177,11 @@ def integrate_doppler(times_s, doppler_hz, p0, t0, links, max_cond=25.0,
 # -- mirror ambiguity and the start from AoA --------------------------------------
 def side_of_position(p, link):
     """+1 if p lies counter-clockwise of the array axis seen from the receiver, else -1."""
-    a = math.degrees(math.atan2(p[1] - link.rx[1], p[0] - link.rx[0])) - link.axis_deg
+    return _side_of_bearing(math.atan2(p[1] - link.rx[1], p[0] - link.rx[0]), link.axis_deg)
+
+
+def _side_of_bearing(bearing_rad, axis_deg):
+    a = math.degrees(bearing_rad) - axis_deg
     return 1 if (a + 180.0) % 360.0 - 180.0 >= 0.0 else -1
 
 
@@ -352,9 +356,7 @@ class FusionEKF:
             return None
         # the ULA's side is the predicted position's: the track may cross the axis line
         bearing = math.atan2(dy, dx)
-        a = math.degrees(bearing) - l.axis_deg
-        side = 1 if (a + 180.0) % 360.0 - 180.0 >= 0.0 else -1   # as side_of_position
-        z = math.radians(l.axis_deg + side * theta)
+        z = math.radians(l.axis_deg + _side_of_bearing(bearing, l.axis_deg) * theta)
         hx, hy = -dy / r2, dx / r2
         # a ULA's angle error grows as 1/sin(theta) toward endfire
         R = self.r_aoa / max(math.sin(math.radians(theta)), 0.25) ** 2
