@@ -127,6 +127,14 @@ struct view {
         for (int64_t k = 0; k < 2 * n; k++)
             d[k] = sc16_scale * (float)s[k];
     }
+    // ask for samples [i, i + n) ahead of their use (those in the caller's memory)
+    void prefetch(int64_t i, int64_t n, int64_t end) const
+    {
+        const size_t item = sc16 ? sizeof(cs) : sizeof(cf);
+        const char* b = static_cast<const char*>(p);
+        for (int64_t k = std::max(i, first); k < std::min(i + n, end); k += 64 / item)
+            __builtin_prefetch(b + (k - first) * item, 0, 3);
+    }
     template <typename T>
     const T* at(int64_t i) const
     {
@@ -471,6 +479,13 @@ struct multicit_kernel::impl {
     // centre, into ref_out[0..b) (the passthrough) and surv_out[m][0..b)
     void filter_block(int64_t a, int b, cf* ref_out, cf* const* surv_out)
     {
+        // the next block's samples were written ~0.5 s ago (the look-ahead) and are out of
+        // the caches; each block starts a new page, where the hardware prefetcher stops:
+        // ask for them while this block is transformed (chain CPU ~3 % less, perf showed the
+        // final add waiting on its loads)
+        x.prefetch(a + b - (K - 1) + A, b + K - 1, in_count);
+        for (const view& v : s)
+            v.prefetch(a + b, b, in_count);
         // x[a + i] = x'[a - A + i]: the samples loaded for the FFT already hold the
         // passthrough (taken before any sanitizing: the output reference is the input)
         const int64_t ofs = (K - 1) - A; // x'[a-K+1] is element 0 of the loaded samples
