@@ -77,33 +77,38 @@ class Detections:
         return self.snapshots.shape[1]
 
 
-def _vec(d, key, conv, dtype):
-    v = pmt.dict_ref(d, pmt.intern(key), pmt.PMT_NIL)
-    if pmt.is_null(v) or v == pmt.PMT_NIL:
-        return np.zeros(0, dtype=dtype)
-    return np.asarray(conv(v), dtype=dtype)
-
-
 def from_pmt(msg):
     """Decode a detections PMT dict; raises ValueError with a one-line reason."""
     if not pmt.is_dict(msg):
         raise ValueError("detections message is not a PMT dict")
-    key_list = pmt.dict_keys(msg)
-    keys = {pmt.symbol_to_string(pmt.nth(i, key_list)) for i in range(pmt.length(key_list))}
-    for k in keys - _KNOWN_KEYS - _warned_keys:
+    # one walk over the (key . value) pairs: the tracker decodes every hop of every receiver,
+    # and per-key lookups (and nth() over the key list) were a third of its time
+    items = {}
+    it = pmt.dict_items(msg)
+    while pmt.is_pair(it):
+        kv = pmt.car(it)
+        items[pmt.symbol_to_string(pmt.car(kv))] = pmt.cdr(kv)
+        it = pmt.cdr(it)
+    for k in items.keys() - _KNOWN_KEYS - _warned_keys:
         log.warning("detections: ignoring unknown key %r", k)
         _warned_keys.add(k)
 
     def ref(key, default):
-        v = pmt.dict_ref(msg, pmt.intern(key), pmt.PMT_NIL)
-        return default if v == pmt.PMT_NIL else pmt.to_python(v)
+        v = items.get(key)
+        return default if v is None else pmt.to_python(v)
 
-    if "receiver" not in keys or "time_s" not in keys:
+    def vec(key, conv, dtype):
+        v = items.get(key)
+        if v is None or pmt.is_null(v):
+            return np.zeros(0, dtype=dtype)
+        return np.asarray(conv(v), dtype=dtype)
+
+    if "receiver" not in items or "time_s" not in items:
         raise ValueError("detections message lacks 'receiver' or 'time_s'")
-    doppler = _vec(msg, "doppler_hz", pmt.f64vector_elements, np.float64)
+    doppler = vec("doppler_hz", pmt.f64vector_elements, np.float64)
     n = len(doppler)
     m = int(ref("num_elements", 1)) or 1
-    snaps = _vec(msg, "snapshots", pmt.c32vector_elements, np.complex64)
+    snaps = vec("snapshots", pmt.c32vector_elements, np.complex64)
     if snaps.size != n * m:
         snaps = np.full((n, m), np.nan, dtype=np.complex64) if n else np.zeros((0, m), np.complex64)
     flags = ref("flags", "")
@@ -114,10 +119,10 @@ def from_pmt(msg):
         valid=bool(ref("valid", True)),
         flags=tuple(f for f in str(flags).split(",") if f),
         doppler_hz=doppler,
-        magnitude=_vec(msg, "magnitude", pmt.f64vector_elements, np.float64),
-        threshold=_vec(msg, "threshold", pmt.f64vector_elements, np.float64),
-        snr_db=_vec(msg, "snr_db", pmt.f64vector_elements, np.float64),
-        delay_samples=_vec(msg, "delay_samples", pmt.s32vector_elements, np.int32),
+        magnitude=vec("magnitude", pmt.f64vector_elements, np.float64),
+        threshold=vec("threshold", pmt.f64vector_elements, np.float64),
+        snr_db=vec("snr_db", pmt.f64vector_elements, np.float64),
+        delay_samples=vec("delay_samples", pmt.s32vector_elements, np.int32),
         baseline_doppler_hz=float(ref("baseline_doppler_hz", math.nan)),
         baseline_magnitude=float(ref("baseline_magnitude", 0.0)),
         snapshots=snaps.reshape(n, m),
