@@ -38,6 +38,13 @@ GR_PYBIND_MAKE_OOT(bistatic
    gr::bistatic
    "${bistatic_python_files}")
 
+# GR's macro copies the docstring templates into the build tree once: copy them again when one
+# changes, or an existing build tree misses a new D(...) entry and the bindings fail to compile
+file(GLOB bistatic_docstring_templates CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/docstrings/*_pydoc_template.h)
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/docstring_status APPEND
+                   DEPENDS ${bistatic_docstring_templates})
+
 # copy bindings extension for use in QA test module
 add_custom_command(TARGET bistatic_python POST_BUILD
     COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:bistatic_python>
