@@ -16,6 +16,7 @@
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace gr {
 namespace bistatic {
@@ -673,33 +674,14 @@ void multicit_kernel::solve_knot(int64_t j)
 
 size_t multicit_kernel::history_samples() const { return (size_t)d->history; }
 
-size_t multicit_kernel::push(int64_t first,
-                             const cfloat* reference,
-                             const cfloat* const* surveillance,
-                             size_t count)
-{
-    const size_t n = check_push(first, count, false);
-    d->x = { reference, first, false };
-    for (int m = 0; m < d_M; m++)
-        d->s[m] = { surveillance[m], first, false };
-    return accept(n);
-}
-
-size_t multicit_kernel::push(int64_t first,
-                             const cshort* reference,
-                             const cshort* const* surveillance,
-                             size_t count)
-{
-    const size_t n = check_push(first, count, true);
-    d->x = { reference, first, true };
-    for (int m = 0; m < d_M; m++)
-        d->s[m] = { surveillance[m], first, true };
-    return accept(n);
-}
-
-size_t multicit_kernel::check_push(int64_t first, size_t count, bool sc16)
+template <typename T>
+size_t multicit_kernel::push_typed(int64_t first,
+                                   const T* reference,
+                                   const T* const* surveillance,
+                                   size_t count)
 {
     impl& I = *d;
+    const bool sc16 = std::is_same<T, cshort>::value;
     const int64_t end = first + (int64_t)count;
     const int64_t needed = std::max<int64_t>(0, I.in_count - I.history);
     if (first > needed || end < I.in_count)
@@ -712,14 +694,28 @@ size_t multicit_kernel::check_push(int64_t first, size_t count, bool sc16)
     const size_t n = std::min((size_t)(end - I.in_count), space());
     if (I.finished && n > 0)
         throw std::logic_error("multicit_kernel: new samples after finish()");
+    I.x = { reference, first, sc16 };
+    for (int m = 0; m < d_M; m++)
+        I.s[m] = { surveillance[m], first, sc16 };
+    I.in_count += (int64_t)n;
+    estimate_complete_halves();
     return n;
 }
 
-size_t multicit_kernel::accept(size_t n)
+size_t multicit_kernel::push(int64_t first,
+                             const cfloat* reference,
+                             const cfloat* const* surveillance,
+                             size_t count)
 {
-    d->in_count += (int64_t)n;
-    estimate_complete_halves();
-    return n;
+    return push_typed(first, reference, surveillance, count);
+}
+
+size_t multicit_kernel::push(int64_t first,
+                             const cshort* reference,
+                             const cshort* const* surveillance,
+                             size_t count)
+{
+    return push_typed(first, reference, surveillance, count);
 }
 
 void multicit_kernel::estimate_complete_halves()

@@ -110,8 +110,11 @@ public:
     std::vector<cfloat> last_weights(int m) const;
 
 private:
-    size_t check_push(int64_t first, size_t count, bool sc16); // new samples to take
-    size_t accept(size_t n);
+    template <typename T>
+    size_t push_typed(int64_t first,
+                      const T* reference,
+                      const T* const* surveillance,
+                      size_t count);
     void solve_knot(int64_t j);
     void estimate_complete_halves();
     struct impl;
