@@ -35,7 +35,8 @@ documentation: |-
 
   The recording holds 1 + M interleaved channels (channel 0 reference, 1..M surveillance
   elements, cf32_le or ci16_le); M and the sample rate come from it, so one block serves any
-  array size. The scenario's processing section overrides block parameters:
+  array size. ci16_le samples stay complex int16 into the canceller (its int16 input: half the
+  memory for the 0.5 s it holds, no conversion in the source). The scenario's processing section overrides block parameters:
   processing: {multicit_canceller: {taps, cit_s, doppler_taps, regularization,
   estimation_decimation, lead_taps}, caf_detector: {window_s, hop_s, max_doppler_hz,
   delay_bins, gamma, cfar_cells, guard_cells, min_doppler_hz}}; unknown keys are ignored with

@@ -61,7 +61,7 @@ recording_source_impl::recording_source_impl(const std::string& data_path,
                      gr::io_signature::make(0, 0, 0),
                      gr::io_signature::make(checked_channels(num_channels),
                                             num_channels,
-                                            is_sc16(output_type, ci16) ? 4
+                                            is_sc16(output_type, ci16) ? 2 * sizeof(int16_t)
                                                                        : sizeof(gr_complex))),
       d_path(data_path),
       d_channels(num_channels),
