@@ -144,10 +144,9 @@ documentation: |-
   Latency and end of stream
     An output item is final once 2*T_c + A samples of later input have arrived. The block
     keeps that look-ahead in its input buffers, not in a copy (GNU Radio history of
-    ~2*T_c + 0.05 s: the upstream buffers grow to ~2x that, ~22 MB per channel at 2.5 MS/s,
-    11 MB with int16 input
-    and the defaults). At end of stream the held samples are flushed with
-    the last filters: every input item gets an output item. The stream ends with its shortest
+    ~2*T_c + 0.05 s: the upstream buffers grow to ~2x that, ~22 MB per channel at 2.5 MS/s
+    and the defaults, 11 MB with int16 input). At end of stream the held samples are flushed
+    with the last filters: every input item gets an output item. The stream ends with its shortest
     input (the others' surplus items are dropped).
 
   Bad input
