@@ -11,6 +11,8 @@ the echo at element m has phase +2 pi (r_m - r) . u / lambda relative to
 element 0, u the unit vector from the receiver to the target.
 """
 
+import math
+
 import numpy as np
 
 SPEED_OF_LIGHT_MPS = 299_792_458.0
@@ -20,6 +22,12 @@ def wavelength_m(carrier_hz):
     if not np.isfinite(carrier_hz) or carrier_hz <= 0:
         raise ValueError(f"carrier frequency must be positive, got {carrier_hz}")
     return SPEED_OF_LIGHT_MPS / carrier_hz
+
+
+def direction(angle_deg):
+    """Unit vector at angle_deg counter-clockwise from the x axis (an array axis, a heading)."""
+    a = math.radians(angle_deg)
+    return np.array([math.cos(a), math.sin(a)])
 
 
 def _unit(v):

@@ -58,7 +58,8 @@ def _point(path, where, v):
     return [float(a[0]), float(a[1])]
 
 
-def _warn_unknown(path, where, d, known):
+def warn_unknown_keys(path, where, d, known):
+    """A reader's warning for each key of d not in known (where: the section, "a.b.")."""
     for k in d:
         if k not in known:
             warnings.warn(f"{path}: unknown key {where}{k!r} ignored")
@@ -87,7 +88,7 @@ def read_scenario(path, open_recordings=True):
     """Scenario from a YAML file; ScenarioError/RecordingError on bad input."""
     path = os.fspath(path)
     doc = load_yaml_mapping(path, "scenario file", " with 'receivers'")
-    _warn_unknown(path, "", doc, _TOP_KEYS)
+    warn_unknown_keys(path, "", doc, _TOP_KEYS)
     rxs = doc.get("receivers")
     if not rxs:
         raise ScenarioError(f"{path}: no receivers (need at least two)")
@@ -104,7 +105,7 @@ def read_scenario(path, open_recordings=True):
         if name in names:
             raise ScenarioError(f"{path}: two receivers named {name!r}")
         names.add(name)
-        _warn_unknown(path, f"receivers[{i}].", r, _RX_KEYS)
+        warn_unknown_keys(path, f"receivers[{i}].", r, _RX_KEYS)
         for key in ("recording", "position_m", "illuminator_m"):
             if key not in r:
                 raise ScenarioError(f"{path}: receiver {name}: missing {key}")
@@ -117,7 +118,7 @@ def read_scenario(path, open_recordings=True):
         if arr is not None and not isinstance(arr, dict):
             raise ScenarioError(f"{path}: receiver {name}: array must be a mapping")
         if arr is not None:
-            _warn_unknown(path, f"receivers[{i}].array.", arr, _ARRAY_KEYS)
+            warn_unknown_keys(path, f"receivers[{i}].array.", arr, _ARRAY_KEYS)
         cfg = {"name": name, "position_m": pos, "illuminator_m": ill,
                "carrier_hz": None, "num_elements": None, "array": None}
         if open_recordings:
@@ -150,7 +151,7 @@ def read_scenario(path, open_recordings=True):
     target = doc.get("target") or {}
     if not isinstance(target, dict):
         raise ScenarioError(f"{path}: 'target' must be a mapping")
-    _warn_unknown(path, "target.", target, _TARGET_KEYS)
+    warn_unknown_keys(path, "target.", target, _TARGET_KEYS)
     init = target.get("initial_position_m")
     if init is not None:
         init = _point(path, "target initial_position_m", init)

@@ -121,8 +121,7 @@ class OscillatingTrajectory(Trajectory):
         if amplitude_m <= 0 or peak_speed_mps <= 0:
             raise ValueError("amplitude_m and peak_speed_mps must be positive")
         self.center_m = np.asarray(center_m, float)
-        self.direction = np.array([math.cos(math.radians(heading_deg)),
-                                   math.sin(math.radians(heading_deg))])
+        self.direction = geometry.direction(heading_deg)
         self.amplitude_m = float(amplitude_m)
         self.omega = peak_speed_mps / amplitude_m
         self.phase_rad = float(phase_rad)
@@ -420,8 +419,7 @@ class ReceiverSynth:
         self.cfo_hz = rx.cfo_hz if rx.cfo_hz is not None else float(rng.uniform(-250, 250))
         lam = rx.wavelength_m
         M = rx.num_elements
-        axis = np.array([math.cos(math.radians(rx.axis_deg)), math.sin(math.radians(rx.axis_deg))])
-        self._axis = axis
+        axis = self._axis = geometry.direction(rx.axis_deg)
         self._psi_scale = 2 * math.pi * rx.spacing_m / lam  # psi = scale * cos(angle from axis)
         m = np.arange(M)
 

@@ -124,7 +124,7 @@ def read_scene(path, preset="u-shape", elements=4, extra_movers=False):
     array elements), without target.waypoints_m the preset's trajectory. Unknown keys are
     warned about and ignored; bad values raise ScenarioError naming the file.
     """
-    from .scenario import ScenarioError, _warn_unknown, load_yaml_mapping
+    from .scenario import ScenarioError, load_yaml_mapping, warn_unknown_keys
 
     path = os.fspath(path)
     doc = load_yaml_mapping(path, "scene file")
@@ -134,7 +134,7 @@ def read_scene(path, preset="u-shape", elements=4, extra_movers=False):
             return {}
         if not isinstance(d, dict):
             raise ScenarioError(f"{path}: {where} must be a mapping")
-        _warn_unknown(path, f"{where}." if where else "", d, known)
+        warn_unknown_keys(path, f"{where}." if where else "", d, known)
         return d
 
     def number(v, where, positive=False):

@@ -101,8 +101,7 @@ def make_links(receivers, aoa_method="beamscan"):
         if m >= 2 and arr:
             axis = float(arr.get("axis_deg", 0.0))
             est = aoa.AoaEstimator(m, float(arr["spacing_m"]), axis, carrier, aoa_method)
-            centre = rx + 0.5 * (m - 1) * float(arr["spacing_m"]) * np.array(
-                [math.cos(math.radians(axis)), math.sin(math.radians(axis))])
+            centre = rx + 0.5 * (m - 1) * float(arr["spacing_m"]) * geometry.direction(axis)
         links.append(Link(name, rx, tx, carrier, geometry.wavelength_m(carrier), est, axis, centre))
     names = [l.name for l in links]
     if len(set(names)) != len(names):
