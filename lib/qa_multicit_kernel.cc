@@ -478,12 +478,12 @@ BOOST_AUTO_TEST_CASE(t8_lead_taps_cancel_a_surveillance_that_leads_the_reference
         BOOST_CHECK(std::isfinite(p4[i].real()) && std::isfinite(p4[i].imag()));
 }
 
-BOOST_AUTO_TEST_CASE(t9_lead_taps_stream_shorter_than_the_lead)
+// three samples, fewer than the lead: negative indices and the end-of-stream zero padding;
+// nothing lost, aligned, the passthrough as given and the echo (s a multiple of x) removed
+template <typename T>
+void short_stream(multicit_kernel& k, const T* x, const T* s, const cf* passthrough)
 {
-    // negative indices and the end-of-stream zero padding: nothing lost, aligned
-    multicit_kernel k(1e6, 1, 4, 0.001, 0, 1e-6, 1, 4);
-    const cf x[3] = { { 1, 0 }, { 0, 1 }, { -1, 0 } }, s[3] = { { 2, 0 }, { 0, 2 }, { -2, 0 } };
-    const cf* sp = s;
+    const T* sp = s;
     BOOST_REQUIRE_EQUAL(k.push(0, x, &sp, 3), 3u);
     BOOST_CHECK_EQUAL(k.available(), 0u);
     k.finish();
@@ -492,30 +492,30 @@ BOOST_AUTO_TEST_CASE(t9_lead_taps_stream_shorter_than_the_lead)
     cf* op = o;
     k.pop(r, &op, 3);
     for (int i = 0; i < 3; i++) {
-        BOOST_CHECK(r[i] == x[i]);
-        BOOST_CHECK_SMALL(std::abs(o[i]), 1e-3f); // s = 2 x exactly: fully removed
+        BOOST_CHECK(r[i] == passthrough[i]);
+        BOOST_CHECK_SMALL(std::abs(o[i]), 1e-3f);
     }
+}
+
+BOOST_AUTO_TEST_CASE(t9_lead_taps_stream_shorter_than_the_lead)
+{
+    multicit_kernel k(1e6, 1, 4, 0.001, 0, 1e-6, 1, 4);
+    const cf x[3] = { { 1, 0 }, { 0, 1 }, { -1, 0 } }, s[3] = { { 2, 0 }, { 0, 2 }, { -2, 0 } };
+    short_stream(k, x, s, x);
 }
 
 BOOST_AUTO_TEST_CASE(t10_int16_input_reads_as_value_over_32768)
 {
-    // the same short stream as t9 in int16 (x * 16384): the passthrough is x / 2 exactly
-    // and the echo is removed; switching the type mid-stream is refused
+    // t9's stream in int16 (x * 16384): the passthrough is x / 2 exactly; a float push into
+    // the int16 stream is refused
     multicit_kernel k(1e6, 1, 4, 0.001, 0, 1e-6, 1, 4);
     typedef multicit_kernel::cshort cs;
     const cs x[3] = { { 16384, 0 }, { 0, 16384 }, { -16384, 0 } };
     const cs s[3] = { { 32000, 0 }, { 0, 32000 }, { -32000, 0 } };
-    const cs* sp = s;
-    BOOST_REQUIRE_EQUAL(k.push(0, x, &sp, 3), 3u);
-    const cf xf[3] = {}, * xfp = xf;
-    BOOST_CHECK_THROW(k.push(0, xf, &xfp, 3), std::logic_error);
-    k.finish();
-    BOOST_REQUIRE_EQUAL(k.available(), 3u);
-    cf r[3], o[3];
-    cf* op = o;
-    k.pop(r, &op, 3);
-    for (int i = 0; i < 3; i++) {
-        BOOST_CHECK(r[i] == cf(x[i].real() / 32768.0f, x[i].imag() / 32768.0f));
-        BOOST_CHECK_SMALL(std::abs(o[i]), 1e-3f);
-    }
+    const cf half[3] = { { 0.5f, 0 }, { 0, 0.5f }, { -0.5f, 0 } };
+    short_stream(k, x, s, half);
+    const cf xf[3] = {}, *xfp = xf;
+    BOOST_CHECK_EXCEPTION(k.push(0, xf, &xfp, 3), std::logic_error, [](const std::logic_error& e) {
+        return std::string(e.what()).find("input type") != std::string::npos;
+    });
 }
