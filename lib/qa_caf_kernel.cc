@@ -29,13 +29,13 @@ struct signal_pair {
 };
 
 // White complex Gaussian reference, unit power.
-std::vector<gr_complex> white(size_t n, unsigned seed)
+std::vector<gr_complex> white(size_t n, unsigned seed, float scale = 1.0f)
 {
     std::mt19937 g(seed);
     std::normal_distribution<float> nd(0.0f, (float)M_SQRT1_2);
     std::vector<gr_complex> x(n);
     for (auto& v : x)
-        v = gr_complex(nd(g), nd(g));
+        v = gr_complex(nd(g), nd(g)) * scale;
     return x;
 }
 
@@ -219,9 +219,7 @@ BOOST_AUTO_TEST_CASE(doppler_accuracy_high_snr)
     auto ref = white(n, 1);
     for (double f_true : { 37.3, 50.0, -120.7, 150.25 }) {
         for (int delay : { 0, 3 }) {
-            auto surv = white(n, 2);
-            for (auto& v : surv)
-                v *= 0.03f; // noise -30 dB below the echo
+            auto surv = white(n, 2, 0.03f); // noise -30 dB below the echo
             add_echo(surv, ref, 1.0, f_true, delay, 0.3);
             caf_kernel k(fs, 1, 0.5, 0.05, 200.0, 4);
             cfar c(k.half_bins(), k.bin_hz(), 2, 3.0, 8, 2, 4.0);
@@ -281,9 +279,7 @@ BOOST_AUTO_TEST_CASE(delay_counts_not_a_multiple_of_four)
 {
     const size_t n = 125000 * 12;
     auto ref = white(n, 7);
-    auto surv = white(n, 8);
-    for (auto& v : surv)
-        v *= 0.03f;
+    auto surv = white(n, 8, 0.03f);
     add_echo(surv, ref, 1.0, 61.5, 5, 0.2);
     add_echo(surv, ref, 0.5, -33.0, 1, 1.0);
     std::vector<std::vector<float>> full; // 8 delays, last valid hop
@@ -323,9 +319,7 @@ BOOST_AUTO_TEST_CASE(two_echoes_6hz_apart)
     const size_t n = 125000 * 12;
     auto ref = white(n, 3);
     for (double f1 : { 40.0, 40.7, -81.3 }) {
-        auto surv = white(n, 4);
-        for (auto& v : surv)
-            v *= 0.1f;
+        auto surv = white(n, 4, 0.1f);
         add_echo(surv, ref, 1.0, f1, 1, 0.0);
         add_echo(surv, ref, 0.7, f1 + 6.0, 2, 1.0);
         caf_kernel k(fs, 1, 0.5, 0.05, 200.0, 4);
@@ -347,9 +341,7 @@ BOOST_AUTO_TEST_CASE(rotor_line_800hz_not_detected)
 {
     const size_t n = 125000 * 12;
     auto ref = white(n, 5);
-    auto surv = white(n, 6);
-    for (auto& v : surv)
-        v *= 0.01f;
+    auto surv = white(n, 6, 0.01f);
     add_echo(surv, ref, 1.0, 800.0, 0);
     add_echo(surv, ref, 1.0, -800.0, 1);
     add_echo(surv, ref, 0.03, 60.0, 2); // weak real echo, 30 dB below the lines
