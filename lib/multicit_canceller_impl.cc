@@ -6,6 +6,7 @@
  */
 
 #include "multicit_canceller_impl.h"
+#include "item_type.h"
 #include <gnuradio/block_detail.h>
 #include <gnuradio/buffer_reader.h>
 #include <gnuradio/io_signature.h>
@@ -47,11 +48,7 @@ static int checked_ports(int num_surveillance)
 
 static bool is_sc16(const std::string& input_type)
 {
-    if (input_type != "fc32" && input_type != "sc16")
-        throw std::invalid_argument(
-            "multicit_canceller: input_type must be \"fc32\" or \"sc16\", got \"" +
-            input_type + "\"");
-    return input_type == "sc16";
+    return is_sc16_item("multicit_canceller", "input_type", input_type);
 }
 
 multicit_canceller_impl::multicit_canceller_impl(double sample_rate_hz,

@@ -6,6 +6,7 @@
  */
 
 #include "recording_source_impl.h"
+#include "item_type.h"
 #include <gnuradio/io_signature.h>
 #include <algorithm>
 #include <cerrno>
@@ -29,14 +30,11 @@ int checked_channels(int n)
 
 bool is_sc16(const std::string& output_type, bool ci16)
 {
-    if (output_type != "fc32" && output_type != "sc16")
-        throw std::invalid_argument(
-            "recording_source: output_type must be \"fc32\" or \"sc16\", got \"" +
-            output_type + "\"");
-    if (output_type == "sc16" && !ci16)
+    const bool sc16 = is_sc16_item("recording_source", "output_type", output_type);
+    if (sc16 && !ci16)
         throw std::invalid_argument(
             "recording_source: output_type \"sc16\" needs a ci16 recording");
-    return output_type == "sc16";
+    return sc16;
 }
 } // namespace
 
