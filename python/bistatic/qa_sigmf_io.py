@@ -179,8 +179,12 @@ class qa_sigmf_io(gr_unittest.TestCase):
             np.testing.assert_array_equal(iq.view(np.complex64), ref[c])
             self.assertEqual([t.offset for t in s.tags() if pmt.symbol_to_string(t.key) == "eos"],
                              [4999])
+        f32 = self.write("f32", x, "cf32_le")
         with self.assertRaisesRegex(RecordingError, "cf32_le samples, output type sc16"):
-            sigmf_io.sigmf_source(self.write("f32", x, "cf32_le"), output_type="sc16")
+            sigmf_io.sigmf_source(f32, output_type="sc16")
+        # "native": each recording's own sample type
+        self.assertEqual(sigmf_io.sigmf_source(meta, output_type="native").output_type, "sc16")
+        self.assertEqual(sigmf_io.sigmf_source(f32, output_type="native").output_type, "fc32")
         with self.assertRaisesRegex(ValueError, "output_type"):
             sigmf_io.sigmf_source(meta, output_type="ci16")
 

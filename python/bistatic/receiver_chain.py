@@ -41,7 +41,7 @@ class receiver_chain(gr.hier_block2):
     def __init__(self, scenario, receiver=0, raster_dir=""):
         from . import bistatic_python as cpp
         from .scenario import read_scenario
-        from .sigmf_io import SigmfRecording, sigmf_source
+        from .sigmf_io import sigmf_source
 
         scn = read_scenario(scenario) if isinstance(scenario, (str, os.PathLike)) else scenario
         names = [rx["name"] for rx in scn.receivers]
@@ -62,11 +62,10 @@ class receiver_chain(gr.hier_block2):
         self.hop_s = self.detector.hop_s()
         # a whole number of hops, so that the detector sees the "eos" tag and ends its
         # messages; ci16 samples stay int16 into the canceller (half the memory and traffic
-        # for the 0.5 s it holds: track 10 % faster)
-        recorded = SigmfRecording(scn.recordings[index]).datatype
+        # for the 0.5 s it holds: two 4-element chains 14 % less CPU, docs/canceller.md)
         self.source = sigmf_source(scn.recordings[index],
                                    length_multiple=int(round(self.hop_s * fs)),
-                                   output_type="sc16" if recorded == "ci16_le" else "fc32")
+                                   output_type="native")
         self.canceller = cpp.multicit_canceller(
             fs, m, **block_overrides(scn, "multicit_canceller", CANCELLER_PARAMETERS),
             input_type=self.source.output_type)

@@ -309,7 +309,8 @@ if gr is not None:
         length_multiple: play only a whole number of these items (the CAF detector's hop),
         so that the "eos" tag falls on an item the detector consumes.
         output_type: "fc32" (complex float) or, for a ci16_le recording, "sc16" (the complex
-        int16 samples as they are: half the bytes, for the multi-CIT canceller's sc16 input).
+        int16 samples as they are: half the bytes, for the multi-CIT canceller's sc16 input);
+        "native" picks sc16 for ci16_le and fc32 for cf32_le (self.output_type says which).
         The metadata is checked here; the samples stream from the C++ recording_source
         (no Python, and no GIL, in the sample path).
         """
@@ -318,8 +319,11 @@ if gr is not None:
                      length_multiple=1, output_type="fc32"):
             from .bistatic_python import recording_source
             self.recording = rec = SigmfRecording(meta_path, min_channels=min_channels)
-            if output_type not in ("fc32", "sc16"):
-                raise ValueError(f"output_type must be 'fc32' or 'sc16', got {output_type!r}")
+            if output_type not in ("fc32", "sc16", "native"):
+                raise ValueError(f"output_type must be 'fc32', 'sc16' or 'native', got "
+                                 f"{output_type!r}")
+            if output_type == "native":
+                output_type = "sc16" if rec.datatype == "ci16_le" else "fc32"
             if output_type == "sc16" and rec.datatype != "ci16_le":
                 raise RecordingError(f"{rec.meta_path}: {rec.datatype} samples, output type "
                                      f"sc16 needs ci16_le")
