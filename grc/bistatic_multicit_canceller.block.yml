@@ -122,8 +122,9 @@ documentation: |-
   Parameters
     Input type: Complex float32 or Complex int16 (sc16: I, Q interleaved int16 as a UHD
       source's sc16 output or a SigMF ci16_le file, read as value / 32768). int16 input
-      halves the memory for the look-ahead the block holds (and its traffic: the replay
-      of ci16 recordings: two 4-element chains 14 % less CPU, docs/canceller.md); the outputs are complex float either way.
+      halves the memory for the look-ahead the block holds and its traffic (replaying ci16
+      recordings, two 4-element chains take 14 % less CPU: docs/canceller.md); the outputs
+      are complex float either way.
     Sample rate (Hz): input rate.
     Surveillance elements M: number of surveillance inputs/outputs (>= 1).
     Taps K: delays 0..K-1 samples (K >= 1; 16 at 2.5 MS/s = 6.4 us = 1.9 km excess path).
