@@ -123,7 +123,7 @@ documentation: |-
     Input type: Complex float32 or Complex int16 (sc16: I, Q interleaved int16 as a UHD
       source's sc16 output or a SigMF ci16_le file, read as value / 32768). int16 input
       halves the memory for the look-ahead the block holds and its traffic (replaying ci16
-      recordings, two 4-element chains take 14 % less CPU: docs/canceller.md); the outputs
+      recordings, two 4-element chains take 15 % less CPU: docs/canceller.md); the outputs
       are complex float either way.
     Sample rate (Hz): input rate.
     Surveillance elements M: number of surveillance inputs/outputs (>= 1).

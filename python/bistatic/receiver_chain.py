@@ -62,7 +62,7 @@ class receiver_chain(gr.hier_block2):
         self.hop_s = self.detector.hop_s()
         # a whole number of hops, so that the detector sees the "eos" tag and ends its
         # messages; ci16 samples stay int16 into the canceller (half the memory and traffic
-        # for the 0.5 s it holds: two 4-element chains 14 % less CPU, docs/canceller.md)
+        # for the 0.5 s it holds: two 4-element chains 15 % less CPU, docs/canceller.md)
         self.source = sigmf_source(scn.recordings[index],
                                    length_multiple=int(round(self.hop_s * fs)),
                                    output_type="native")
