@@ -9,7 +9,7 @@ parameters:
   dtype: file_save
   default: track.csv
 - id: receivers
-  label: Receiver names
+  label: Receivers (names or configuration)
   dtype: raw
   default: '["rx1", "rx2"]'
 
@@ -26,7 +26,7 @@ outputs:
   optional: true
 
 asserts:
-- ${ len(receivers) >= 1 }
+- ${ hasattr(receivers, 'names') or len(receivers) >= 1 }
 
 templates:
   imports: from gnuradio import bistatic
@@ -37,7 +37,7 @@ documentation: |-
 
   CSV header: time_s,x_m,y_m,vx_mps,vy_mps,doppler_<name>_hz (one per receiver, in the order given),flags (flags joined by "|"). Each message (a batch of rows) is validated (finite numbers, exactly these receivers), written and flushed, so nothing computed is lost if the run is interrupted; an invalid batch is rejected with a warning and not republished.
 
-  receivers: list of receiver names (or the tracker's receiver dicts). filename: output path ("" : no file, only republish).
+  receivers: the resolved configuration (bistatic.resolve_config(scenario_path)) or a list of receiver names. filename: output path ("" : no file, only republish).
 
   Input/output "track": a PMT vector of row dicts (time_s, x_m, y_m, vx_mps, vy_mps: double; doppler_hz: dict symbol -> double; flags: symbol), or a single row dict.
 

@@ -5,7 +5,7 @@ flags: [python]
 
 parameters:
 - id: receivers
-  label: Receivers
+  label: Configuration
   dtype: raw
   default: '[{"name": "rx1", "position_m": [0.0, 0.0], "illuminator_m": [-140.0, 145.0], "carrier_hz": 1.85e9, "num_elements": 8, "array": {"spacing_m": 0.081, "axis_deg": 0.0}}, {"name": "rx2", "position_m": [40.0, 0.0], "illuminator_m": [230.0, -100.0], "carrier_hz": 1.87e9, "num_elements": 8, "array": {"spacing_m": 0.081, "axis_deg": 10.0}}]'
 - id: method
@@ -20,8 +20,8 @@ parameters:
   default: None
 - id: hop_s
   label: Hop (s)
-  dtype: real
-  default: '0.05'
+  dtype: raw
+  default: None
 - id: offline
   label: Offline (smooth at eos)
   dtype: bool
@@ -42,8 +42,8 @@ outputs:
   optional: true
 
 asserts:
-- ${ isinstance(receivers, str) or len(receivers) >= 2 }
-- ${ hop_s > 0 }
+- ${ hasattr(receivers, 'receivers') or len(receivers) >= 2 }
+- ${ hop_s is None or hop_s > 0 }
 - ${ initial_position_m is None or initial_position_m == 'scenario' or len(initial_position_m) == 2 }
 
 templates:
@@ -51,18 +51,8 @@ templates:
   make: bistatic.tracker(${receivers}, ${method}, ${initial_position_m}, ${hop_s}, ${offline})
 
 documentation: |-
-  Drone trajectory from every receiver's detections (connect all CAF detectors to "detections"; messages are routed by their receiver name, unknown names are ignored with a warning and counted).
+  Drone trajectory from every receiver's detections: connect all CAF detectors to "detections" (routed by receiver name); batches of track rows come out on "track" (connect a Track Sink).
 
-  receivers: the path of a scenario YAML (its receivers, its processing.tracker overrides; initial_position_m "scenario" then takes its start), or a list of dicts {"name", "position_m": [x, y] (m), "illuminator_m": [x, y] (m), "carrier_hz", "num_elements", "array": {"spacing_m", "axis_deg"} or None}. Refused (ValueError) with fewer than 2 receivers, two receivers at the same place, an illuminator at its receiver, all receivers and illuminators collinear, duplicate names.
+  Configuration: bistatic.resolve_config(scenario_path) (a variable), which gives the receivers, the detector's hop and the scenario's start and tracker overrides; or a list of receiver dicts. Hop: None takes the configuration's. Initial position: [x, y] m, 'scenario', or None (from AoA).
 
-  method: paper = per receiver gap-filling + Kalman/RTS, v = D^-1 f (least squares beyond 2 receivers) integrated from the start, velocities at their CAF window centres (trapezoid rule); baseline = the same with the highest CAF peak only; aoa = triangulation of both AoAs at every hop; fusion = EKF on [x, y, vx, vy] with every Doppler and every AoA (Huber-weighted, gated innovations) and RTS smoothing, which corrects a wrong start.
-
-  initial_position_m: [x, y] at time 0, or None: triangulated from the AoA of the first seconds (needs 2 receivers with arrays); the ULA mirror ambiguity is resolved by the side pairing whose positions fit the Doppler-integrated track.
-
-  hop_s (s): step of the common time grid the receivers' hops are interpolated onto. offline: True = rows published (one batch) when every receiver sent its eos detections message, whole-record smoothing; False = rows published as they are ready, latency bounded by the gap-fill look-ahead (10 hops) + fixed lag (20 hops), plus 3 s at the start when AoA is used.
-
-  Near-singular D (condition number > 25): velocity regularised toward the previous one, rows flagged singular_D. Time going backwards: the message is ignored and the receiver's next hop flagged. Output values are never NaN (flag nonfinite_held).
-
-  Output "track": a PMT vector of row dicts (time_s, x_m, y_m, vx_mps, vy_mps: double; doppler_hz: dict receiver -> double; flags: symbol, "|" separated), see track_sink.py.
-
-file_format: 1
+  Parameters and methods: the class docstrings of python/bistatic/tracking/blocks.py and engine.py; docs/tracking.md.

@@ -160,7 +160,8 @@ BOOST_AUTO_TEST_CASE(t2_depth_on_lte_like_direct_path_and_clutter)
     const double fs = 2.5e6;
     const size_t n = 1000000; // 0.4 s
     scene sc = make_scene(n, fs, 7);
-    // defaults of the block: K = 16, T_c = 0.1 s, loading 1e-6, decimation 8
+    // the block's K = 16, loading 1e-6 and decimation 8, no lead taps; T_c = 0.1 s (not the
+    // block's 0.25 s) so that the 0.4 s scene holds four sub-CITs
     multicit_kernel k(fs, 1, 16, 0.1, 0, 1e-6, 8);
     cvec out = run(k, sc.ref, sc.surv);
     const double d = depth_db(sc, out, 0, n);

@@ -15,6 +15,11 @@ GR_PYTHON_INSTALL(
     FILES ${bistatic_py_files}
     DESTINATION ${GR_PYTHON_DIR}/gnuradio/bistatic
 )
+file(GLOB bistatic_tracking_files RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS tracking/*.py)
+GR_PYTHON_INSTALL(
+    FILES ${bistatic_tracking_files}
+    DESTINATION ${GR_PYTHON_DIR}/gnuradio/bistatic/tracking
+)
 # GR_PYTHON_INSTALL leaves legacy foo.pyc beside foo.py, which Python 3 never reads: without a
 # __pycache__ (users cannot write one under /usr/local) every run compiles the package again,
 # ~50 ms of each `gr-bistatic track`
@@ -24,13 +29,19 @@ install(CODE "execute_process(COMMAND ${PYTHON_EXECUTABLE} -m compileall -q
 include(GrTest)
 set(GR_TEST_TARGET_DEPS gnuradio-bistatic)
 
+# the modules that moved into tracking/ must not linger in an older build tree
+set(bistatic_moved_modules tracker.py gapfill.py doppler_kalman.py aoa.py)
+list(TRANSFORM bistatic_moved_modules PREPEND ${PROJECT_BINARY_DIR}/test_modules/gnuradio/bistatic/)
 add_custom_target(
   copy_module_for_tests ALL
+  COMMAND ${CMAKE_COMMAND} -E rm -f ${bistatic_moved_modules}
   COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}
           ${PROJECT_BINARY_DIR}/test_modules/gnuradio/bistatic/
 )
 
 file(GLOB bistatic_qa_files RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS qa_*.py)
+# the tests' synthetic detections: imported by them, not a test itself
+list(REMOVE_ITEM bistatic_qa_files qa_fixtures.py)
 set(GR_TEST_ENVIRONS "BISTATIC_SHARED_DIR=${BISTATIC_SHARED_DIR}")
 foreach(qa_file ${bistatic_qa_files})
     get_filename_component(qa_name ${qa_file} NAME_WE)

@@ -33,8 +33,7 @@ def _command_start():
 
 _T_START = _command_start()
 
-METHODS = ("fusion", "paper", "baseline", "aoa")
-PRESETS = ("u-shape", "triangle")
+from .names import METHODS, PRESETS, STARTS
 
 
 class CliError(Exception):
@@ -164,7 +163,7 @@ def build_parser():
     t.add_argument("--out", default=None, metavar="CSV", help="track CSV (default track.csv)")
     t.add_argument("--method", choices=METHODS, default="fusion",
                    help="fusion (default, most accurate), paper, baseline or aoa")
-    t.add_argument("--start", choices=("scenario", "aoa"), default="scenario",
+    t.add_argument("--start", choices=STARTS, default="scenario",
                    help="initial position: the scenario's (if given) or from AoA")
     t.add_argument("--raster-dir", default=None, metavar="DIR",
                    help="also save each receiver's time-Doppler raster (float32 dB) there")

@@ -9,6 +9,7 @@ track against truth, then write the report with the paper's table beside ours.
 import os
 
 from . import evaluate, replay, report, simulate
+from .names import PRESETS
 
 # (method, start, label): the paper's four cases and our fusion tracker
 CASES = (
@@ -19,7 +20,6 @@ CASES = (
     ("fusion", "scenario", "fusion EKF+RTS, known start"),
     ("fusion", "aoa", "fusion EKF+RTS, start from AoA"),
 )
-PRESETS = ("u-shape", "triangle")
 
 
 def run(progress, out_dir="demo", duration_s=None, elements=4, seed=1):
@@ -34,12 +34,12 @@ def run(progress, out_dir="demo", duration_s=None, elements=4, seed=1):
         outputs = [(m, s, os.path.join(folder, f"track_{m}_{s}.csv")) for m, s, _ in CASES]
         raster_dir = os.path.join(folder, "raster")
         with progress(f"{preset}: track") as p:
-            replay.run(scenario, outputs, raster_dir=raster_dir, progress=p)
+            config = replay.run(scenario, outputs, raster_dir=raster_dir, progress=p)["config"]
         truth = os.path.join(folder, "truth.csv")
         for (method, start, label), (_, _, csv_path) in zip(CASES, outputs):
             cases.append(dict(trajectory=preset, method=f"{method}-{start}", label=label,
                               track_csv=csv_path, truth_csv=truth))
-        spectrograms.append(dict(trajectory=preset, raster_dir=raster_dir, scenario=scenario))
+        spectrograms.append(dict(trajectory=preset, raster_dir=raster_dir, config=config))
     path = report.write_report(os.path.join(out_dir, "report"), cases, spectrograms=spectrograms)
     print_table(cases)
     print(f"report: {path}")

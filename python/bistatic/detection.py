@@ -33,12 +33,13 @@ snapshots            c32vector   per detection, the complex CAF of every element
 ==================== =========== ==================================================
 """
 
-from dataclasses import dataclass, field
 import logging
 import math
 
 import numpy as np
 import pmt
+
+from .tracking.records import Detections  # noqa: F401 (the message's record)
 
 log = logging.getLogger(__name__)
 
@@ -48,33 +49,6 @@ _KNOWN_KEYS = {
     "baseline_magnitude", "num_elements", "snapshots",
 }
 _warned_keys = set()
-
-
-@dataclass
-class Detections:
-    """One hop's detection set of one receiver."""
-
-    receiver: str
-    time_s: float
-    hop_index: int = 0
-    valid: bool = True
-    flags: tuple = ()
-    doppler_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    magnitude: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    threshold: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    snr_db: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    delay_samples: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int32))
-    baseline_doppler_hz: float = math.nan
-    baseline_magnitude: float = 0.0
-    snapshots: np.ndarray = field(default_factory=lambda: np.zeros((0, 1), dtype=np.complex64))
-
-    @property
-    def count(self):
-        return len(self.doppler_hz)
-
-    @property
-    def num_elements(self):
-        return self.snapshots.shape[1]
 
 
 def from_pmt(msg):

@@ -30,6 +30,18 @@ def direction(angle_deg):
     return np.array([math.cos(a), math.sin(a)])
 
 
+def array_centre(rx, num_elements, spacing_m, axis_deg):
+    """Centre of a ULA whose element 0 is at rx: where its non-coherent Doppler belongs."""
+    return np.asarray(rx, float) + 0.5 * (num_elements - 1) * spacing_m * direction(axis_deg)
+
+
+def side_of_axis(bearing_rad, axis_deg):
+    """+1 if the bearing lies counter-clockwise of the array axis (the ULA's mirror side
+    axis + theta), else -1."""
+    a = math.degrees(bearing_rad) - axis_deg
+    return 1 if (a + 180.0) % 360.0 - 180.0 >= 0.0 else -1
+
+
 def _unit(v):
     v = np.asarray(v, dtype=float)
     n = np.linalg.norm(v, axis=-1, keepdims=True)
@@ -50,6 +62,24 @@ def doppler_row(p, tx, rx, wavelength):
     return -(_unit(p - np.asarray(tx, float)) + _unit(p - np.asarray(rx, float))) / wavelength
 
 
+def doppler_and_gradient(px, py, vx, vy, tx, rx, wavelength):
+    """The same row for one target as plain floats, with what an EKF needs: (f, (Dx, Dy),
+    (df/dx, df/dy)) for position (px, py) and velocity (vx, vy), or None at a node. Float
+    arithmetic because a filter calls it for every detection of every step, where numpy's
+    per-call overhead on 2-vectors dominates."""
+    ex, ey = px - float(tx[0]), py - float(tx[1])
+    sx, sy = px - float(rx[0]), py - float(rx[1])
+    rt, rr = math.hypot(ex, ey), math.hypot(sx, sy)
+    if rt < 1e-6 or rr < 1e-6:
+        return None
+    utx, uty, urx, ury = ex / rt, ey / rt, sx / rr, sy / rr
+    rowx, rowy = -(utx + urx) / wavelength, -(uty + ury) / wavelength
+    ut_v, ur_v = utx * vx + uty * vy, urx * vx + ury * vy
+    gx = -((vx - utx * ut_v) / rt + (vx - urx * ur_v) / rr) / wavelength
+    gy = -((vy - uty * ut_v) / rt + (vy - ury * ur_v) / rr) / wavelength
+    return rowx * vx + rowy * vy, (rowx, rowy), (gx, gy)
+
+
 def bistatic_doppler_hz(p, v, tx, rx, wavelength):
     """Exact bistatic Doppler of a target at p moving with velocity v."""
     return np.sum(doppler_row(p, tx, rx, wavelength) * np.asarray(v, float), axis=-1)
@@ -67,7 +97,9 @@ def angle_of_arrival_deg(p, rx, axis_deg):
 
 
 def steering_vector(angle_from_axis_deg, num_elements, spacing_m, wavelength):
-    """ULA response to a plane wave from angle_from_axis_deg (0 = along the axis)."""
+    """ULA response to a plane wave from angle_from_axis_deg (0 = along the axis): shape (M,)
+    for one angle, (len(angles), M) for an array of angles."""
     m = np.arange(num_elements)
-    phase = 2 * np.pi * m * spacing_m * np.cos(np.radians(angle_from_axis_deg)) / wavelength
+    c = np.cos(np.radians(angle_from_axis_deg))
+    phase = 2 * np.pi * spacing_m * np.asarray(c)[..., None] * m / wavelength
     return np.exp(1j * phase)

@@ -9,7 +9,9 @@ import numpy as np
 import pmt
 from gnuradio import blocks, gr, gr_unittest
 
-from gnuradio.bistatic import aoa, gapfill, geometry
+from gnuradio.bistatic import geometry
+from gnuradio.bistatic.tracking import aoa, gapfill
+from gnuradio.bistatic.tracking.records import Hop
 
 LAM = geometry.wavelength_m(1.85e9)
 
@@ -82,10 +84,9 @@ class qa_aoa(gr_unittest.TestCase):
         tb.msg_connect((blk, "aoa"), (dbg, "store"))
         tb.start()
         for k, th in enumerate((40.0, 100.0)):
-            h = {"receiver": "rx1", "time_s": 0.05 * k, "hop_index": k, "doppler_hz": 3.0,
-                 "flags": ("single",), "count": 1, "snapshot": snapshot(th), "magnitude": 1.0}
+            h = Hop("rx1", 0.05 * k, k, 3.0, ("single",), 1, snapshot(th), 1.0)
             blk._post(pmt.intern("doppler"), gapfill.hop_to_pmt(h))
-        h["snapshot"] = None
+        h.snapshot = None
         blk._post(pmt.intern("doppler"), gapfill.hop_to_pmt(h))
         deadline = time.time() + 5
         while dbg.num_messages() < 3 and time.time() < deadline:

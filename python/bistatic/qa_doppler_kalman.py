@@ -3,27 +3,29 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Doppler Kalman smoothing: noise reduction with known answers, fixed lag, the block."""
 
-import importlib
 import time
 
 import numpy as np
 import pmt
 from gnuradio import blocks, gr, gr_unittest
 
-from gnuradio.bistatic import doppler_kalman, gapfill
+from gnuradio.bistatic.tracking import doppler_kalman, gapfill
 
-tracker = importlib.import_module("gnuradio.bistatic.tracker")
+from gnuradio.bistatic import geometry
+from gnuradio.bistatic.qa_fixtures import preset_receivers, preset_trajectory, synthesize_detections
+from gnuradio.bistatic.tracking.links import make_links
+from gnuradio.bistatic.tracking.records import Hop
 
 
 def truth_and_filled(seed, sigma=0.2):
-    rec = tracker.paper_receivers()
-    traj = tracker.paper_trajectory("triangle")
-    dets = tracker.synthesize_detections(rec, traj, doppler_sigma_hz=sigma, p_false=0.05,
+    rec = preset_receivers(8, axes_deg=(0.0, 10.0))
+    traj = preset_trajectory("triangle")
+    dets = synthesize_detections(rec, traj, doppler_sigma_hz=sigma, p_false=0.05,
                                          p_miss=0.05, aoa_sigma_deg=1.5, seed=seed)
-    l = tracker.make_links(rec)[0]
+    l = make_links(rec)[0]
     out = gapfill.fill_all([d for d in dets if d.receiver == l.name])
-    t = np.array([h["time_s"] for h in out])
-    truth = tracker.geometry.bistatic_doppler_hz(traj.position(t), traj.velocity(t),
+    t = np.array([h.time_s for h in out])
+    truth = geometry.bistatic_doppler_hz(traj.position(t), traj.velocity(t),
                                                  l.tx, l.doppler_rx, l.wavelength)
     return t, out, truth
 
@@ -54,8 +56,8 @@ class qa_doppler_kalman(gr_unittest.TestCase):
         < 0.17 Hz, 99% of hops within 0.7 Hz, all within 1.5 Hz (the worst is the
         sharp corner, 3 m radius at 4.5 m/s); RMS below the gap-filled one's."""
         t, out, truth = truth_and_filled(seed=2)
-        f = np.array([h["doppler_hz"] for h in out])
-        fs, _ = doppler_kalman.smooth(t, f, [h["flags"] for h in out])
+        f = np.array([h.doppler_hz for h in out])
+        fs, _ = doppler_kalman.smooth(t, f, [h.flags for h in out])
         rms_f = np.sqrt(np.mean((f - truth) ** 2))
         rms_s = np.sqrt(np.mean((fs - truth) ** 2))
         self.assertLess(rms_s, 0.17)
@@ -73,8 +75,8 @@ class qa_doppler_kalman(gr_unittest.TestCase):
             self.assertEqual(len(res), max(0, k + 1 - 10))
         res += sm.flush()
         self.assertEqual(len(res), 50)
-        self.assertEqual([h["time_s"] for h in res], [h["time_s"] for h in out[:50]])
-        err = np.abs(np.array([h["doppler_hz"] for h in res]) - truth[:50])
+        self.assertEqual([h.time_s for h in res], [h.time_s for h in out[:50]])
+        err = np.abs(np.array([h.doppler_hz for h in res]) - truth[:50])
         self.assertLess(np.sqrt(np.mean(err[5:] ** 2)), 0.25)
 
     def test_bad_parameters(self):
@@ -92,8 +94,7 @@ class qa_doppler_kalman(gr_unittest.TestCase):
         tb.msg_connect((blk, "doppler"), (dbg, "store"))
         tb.start()
         for k in range(20):
-            h = {"receiver": "rx1", "time_s": 0.05 * k, "hop_index": k, "doppler_hz": 10.0 + k,
-                 "flags": ("single",), "count": 1, "snapshot": None, "magnitude": 1.0}
+            h = Hop("rx1", 0.05 * k, k, 10.0 + k, ("single",), 1, None, 1.0)
             blk._post(pmt.intern("doppler"), gapfill.hop_to_pmt(h))
         deadline = time.time() + 5
         while dbg.num_messages() < 20 and time.time() < deadline:
@@ -102,8 +103,8 @@ class qa_doppler_kalman(gr_unittest.TestCase):
         tb.wait()
         self.assertEqual(dbg.num_messages(), 20)
         last = gapfill.hop_from_pmt(dbg.get_message(19))
-        self.assertIn("smoothed", last["flags"])
-        self.assertAlmostEqual(last["doppler_hz"], 29.0, delta=0.3)
+        self.assertIn("smoothed", last.flags)
+        self.assertAlmostEqual(last.doppler_hz, 29.0, delta=0.3)
 
 
 if __name__ == "__main__":

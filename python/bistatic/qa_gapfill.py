@@ -9,12 +9,14 @@ import numpy as np
 import pmt
 from gnuradio import blocks, gr, gr_unittest
 
-import importlib
 
-from gnuradio.bistatic import detection, gapfill
+from gnuradio.bistatic import detection
+from gnuradio.bistatic.tracking import gapfill
 
 # the package exports the block class `tracker`, which hides the module of that name
-tracker = importlib.import_module("gnuradio.bistatic.tracker")
+from gnuradio.bistatic import geometry
+from gnuradio.bistatic.qa_fixtures import preset_receivers, preset_trajectory, synthesize_detections
+from gnuradio.bistatic.tracking.links import make_links
 
 
 def det(t, f, mag=None, valid=True, rx="rx1", k=0, flags=()):
@@ -36,19 +38,19 @@ class qa_gapfill(gr_unittest.TestCase):
 
     def test_single_detection_taken(self):
         out = run(gapfill.DopplerGapFiller(), [([10.0], None), ([10.5], None), ([11.0], None)])
-        self.assertEqual([h["doppler_hz"] for h in out], [10.0, 10.5, 11.0])
-        self.assertTrue(all("single" in h["flags"] for h in out))
+        self.assertEqual([h.doppler_hz for h in out], [10.0, 10.5, 11.0])
+        self.assertTrue(all("single" in h.flags for h in out))
 
     def test_false_alarm_weighted_average(self):
         # prev 10; detections 11 (|R| 2) and 13 (|R| 1): p = 4/5, 1/5 -> 11.4;
         # alpha 0.5 -> 0.5*10 + 0.5*11.4 = 10.7
         g = gapfill.DopplerGapFiller(alpha=0.5, gate_hz=10.0)
         out = run(g, [([10.0], None), ([11.0, 13.0], [2.0, 1.0])])
-        self.assertAlmostEqual(out[1]["doppler_hz"], 10.7, places=9)
-        self.assertIn("averaged", out[1]["flags"])
+        self.assertAlmostEqual(out[1].doppler_hz, 10.7, places=9)
+        self.assertIn("averaged", out[1].flags)
         g = gapfill.DopplerGapFiller(alpha=0.2, gate_hz=10.0)
         out = run(g, [([10.0], None), ([11.0, 13.0], [1.0, 1.0])])
-        self.assertAlmostEqual(out[1]["doppler_hz"], 0.2 * 10 + 0.8 * 12.0, places=9)
+        self.assertAlmostEqual(out[1].doppler_hz, 0.2 * 10 + 0.8 * 12.0, places=9)
 
     def test_starts_on_dominant_echo_among_lte_ghosts(self):
         # a real downlink's ghosts of the echo (-167, +100, +200 Hz, 20 dB down) in every hop:
@@ -57,9 +59,9 @@ class qa_gapfill(gr_unittest.TestCase):
                 [0.1, 1.0, 0.1, 0.1]) for k in range(20)]
         out = run(gapfill.DopplerGapFiller(gate_hz=4.0), seq)
         self.assertEqual(len(out), 20)
-        np.testing.assert_allclose([h["doppler_hz"] for h in out[1:]],
+        np.testing.assert_allclose([h.doppler_hz for h in out[1:]],
                                    [-11.0 - 0.1 * k for k in range(1, 20)], atol=1e-9)
-        self.assertIn("before_start", out[0]["flags"])
+        self.assertIn("before_start", out[0].flags)
         # two comparable peaks never start it (which one is the echo is unknown)
         g = gapfill.DopplerGapFiller(gate_hz=4.0)
         self.assertEqual(run(g, [([-11.0, 40.0], [1.0, 0.8])] * 10), [])
@@ -72,44 +74,44 @@ class qa_gapfill(gr_unittest.TestCase):
         out = run(gapfill.DopplerGapFiller(gate_hz=10.0),
                   [([10.0], None), ([], None), ([], None), ([16.0], None)])
         self.assertEqual(len(out), 4)
-        np.testing.assert_allclose([h["doppler_hz"] for h in out], [10, 12, 14, 16], atol=1e-9)
-        self.assertIn("interpolated", out[1]["flags"])
-        self.assertIsNone(out[1]["snapshot"])
+        np.testing.assert_allclose([h.doppler_hz for h in out], [10, 12, 14, 16], atol=1e-9)
+        self.assertIn("interpolated", out[1].flags)
+        self.assertIsNone(out[1].snapshot)
 
     def test_invalid_hop_is_a_miss(self):
         g = gapfill.DopplerGapFiller(gate_hz=10.0)
         out = g.push(det(0.0, [10.0]))
         out += g.push(det(0.05, [99.0], valid=False, k=1))
         out += g.push(det(0.10, [12.0], k=2))
-        self.assertAlmostEqual(out[1]["doppler_hz"], 11.0)
-        self.assertIn("invalid", out[1]["flags"])
-        self.assertIn("interpolated", out[1]["flags"])
+        self.assertAlmostEqual(out[1].doppler_hz, 11.0)
+        self.assertIn("invalid", out[1].flags)
+        self.assertIn("interpolated", out[1].flags)
 
     def test_step1_starts_at_first_single(self):
         out = run(gapfill.DopplerGapFiller(), [([], None), ([5.0, 30.0], None), ([7.0], None),
                                                ([7.5], None)])
         self.assertEqual(len(out), 4)
-        self.assertEqual(out[0]["doppler_hz"], 7.0)
-        self.assertIn("before_start", out[1]["flags"])
-        self.assertEqual(out[2]["doppler_hz"], 7.0)
+        self.assertEqual(out[0].doppler_hz, 7.0)
+        self.assertIn("before_start", out[1].flags)
+        self.assertEqual(out[2].doppler_hz, 7.0)
 
     def test_gate_rejects_far_false_alarm(self):
         out = run(gapfill.DopplerGapFiller(gate_hz=4.0),
                   [([10.0], None), ([10.2], None), ([10.4, 60.0], [1.0, 5.0])])
-        self.assertAlmostEqual(out[2]["doppler_hz"], 10.4)
-        self.assertIn("gated", out[2]["flags"])
-        self.assertIn("single", out[2]["flags"])
+        self.assertAlmostEqual(out[2].doppler_hz, 10.4)
+        self.assertIn("gated", out[2].flags)
+        self.assertIn("single", out[2].flags)
         # without the gate the paper's average is pulled toward the strong false alarm
         out = run(gapfill.DopplerGapFiller(gate_hz=4.0, use_gate=False),
                   [([10.0], None), ([10.2], None), ([10.4, 60.0], [1.0, 5.0])])
-        self.assertGreater(out[2]["doppler_hz"], 30.0)
+        self.assertGreater(out[2].doppler_hz, 30.0)
 
     def test_reacquire_after_jump(self):
         seq = [([10.0], None)] * 3 + [([40.0], None)] * 12
         out = run(gapfill.DopplerGapFiller(gate_hz=4.0, max_rate_hz_per_s=10.0, reacquire_hops=10), seq)
         self.assertEqual(len(out), 15)
-        self.assertAlmostEqual(out[-1]["doppler_hz"], 40.0)
-        self.assertTrue(any("reacquired" in h["flags"] for h in out))
+        self.assertAlmostEqual(out[-1].doppler_hz, 40.0)
+        self.assertTrue(any("reacquired" in h.flags for h in out))
 
     def test_latency_bound_extrapolates(self):
         g = gapfill.DopplerGapFiller(latency_hops=2, gate_hz=10.0)
@@ -120,8 +122,8 @@ class qa_gapfill(gr_unittest.TestCase):
         for k in range(3, 6):         # three misses: the first exceeds the bound of 2
             out += g.push(det(0.05 * k, [], k=k))
         self.assertEqual(len(out), n + 1)
-        self.assertIn("extrapolated", out[-1]["flags"])
-        self.assertAlmostEqual(out[-1]["doppler_hz"], 13.0, places=6)
+        self.assertIn("extrapolated", out[-1].flags)
+        self.assertAlmostEqual(out[-1].doppler_hz, 13.0, places=6)
 
     def test_time_backwards_ignored_and_flagged(self):
         g = gapfill.DopplerGapFiller()
@@ -130,13 +132,13 @@ class qa_gapfill(gr_unittest.TestCase):
         self.assertEqual(g.push(det(1.0, [11.0])), [])
         out += g.push(det(1.05, [10.1]))
         self.assertEqual(g.num_backwards, 2)
-        self.assertIn("after_time_backwards", out[-1]["flags"])
-        self.assertTrue(all(np.isfinite(h["doppler_hz"]) for h in out))
+        self.assertIn("after_time_backwards", out[-1].flags)
+        self.assertTrue(all(np.isfinite(h.doppler_hz) for h in out))
 
     def test_nan_detections_dropped(self):
         out = run(gapfill.DopplerGapFiller(gate_hz=10.0),
                   [([10.0], None), ([np.nan], None), ([12.0], None)])
-        self.assertAlmostEqual(out[1]["doppler_hz"], 11.0)
+        self.assertAlmostEqual(out[1].doppler_hz, 11.0)
 
     def test_bad_parameters(self):
         for kw in ({"alpha": 1.5}, {"gate_hz": 0.0}, {"latency_hops": -1}, {"reacquire_hops": 0}):
@@ -147,18 +149,18 @@ class qa_gapfill(gr_unittest.TestCase):
         """Noise 0.2 Hz, 5% false alarms, 5% misses on the U-shape: the gap-filled
         Doppler stays within 1 Hz of the truth at >= 99% of hops; the baseline
         (highest peak) is more than 5 Hz off at >= 2% of hops."""
-        rec = tracker.paper_receivers()
-        traj = tracker.paper_trajectory("u-shape")
-        dets = tracker.synthesize_detections(rec, traj, doppler_sigma_hz=0.2, p_false=0.05,
+        rec = preset_receivers(8, axes_deg=(0.0, 10.0))
+        traj = preset_trajectory("u-shape")
+        dets = synthesize_detections(rec, traj, doppler_sigma_hz=0.2, p_false=0.05,
                                              p_miss=0.05, aoa_sigma_deg=1.5, seed=4)
-        links = tracker.make_links(rec)
+        links = make_links(rec)
         for l in links:
             mine = [d for d in dets if d.receiver == l.name]
             out = gapfill.fill_all(mine)
-            t = np.array([h["time_s"] for h in out])
-            truth = tracker.geometry.bistatic_doppler_hz(traj.position(t), traj.velocity(t),
+            t = np.array([h.time_s for h in out])
+            truth = geometry.bistatic_doppler_hz(traj.position(t), traj.velocity(t),
                                                          l.tx, l.doppler_rx, l.wavelength)
-            err = np.abs(np.array([h["doppler_hz"] for h in out]) - truth)
+            err = np.abs(np.array([h.doppler_hz for h in out]) - truth)
             base = np.array([d.baseline_doppler_hz for d in mine if d.valid])
             berr = np.abs(base - truth[:len(base)])
             self.assertGreaterEqual(np.mean(err < 1.0), 0.99, l.name)
@@ -182,8 +184,8 @@ class qa_gapfill(gr_unittest.TestCase):
         tb.wait()
         self.assertEqual(dbg.num_messages(), 3)
         hops = [gapfill.hop_from_pmt(dbg.get_message(i)) for i in range(3)]
-        np.testing.assert_allclose([h["doppler_hz"] for h in hops], [10, 11, 12])
-        self.assertIn("interpolated", hops[1]["flags"])
+        np.testing.assert_allclose([h.doppler_hz for h in hops], [10, 11, 12])
+        self.assertIn("interpolated", hops[1].flags)
         self.assertEqual(blk.num_ignored, 1)
 
 

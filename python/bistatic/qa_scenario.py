@@ -11,7 +11,7 @@ import warnings
 import numpy as np
 from gnuradio import gr_unittest
 
-from gnuradio.bistatic.scenario import ScenarioError, read_scenario, receivers_config, write_scenario
+from gnuradio.bistatic.scenario import ScenarioError, read_scenario, write_scenario
 from gnuradio.bistatic.sigmf_io import RecordingError, SigmfWriter
 
 
@@ -71,7 +71,37 @@ class qa_scenario(gr_unittest.TestCase):
             {"name": "rx2", "position_m": [40.0, 0.0], "illuminator_m": [190.0, 160.0],
              "carrier_hz": 1.87e9, "num_elements": 4, "array": {"spacing_m": 0.08, "axis_deg": 10.0}}])
         self.assertEqual(sc.recordings[0], os.path.join(self.dir, "rec", "rx1.sigmf-meta"))
-        self.assertEqual(receivers_config(p), sc.receivers)
+
+    def test_resolved_configuration(self):
+        """config.resolve: the detector's own grid (hop, window, bins from the override), the
+        array centre, the overrides per block with unknown keys dropped; the tracker and the
+        track sink built from it without the scenario file (it is deleted first)."""
+        from gnuradio.bistatic.config import resolve
+        from gnuradio.bistatic.track_sink import track_sink
+        from gnuradio.bistatic.tracking.blocks import tracker
+        p = self.yml(self.RX + "target: {initial_position_m: [-5.0, 44.0]}\n"
+                     "processing:\n  caf_detector: {window_s: 0.4, hop_s: 0.04, max_doppler_hz: 100.0}\n"
+                     "  tracker: {gate_hz: 6.0, colour: 1}\n")
+        with self.assertLogs("gr-bistatic.config", "WARNING"):
+            cfg = resolve(p)
+        self.assertEqual((cfg.detector.hop_s, cfg.detector.window_s, cfg.detector.doppler_bins,
+                          cfg.detector.max_doppler_hz), (0.04, 0.4, 2 * 40 + 1, 100.0))
+        self.assertEqual(cfg.names, ["rx1", "rx2"])
+        self.assertEqual(cfg.overrides["tracker"], {"gate_hz": 6.0})
+        self.assertEqual(cfg.initial_position_m, [-5.0, 44.0])
+        # 4 elements 0.081 m apart along the x axis: the centre 1.5 spacings from element 0
+        np.testing.assert_allclose(cfg.receivers[0].array_centre_m, [1.5 * 0.081, 0.0], atol=1e-12)
+        c = np.array([40.0, 0.0]) + 1.5 * 0.08 * np.array([np.cos(np.radians(10)), np.sin(np.radians(10))])
+        np.testing.assert_allclose(cfg.receivers[1].array_centre_m, c, atol=1e-12)
+        shutil.rmtree(os.path.join(self.dir, "rec"))
+        os.remove(p)
+        trk = tracker(cfg, "paper", "scenario")
+        self.assertEqual(trk.engine.hop_s, 0.04)
+        np.testing.assert_allclose(trk.engine.p_init, [-5.0, 44.0])
+        self.assertEqual(trk.engine.fillers[0].gate_hz, 6.0)
+        np.testing.assert_allclose(trk.engine.links[1].doppler_rx, c, atol=1e-12)
+        snk = track_sink("", cfg)
+        self.assertIsNone(snk.writer)
 
     def test_liberal_read(self):
         p = self.yml(self.RX.replace("    array: {spacing_m: 0.081, axis_deg: 0.0}\n",

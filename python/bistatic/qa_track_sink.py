@@ -60,13 +60,18 @@ class qa_track_sink(gr_unittest.TestCase):
         with open(self.path, "w") as f:
             f.write("time_s,x_m,y_m,vx_mps,vy_mps,doppler_rx1_hz,extra,flags\n")
             f.write("0.5,1,2,3,4,5,zzz,a|b\n")
-            f.write("0.55,1,oops,3,4,5,zzz,\n")
             f.write("0.6,1,2,3,4,5,zzz,\n")
-        with self.assertLogs(TS.log, logging.WARNING):
+        with self.assertLogs("gnuradio.bistatic.evaluate", logging.WARNING):
             rows = TS.read_csv(self.path)
         self.assertEqual(len(rows), 2)
         self.assertEqual(rows[0].flags, ("a", "b"))
+        self.assertEqual(rows[1].flags, ())
         self.assertEqual(rows[0].doppler_hz, {"rx1": 5.0})
+        # a malformed number is an error naming the line, not a row silently dropped
+        with open(self.path, "a") as f:
+            f.write("0.55,1,oops,3,4,5,zzz,\n")
+        with self.assertRaisesRegex(ValueError, "line 4"):
+            TS.read_csv(self.path)
         with open(self.path, "w") as f:
             f.write("time_s,x_m\n")
         with self.assertRaises(ValueError):

@@ -14,22 +14,6 @@ from gnuradio import blocks, gr
 
 log = logging.getLogger(__name__)
 
-CANCELLER_PARAMETERS = ("taps", "cit_s", "doppler_taps", "regularization", "estimation_decimation",
-                        "lead_taps")
-DETECTOR_PARAMETERS = ("window_s", "hop_s", "max_doppler_hz", "delay_bins", "gamma", "cfar_cells",
-                       "guard_cells", "censor_cells", "min_doppler_hz")
-
-
-def block_overrides(scenario, block_name, allowed):
-    """A block's entries of the scenario's processing section; unknown keys warned and dropped."""
-    overrides = dict((scenario.processing or {}).get(block_name) or {})
-    for key in sorted(set(overrides) - set(allowed)):
-        log.warning("%s: processing.%s: ignoring unknown parameter %r", scenario.path,
-                    block_name, key)
-        overrides.pop(key)
-    return overrides
-
-
 class receiver_chain(gr.hier_block2):
     """One receiver of a scenario: its recording in, its detections out (message port).
 
@@ -40,6 +24,7 @@ class receiver_chain(gr.hier_block2):
 
     def __init__(self, scenario, receiver=0, raster_dir=""):
         from . import bistatic_python as cpp
+        from .config import OVERRIDABLE, block_overrides
         from .scenario import read_scenario
         from .sigmf_io import sigmf_source
 
@@ -58,7 +43,7 @@ class receiver_chain(gr.hier_block2):
         fs, m = scn.sample_rate_hz, rx["num_elements"]
         self.detector = cpp.caf_detector(
             fs, m, receiver=self.receiver,
-            **block_overrides(scn, "caf_detector", DETECTOR_PARAMETERS))
+            **block_overrides(scn, "caf_detector", OVERRIDABLE["caf_detector"], log))
         self.hop_s = self.detector.hop_s()
         # a whole number of hops, so that the detector sees the "eos" tag and ends its
         # messages; ci16 samples stay int16 into the canceller (half the memory and traffic
@@ -67,7 +52,7 @@ class receiver_chain(gr.hier_block2):
                                    length_multiple=int(round(self.hop_s * fs)),
                                    output_type="native")
         self.canceller = cpp.multicit_canceller(
-            fs, m, **block_overrides(scn, "multicit_canceller", CANCELLER_PARAMETERS),
+            fs, m, **block_overrides(scn, "multicit_canceller", OVERRIDABLE["multicit_canceller"], log),
             input_type=self.source.output_type)
         vlen = self.detector.doppler_bins()
         if raster_dir:

@@ -13,10 +13,11 @@ import threading
 
 from gnuradio import gr
 
+from .config import resolve
 from .receiver_chain import receiver_chain
 from .scenario import read_scenario
-from .tracker import tracker
 from .track_sink import track_sink
+from .tracking.blocks import tracker
 
 
 class replay_flowgraph(gr.top_block):
@@ -25,12 +26,14 @@ class replay_flowgraph(gr.top_block):
         gr.top_block.__init__(self, "bistatic_replay", catch_exceptions=False)
         scn = read_scenario(scenario_path)
         self.chains = [receiver_chain(scn, rx["name"], raster_dir or "") for rx in scn.receivers]
+        # what the tracker, sink and report need, with the detector's actual grid
+        self.config = resolve(scn, self.chains)
         self.duration_s = max(c.duration_s for c in self.chains)
         self.trackers, self.sinks = [], []
         for method, start, csv_path in outputs:
-            trk = tracker(scenario_path, method, "scenario" if start == "scenario" else None,
-                          self.chains[0].hop_s, True)
-            snk = track_sink(csv_path, scenario_path)
+            trk = tracker(self.config, method, "scenario" if start == "scenario" else None,
+                          offline=True)
+            snk = track_sink(csv_path, self.config)
             for chain in self.chains:
                 self.msg_connect(chain, "detections", trk, "detections")
             self.msg_connect(trk, "track", snk, "track")
@@ -68,7 +71,7 @@ def run(scenario_path, outputs, raster_dir=None, progress=None):
         raise errors[0]
     for snk in tb.sinks:
         snk.close()
-    return dict(duration_s=tb.duration_s, rows=[s.rows for s in tb.sinks])
+    return dict(duration_s=tb.duration_s, rows=[s.rows for s in tb.sinks], config=tb.config)
 
 
 def track(scenario_path, out_csv, method="fusion", start="scenario", raster_dir=None, progress=None):

@@ -128,18 +128,27 @@ def _check_cases(cases):
     return out
 
 
-def _scenario_receivers(scenario):
-    if isinstance(scenario, (str, os.PathLike)):
-        from . import scenario as scn
-        scenario = scn.read_scenario(os.fspath(scenario))
-    return scenario.receivers
+def _scenario_receivers(path):
+    """The receiver dicts of the scenario.yml beside a truth CSV (evaluate without a replay)."""
+    from . import scenario as scn
+    return scn.read_scenario(os.fspath(path)).receivers
+
+
+def _doppler_point(r):
+    """Where a receiver's measured Doppler belongs: its array's centre, as for the tracker."""
+    from . import geometry
+    arr, m = r.get("array"), int(r.get("num_elements") or 1)
+    if arr and m > 1:
+        return geometry.array_centre(r["position_m"], m, float(arr["spacing_m"]),
+                                     float(arr.get("axis_deg", 0.0)))
+    return np.asarray(r["position_m"], float)
 
 
 def _truth_doppler(truth, receivers):
     """Bistatic Doppler of the truth trajectory per receiver: {rx: (t, f_hz)}.
 
-    f = -(1/lambda) d/dt(|p - tx| + |p - rx|), differentiated numerically on
-    the 10 ms truth grid (central differences).
+    f = -(1/lambda) d/dt(|p - tx| + |p - rx|), rx the array centre, differentiated
+    numerically on the 10 ms truth grid (central differences).
     """
     from . import geometry
     t = truth["time_s"]
@@ -150,8 +159,7 @@ def _truth_doppler(truth, receivers):
             log.warning("receiver %s: no carrier_hz, no truth Doppler", r.get("name"))
             continue
         lam = geometry.wavelength_m(float(r["carrier_hz"]))
-        rng = geometry.bistatic_range_m(p, np.asarray(r["illuminator_m"], float),
-                                        np.asarray(r["position_m"], float))
+        rng = geometry.bistatic_range_m(p, np.asarray(r["illuminator_m"], float), _doppler_point(r))
         out[r["name"]] = (t, -np.gradient(rng, t) / lam)
     return out
 
@@ -351,32 +359,15 @@ def paper_table(cases):
 
 # --------------------------------------------------------------- report ----
 
-# The CAF detector's defaults (include/gnuradio/bistatic/caf_detector.h), used
-# only to expand a replay's raster folder when the caller gives no bin layout.
-_DETECTOR_DEFAULTS = {"window_s": 0.5, "hop_s": 0.05, "max_doppler_hz": 200.0}
+def spectrograms_from_replay(raster_dir, config, trajectory=None):
+    """Spectrogram entries for the rasters replay.py wrote (``<rx>_caf_db.f32``); config: the
+    replay's resolved configuration (config.ResolvedConfig), whose detector grid lays them out."""
+    det = config.detector
+    return [{"receiver": rx.name, "trajectory": trajectory,
+             "path": os.path.join(os.fspath(raster_dir), f"{rx.name}_caf_db.f32"),
+             "num_bins": det.doppler_bins, "hop_s": det.hop_s, "window_s": det.window_s}
+            for rx in config.receivers]
 
-
-def spectrograms_from_replay(raster_dir, scenario, trajectory=None):
-    """Spectrogram entries for the rasters replay.py wrote (``<rx>_caf_db.f32``).
-
-    scenario: path of the scenario YAML or a scenario.Scenario; its
-    ``processing.caf_detector`` overrides give window_s, hop_s, max_doppler_hz
-    (else the detector's defaults); bins = 2 floor(max_doppler_hz window_s) + 1.
-    """
-    if isinstance(scenario, (str, os.PathLike)):
-        from . import scenario as scn
-        scenario = scn.read_scenario(os.fspath(scenario))
-    det = dict(_DETECTOR_DEFAULTS)
-    det.update({k: v for k, v in ((scenario.processing or {}).get("caf_detector") or {}).items()
-                if k in det})
-    bins = 2 * int(math.floor(float(det["max_doppler_hz"]) * float(det["window_s"]) + 1e-9)) + 1
-    out = []
-    for rx in scenario.receivers:
-        out.append({"receiver": rx["name"], "trajectory": trajectory,
-                    "path": os.path.join(os.fspath(raster_dir), f"{rx['name']}_caf_db.f32"),
-                    "num_bins": bins, "hop_s": float(det["hop_s"]),
-                    "window_s": float(det["window_s"])})
-    return out
 
 def write_report(out_dir, cases, spectrograms=None, doppler=None, details=False):
     """Write ``out_dir/report.md`` and its PNG figures; return the Markdown's path.
@@ -417,11 +408,10 @@ def write_report(out_dir, cases, spectrograms=None, doppler=None, details=False)
     spec_lines, spec_skipped = [], []
     expanded = []
     for s in spectrograms or []:
-        if "raster_dir" in s and "scenario" in s and "path" not in s:
-            expanded += spectrograms_from_replay(s["raster_dir"], s["scenario"],
-                                                 s.get("trajectory"))
+        if "raster_dir" in s and "config" in s and "path" not in s:
+            expanded += spectrograms_from_replay(s["raster_dir"], s["config"], s.get("trajectory"))
             if receivers_by_traj.get(s.get("trajectory")) is None:
-                receivers_by_traj[s.get("trajectory")] = list(_scenario_receivers(s["scenario"]))
+                receivers_by_traj[s.get("trajectory")] = [r.as_dict() for r in s["config"].receivers]
         else:
             expanded.append(s)
     for t in trajs:

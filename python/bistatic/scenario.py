@@ -163,11 +163,6 @@ def read_scenario(path, open_recordings=True):
                     sample_rate_hz=rates[0][0] if rates else None)
 
 
-def receivers_config(path):
-    """The receiver configuration list of a scenario file (see read_scenario)."""
-    return read_scenario(path).receivers
-
-
 def write_scenario(path, receivers, initial_position_m=None, processing=None):
     """Write a scenario file. receivers: dicts with name, recording (path,
     written relative to the YAML's folder when inside it), position_m,
@@ -202,5 +197,4 @@ def write_scenario(path, receivers, initial_position_m=None, processing=None):
     return path
 
 
-__all__ = ["Scenario", "ScenarioError", "RecordingError", "read_scenario", "receivers_config",
-           "write_scenario"]
+__all__ = ["Scenario", "ScenarioError", "RecordingError", "read_scenario", "write_scenario"]

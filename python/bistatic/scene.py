@@ -244,7 +244,7 @@ class Scene:
 # --------------------------------------------------------------------------
 # presets at the paper's geometry
 # --------------------------------------------------------------------------
-PRESETS = ("u-shape", "triangle")
+from .names import PRESETS  # noqa: E402
 
 
 def preset_trajectory(name):

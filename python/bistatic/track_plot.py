@@ -25,11 +25,12 @@ import pmt
 from gnuradio import gr
 
 from . import detection
+from .names import PRESETS
 from .track_sink import rows_from_pmt
 
 log = logging.getLogger(__name__)
 
-TRUTH_PRESETS = ("", "u-shape", "triangle")
+TRUTH_PRESETS = ("",) + PRESETS
 _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
 
 

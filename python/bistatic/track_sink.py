@@ -21,25 +21,14 @@ import csv
 import logging
 import math
 import os
-from dataclasses import dataclass, field
-
 import pmt
 from gnuradio import gr
+
+from .tracking.records import TrackRow
 
 log = logging.getLogger(__name__)
 
 BASE_COLUMNS = ("time_s", "x_m", "y_m", "vx_mps", "vy_mps")
-
-
-@dataclass
-class TrackRow:
-    time_s: float
-    x_m: float
-    y_m: float
-    vx_mps: float
-    vy_mps: float
-    doppler_hz: dict = field(default_factory=dict)
-    flags: tuple = ()
 
 
 def header(receiver_names):
@@ -159,56 +148,33 @@ def write_csv(path, rows, receiver_names):
 
 
 def read_csv(path):
-    """Liberal reader: returns [TrackRow]; unknown columns ignored (warning);
-    rows with unparsable numbers skipped (warning)."""
-    rows = []
-    with open(path, newline="") as f:
-        rd = csv.reader(f)
-        try:
-            head = next(rd)
-        except StopIteration:
-            raise ValueError(f"{path}: empty track file") from None
-        head = [h.strip() for h in head]
-        missing = [c for c in BASE_COLUMNS if c not in head]
-        if missing:
-            raise ValueError(f"{path}: track CSV lacks columns {missing}")
-        idx = {c: head.index(c) for c in BASE_COLUMNS}
-        dop = {h[len("doppler_"):-len("_hz")]: i for i, h in enumerate(head)
-               if h.startswith("doppler_") and h.endswith("_hz") and len(h) > 11}
-        fl = head.index("flags") if "flags" in head else None
-        known = set(idx.values()) | set(dop.values()) | ({fl} if fl is not None else set())
-        unknown = [h for i, h in enumerate(head) if i not in known]
-        if unknown:
-            log.warning("%s: ignoring unknown track columns %s", path, unknown)
-        for ln, rec in enumerate(rd, start=2):
-            if not rec:
-                continue
-            try:
-                vals = {c: float(rec[i]) for c, i in idx.items()}
-                d = {n: float(rec[i]) for n, i in dop.items()}
-            except (ValueError, IndexError):
-                log.warning("%s:%d: unparsable track row skipped", path, ln)
-                continue
-            flags = tuple(x for x in rec[fl].split("|") if x) if fl is not None and fl < len(rec) \
-                else ()
-            rows.append(TrackRow(doppler_hz=d, flags=flags, **vals))
-    return rows
+    """The track CSV as [TrackRow], through evaluate.read_track (the one reader: unknown
+    columns warned and ignored; a malformed row is an EvaluationError naming its line)."""
+    from .evaluate import read_track
+    tr = read_track(path)
+    names = list(tr["doppler_hz"])
+    return [TrackRow(float(tr["time_s"][i]), float(tr["x_m"][i]), float(tr["y_m"][i]),
+                     float(tr["vx_mps"][i]), float(tr["vy_mps"][i]),
+                     {n: float(tr["doppler_hz"][n][i]) for n in names},
+                     tuple(f for f in tr["flags"][i].split("|") if f))
+            for i in range(len(tr["time_s"]))]
 
 
 class track_sink(gr.basic_block):
     """GR block: track messages in on ``track``; written to ``filename`` (CSV,
     flushed per batch) and republished unchanged on ``track``.
 
-    receivers: list of receiver names (or receiver dicts with "name", or a scenario YAML), the
-    Doppler columns. filename "" : no file, only republish.
+    receivers: the Doppler columns: the resolved configuration (config.resolve()) or a list of
+    receiver names. filename "" : no file, only republish.
     """
 
     def __init__(self, filename="track.csv", receivers=("rx1", "rx2")):
         gr.basic_block.__init__(self, name="track_sink", in_sig=None, out_sig=None)
-        if isinstance(receivers, str):  # a scenario YAML: its receivers' names
-            from .scenario import read_scenario
-            receivers = read_scenario(receivers, open_recordings=False).receivers
-        names = [r["name"] if isinstance(r, dict) else str(r) for r in receivers]
+        if isinstance(receivers, str):
+            raise ValueError(f"track_sink: receivers must be names or the resolved configuration "
+                             f"(bistatic.resolve_config({receivers!r})), not a path")
+        names = receivers.names if hasattr(receivers, "names") else \
+            [r["name"] if isinstance(r, dict) else str(r) for r in receivers]
         self.writer = TrackCsvWriter(filename, names) if filename else None
         self.rows = 0
         self.num_rejected = 0

@@ -35,11 +35,16 @@ namespace bistatic {
  * samples). Invalid windows (warm-up, gap, NaN/Inf, zeros, bursts) carry -150 dB.
  *
  * Message output "detections": one PMT dict per hop with exactly the keys of
- * python/bistatic/detection.py (see grc/bistatic_caf_detector.block.yml).
+ * python/bistatic/detection.py (its one codec, which lists them).
  *
  * Time: rx_time tags (tuple(uint64 secs, double frac)) when present, else
  * sample count / sample_rate_hz from the stream start; a tag disagreeing with
  * the extrapolated time by more than one sample marks a gap.
+ * Bad input: a hop with NaN/Inf ("nonfinite"), an all-zero reference or element
+ * ("zero"), or a power more than 40 dB above the running median of the last 16
+ * hop powers ("burst") is excluded; the windows holding it or a gap are invalid
+ * (no detections). A stream tag "eos" on the last item of a hop makes the block
+ * send one more message flagged "eos" (valid False) after that hop's.
  */
 class BISTATIC_API caf_detector : virtual public gr::sync_decimator
 {

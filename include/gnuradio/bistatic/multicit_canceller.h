@@ -33,7 +33,8 @@ namespace bistatic {
  * 2*cit_s centred on its sub-CIT and filters are interpolated between sub-CIT centres,
  * so there are no steps at the segment edges. Diagonal loading is
  * regularization * mean(diag(X^H X)) (scale invariant). Correlations are accumulated on
- * every estimation_decimation-th block of ~2000 samples.
+ * every estimation_decimation-th block of at most 1026 - 2*(taps+lead_taps) samples (986 with
+ * the defaults; the correlations run on 1024-point FFTs up to 64 taps).
  *
  * Latency: the block holds up to 2*cit_s + lead_taps samples of input before an output is
  * final; at end of stream the remaining samples are flushed with the last filters (nothing
@@ -53,7 +54,7 @@ public:
      * \param cit_s                 sub-CIT T_c, s (> 0, at least 4*taps samples)
      * \param doppler_taps          P: extra copies shifted by +-p/T_c, p = 1..P (>= 0)
      * \param regularization        diagonal loading, fraction of the mean diagonal (>= 0)
-     * \param estimation_decimation correlations on every d-th block of ~2000 samples (>= 1)
+     * \param estimation_decimation correlations on every d-th block (~1000 samples) (>= 1)
      * \param lead_taps             A: extra copies advanced by 1..A samples (>= 0); cit_s must
      *                              span at least 4*(taps+lead_taps) samples
      * \param input_type            "fc32" (complex float) or "sc16" (complex int16, I and Q

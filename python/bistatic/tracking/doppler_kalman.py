@@ -24,6 +24,7 @@ Online (``DopplerSmoother.push``): forward filter, optionally a fixed-lag RTS
 over the last ``lag_hops`` hops (output delayed by lag_hops).
 """
 
+import dataclasses
 import importlib.util
 import logging
 import math
@@ -134,7 +135,7 @@ def smooth(times_s, doppler_hz, flags=None, sigma_hz=0.5, accel_sigma_hz_per_s2=
 
 
 class DopplerSmoother:
-    """Online smoother of gap-filled hops: ``push(hop dict) -> [smoothed hop dicts]``.
+    """Online smoother of gap-filled hops: ``push(records.Hop) -> [smoothed records.Hop]``.
 
     lag_hops = 0: filtered estimate, no delay; > 0: fixed-lag RTS, output delayed
     by lag_hops hops. ``flush()`` at the end smooths and returns the rest.
@@ -148,15 +149,11 @@ class DopplerSmoother:
         self._buf = []   # (hop, x, P, F, Q) of the last lag+1 hops
 
     def _out(self, hop, x):
-        h = dict(hop)
-        h["doppler_raw_hz"] = hop["doppler_hz"]
-        h["doppler_hz"] = float(x[0])
-        h["doppler_rate_hz_per_s"] = float(x[1])
-        h["flags"] = tuple(hop["flags"]) + ("smoothed",)
-        return h
+        return dataclasses.replace(hop, doppler_hz=float(x[0]),
+                                   flags=tuple(hop.flags) + ("smoothed",))
 
     def push(self, hop):
-        x, P, F, Q = self.kalman.step(hop["time_s"], hop["doppler_hz"], weight_of(hop["flags"]))
+        x, P, F, Q = self.kalman.step(hop.time_s, hop.doppler_hz, weight_of(hop.flags))
         self._buf.append((hop, x, P, F, Q))
         if self.lag == 0:
             self._buf = []
@@ -197,7 +194,7 @@ class doppler_smoother(gr.basic_block):
         except ValueError as e:
             log.warning("doppler_smoother: %s", e)
             return
-        if not math.isfinite(hop["time_s"]) or not math.isfinite(hop["doppler_hz"]):
+        if not math.isfinite(hop.time_s) or not math.isfinite(hop.doppler_hz):
             log.warning("doppler_smoother: non-finite hop ignored")
             return
         for h in self.smoother.push(hop):

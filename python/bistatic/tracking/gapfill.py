@@ -33,13 +33,10 @@ estimates) and flagged ``extrapolated``. ``latency_hops=None``: unbounded
 (offline). Hops before the first single detection get that first estimate,
 flagged ``extrapolated,before_start``.
 
-Output per hop: a dict ``receiver, time_s, hop_index, doppler_hz, flags
-(tuple of: single, averaged, interpolated, extrapolated, gated, reacquired,
-before_start, invalid, after_time_backwards), count (detections in the hop),
-snapshot (complex array of the chosen detection, the strongest one kept; None
-for a miss), magnitude`` (of the chosen detection, 0 for a miss), and
-``candidates``: (Doppler array, snapshots or None, magnitudes) of every detection of the hop,
-for a tracker that associates detections itself (not in the PMT message).
+Output per hop: a records.Hop (flags: single, averaged, interpolated, extrapolated, gated,
+reacquired, before_start, invalid, after_time_backwards; the snapshot of the chosen detection,
+the strongest one kept, None for a miss) whose ``candidates`` hold every detection of the hop,
+for a tracker that associates detections itself (not in the block's PMT message).
 """
 
 import logging
@@ -49,7 +46,8 @@ import numpy as np
 import pmt
 from gnuradio import gr
 
-from . import detection
+from .. import detection
+from .records import Candidates, Hop
 
 log = logging.getLogger(__name__)
 
@@ -58,7 +56,7 @@ DOMINANT_SHARE = 0.9
 
 
 class DopplerGapFiller:
-    """Plain per-receiver gap filler: ``push(Detections) -> [hop dicts]``.
+    """Plain per-receiver gap filler: ``push(Detections) -> [records.Hop]``.
 
     alpha: weight of the previous estimate when several detections survive.
     gate_hz: gate half-width one hop after an estimate, Hz.
@@ -205,12 +203,9 @@ class DopplerGapFiller:
         if not self._history or hop["time_s"] > self._history[-1][0]:
             self._history.append((hop["time_s"], float(f)))
             del self._history[:-8]
-        return {
-            "receiver": self.receiver, "time_s": hop["time_s"], "hop_index": hop["hop_index"],
-            "doppler_hz": float(f), "flags": tuple(hop["flags"] + flags),
-            "count": hop["count"], "snapshot": snap, "magnitude": mag,
-            "candidates": (hop["f"], hop["snaps"], hop["mag"]),
-        }
+        return Hop(self.receiver, hop["time_s"], hop["hop_index"], float(f),
+                   tuple(hop["flags"] + flags), hop["count"], snap, mag,
+                   Candidates(hop["f"], hop["snaps"], hop["mag"]))
 
     def _classify(self, hop):
         """(kept indices, gated?) for a hop: the gate applied to its detections."""
@@ -261,12 +256,9 @@ class DopplerGapFiller:
         return out
 
     def _emit_before(self, h, f):
-        return {
-            "receiver": self.receiver, "time_s": h["time_s"], "hop_index": h["hop_index"],
-            "doppler_hz": float(f), "flags": tuple(h["flags"] + ["extrapolated", "before_start"]),
-            "count": h["count"], "snapshot": None, "magnitude": 0.0,
-            "candidates": (h["f"], h["snaps"], h["mag"]),
-        }
+        return Hop(self.receiver, h["time_s"], h["hop_index"], float(f),
+                   tuple(h["flags"] + ["extrapolated", "before_start"]), h["count"], None, 0.0,
+                   Candidates(h["f"], h["snaps"], h["mag"]))
 
     def _process(self, hop):
         if not self._started:
@@ -338,35 +330,32 @@ def fill_all(dets, **kw):
 
 
 def hop_to_pmt(h):
-    """Encode a gap-filled hop dict as a PMT dict (the block's output message)."""
+    """Encode a records.Hop as a PMT dict (the block's output message)."""
     d = pmt.make_dict()
-    d = pmt.dict_add(d, pmt.intern("receiver"), pmt.intern(h["receiver"]))
-    d = pmt.dict_add(d, pmt.intern("time_s"), pmt.from_double(h["time_s"]))
-    d = pmt.dict_add(d, pmt.intern("hop_index"), pmt.from_uint64(int(h["hop_index"])))
-    d = pmt.dict_add(d, pmt.intern("doppler_hz"), pmt.from_double(h["doppler_hz"]))
-    d = pmt.dict_add(d, pmt.intern("flags"), pmt.intern(",".join(h["flags"])))
-    d = pmt.dict_add(d, pmt.intern("count"), pmt.from_long(int(h["count"])))
-    d = pmt.dict_add(d, pmt.intern("magnitude"), pmt.from_double(float(h["magnitude"])))
-    snap = h["snapshot"] if h["snapshot"] is not None else np.zeros(0, np.complex64)
+    d = pmt.dict_add(d, pmt.intern("receiver"), pmt.intern(h.receiver))
+    d = pmt.dict_add(d, pmt.intern("time_s"), pmt.from_double(h.time_s))
+    d = pmt.dict_add(d, pmt.intern("hop_index"), pmt.from_uint64(int(h.hop_index)))
+    d = pmt.dict_add(d, pmt.intern("doppler_hz"), pmt.from_double(h.doppler_hz))
+    d = pmt.dict_add(d, pmt.intern("flags"), pmt.intern(",".join(h.flags)))
+    d = pmt.dict_add(d, pmt.intern("count"), pmt.from_long(int(h.count)))
+    d = pmt.dict_add(d, pmt.intern("magnitude"), pmt.from_double(float(h.magnitude)))
+    snap = h.snapshot if h.snapshot is not None else np.zeros(0, np.complex64)
     d = pmt.dict_add(d, pmt.intern("snapshot"),
                      pmt.init_c32vector(len(snap), [complex(x) for x in snap]))
     return d
 
 
 def hop_from_pmt(msg):
-    """Decode what :func:`hop_to_pmt` wrote."""
+    """Decode what :func:`hop_to_pmt` wrote (a records.Hop without candidates)."""
     if not pmt.is_dict(msg):
         raise ValueError("gap-filled Doppler message is not a PMT dict")
     r = lambda k, default: pmt.to_python(pmt.dict_ref(msg, pmt.intern(k), pmt.from_bool(False))) \
         if pmt.dict_has_key(msg, pmt.intern(k)) else default
     snap = np.asarray(r("snapshot", np.zeros(0)), np.complex64)
-    return {
-        "receiver": str(r("receiver", "")), "time_s": float(r("time_s", math.nan)),
-        "hop_index": int(r("hop_index", 0)), "doppler_hz": float(r("doppler_hz", math.nan)),
-        "flags": tuple(f for f in str(r("flags", "")).split(",") if f),
-        "count": int(r("count", 0)), "magnitude": float(r("magnitude", 0.0)),
-        "snapshot": snap if len(snap) else None,
-    }
+    return Hop(str(r("receiver", "")), float(r("time_s", math.nan)), int(r("hop_index", 0)),
+               float(r("doppler_hz", math.nan)),
+               tuple(f for f in str(r("flags", "")).split(",") if f), int(r("count", 0)),
+               snap if len(snap) else None, float(r("magnitude", 0.0)))
 
 
 class doppler_gapfill(gr.basic_block):

@@ -6,7 +6,7 @@ A uniform linear array only sees cos(angle from its axis): the estimate is an
 angle theta in [0, 180] deg from the axis, and the bearing (absolute angle,
 from the x axis, counter-clockwise) is axis + theta or axis - theta: the
 mirror ambiguity. :func:`candidate_bearings_deg` gives both; the tracker picks
-a side per receiver (see tracker.resolve_mirror).
+a side per receiver (see start.resolve_mirror).
 
 Estimators (geometry.steering_vector is the array model):
 * ``beamscan``: maximise |a(theta)^H x|^2 over theta. With one snapshot per hop
@@ -24,7 +24,8 @@ import numpy as np
 import pmt
 from gnuradio import gr
 
-from . import geometry, gapfill
+from .. import geometry
+from . import gapfill
 
 log = logging.getLogger(__name__)
 
@@ -64,10 +65,9 @@ class AoaEstimator:
         self._memo = {}  # snapshot bytes -> angle: the tracker asks again for the same ones
 
     def _steer(self, theta_deg):
-        m = np.arange(self.num_elements)
-        th = np.atleast_1d(np.asarray(theta_deg, float))
-        ph = 2 * np.pi * self.spacing_m * np.cos(np.radians(th))[:, None] * m / self.wavelength
-        return np.exp(1j * ph)          # (len(theta), M), as geometry.steering_vector
+        """(len(theta), M) steering vectors of the array."""
+        return geometry.steering_vector(np.atleast_1d(np.asarray(theta_deg, float)),
+                                        self.num_elements, self.spacing_m, self.wavelength)
 
     def _spectrum_fn(self, x):
         """The pseudo-spectrum over rows Ac = conj(a(theta)) of snapshots x (N x M)."""
@@ -115,9 +115,6 @@ class AoaEstimator:
             if den < 0:
                 th += 0.5 * float(s[j - 1] - s[j + 1]) / float(den) * FINE_STEP_DEG
         return min(max(th, 0.0), 180.0)
-
-    def bearings_deg(self, theta_deg):
-        return candidate_bearings_deg(theta_deg, self.axis_deg)
 
 
 def true_angle_from_axis_deg(p, rx, axis_deg):
@@ -178,7 +175,7 @@ class aoa_estimator(gr.basic_block):
             log.warning("aoa_estimator: %s", e)
             return
         theta = math.nan
-        if hop["snapshot"] is not None and len(hop["snapshot"]) == self.estimator.num_elements:
-            theta = self.estimator.estimate(hop["snapshot"])
+        if hop.snapshot is not None and len(hop.snapshot) == self.estimator.num_elements:
+            theta = self.estimator.estimate(hop.snapshot)
         out = pmt.dict_add(msg, pmt.intern("aoa_deg"), pmt.from_double(theta))
         self.message_port_pub(pmt.intern("aoa"), out)

@@ -1,0 +1,119 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The resolved configuration: what every stage after the detectors needs, built once.
+
+Whoever builds the flowgraph (replay.py, a GRC variable) calls :func:`resolve` with the
+scenario and, when the receivers' chains exist, those chains: the detector's grid is then the
+one it actually runs (its hop is rounded to whole samples), not the YAML's request. The
+tracker, the track sink and the report take this object; none of them reads a scenario file.
+"""
+
+import os
+from dataclasses import dataclass, field
+
+from . import geometry
+
+# blocks whose parameters a scenario's processing section may override
+OVERRIDABLE = {
+    "multicit_canceller": ("taps", "cit_s", "doppler_taps", "regularization",
+                           "estimation_decimation", "lead_taps"),
+    "caf_detector": ("window_s", "hop_s", "max_doppler_hz", "delay_bins", "gamma", "cfar_cells",
+                     "guard_cells", "censor_cells", "min_doppler_hz"),
+}
+
+
+@dataclass
+class Receiver:
+    """One receiver: name, element 0's position and its illuminator (m), carrier (Hz), number
+    of surveillance elements, its ULA ({spacing_m, axis_deg} or None) and recording path."""
+
+    name: str
+    position_m: list
+    illuminator_m: list
+    carrier_hz: float
+    num_elements: int = 1
+    array: dict = None
+    recording: str = None
+
+    @property
+    def array_centre_m(self):
+        """Where the detector's non-coherent Doppler belongs (element 0 without an array)."""
+        if self.array and self.num_elements > 1:
+            return geometry.array_centre(self.position_m, self.num_elements,
+                                         float(self.array["spacing_m"]),
+                                         float(self.array.get("axis_deg", 0.0)))
+        return geometry.array_centre(self.position_m, 1, 0.0, 0.0)
+
+    def as_dict(self):
+        """The trackers' receiver dict (tracking/links.py)."""
+        return {"name": self.name, "position_m": list(self.position_m),
+                "illuminator_m": list(self.illuminator_m), "carrier_hz": self.carrier_hz,
+                "num_elements": self.num_elements, "array": self.array}
+
+
+@dataclass
+class DetectorGrid:
+    """The CAF detector's actual grid: hop and window (s), Doppler bins and span (Hz)."""
+
+    hop_s: float = 0.05
+    window_s: float = 0.5
+    doppler_bins: int = 201
+    max_doppler_hz: float = 200.0
+
+
+@dataclass
+class ResolvedConfig:
+    """Receivers, sample rate, the target's known start (or None), the detector's grid and
+    the scenario's per-block overrides ({block: {parameter: value}})."""
+
+    path: str
+    receivers: list
+    sample_rate_hz: float = None
+    initial_position_m: list = None
+    detector: DetectorGrid = field(default_factory=DetectorGrid)
+    overrides: dict = field(default_factory=dict)
+
+    @property
+    def names(self):
+        return [r.name for r in self.receivers]
+
+
+def block_overrides(scenario, block_name, allowed, log):
+    """A block's entries of the scenario's processing section; unknown keys warned and dropped."""
+    overrides = dict((scenario.processing or {}).get(block_name) or {})
+    for key in sorted(set(overrides) - set(allowed)):
+        log.warning("%s: processing.%s: ignoring unknown parameter %r", scenario.path,
+                    block_name, key)
+        overrides.pop(key)
+    return overrides
+
+
+def _tracker_parameters():
+    import inspect
+    from .tracking.engine import Tracker
+    return set(inspect.signature(Tracker.__init__).parameters) - {
+        "self", "receivers", "method", "initial_position_m", "hop_s", "offline"}
+
+
+def resolve(scenario, chains=None):
+    """The ResolvedConfig of a scenario (a path or scenario.Scenario); chains: the receivers'
+    receiver_chain blocks, whose detectors give the grid (else the detector is built once,
+    without a flowgraph, to read it)."""
+    import logging
+    from .scenario import read_scenario
+    log = logging.getLogger("gr-bistatic.config")
+    scn = read_scenario(scenario) if isinstance(scenario, (str, os.PathLike)) else scenario
+    receivers = [Receiver(r["name"], list(r["position_m"]), list(r["illuminator_m"]),
+                          r["carrier_hz"], int(r["num_elements"] or 1), r["array"], rec)
+                 for r, rec in zip(scn.receivers, scn.recordings)]
+    overrides = {b: block_overrides(scn, b, keys, log) for b, keys in OVERRIDABLE.items()}
+    overrides["tracker"] = block_overrides(scn, "tracker", _tracker_parameters(), log)
+    if chains:
+        det = chains[0].detector
+    else:
+        from . import bistatic_python as cpp
+        det = cpp.caf_detector(scn.sample_rate_hz or 2.5e6, receivers[0].num_elements,
+                               receiver=receivers[0].name, **overrides["caf_detector"])
+    grid = DetectorGrid(det.hop_s(), det.window_s(), det.doppler_bins(), det.max_doppler_hz())
+    return ResolvedConfig(scn.path, receivers, scn.sample_rate_hz, scn.initial_position_m, grid,
+                          overrides)

@@ -1,0 +1,408 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The tracking engine: every receiver's detections in, one mover's track rows out.
+
+Per receiver, the detections become one Doppler per hop (records.Hop): the gap filler
+(gapfill.py) and, for ``paper``, the Doppler smoother (doppler_kalman.py); for ``baseline`` the
+highest CAF peak of each hop. The engine adds each hop's AoA (aoa.py), puts every receiver on a
+common time grid (one hop apart, from the latest first hop; records.Sample), starts the track
+(start.py) and hands each grid step to the method (methods.py), whose rows it writes
+(records.TrackRow). Several movers are several engines fed the same detections.
+"""
+
+import bisect
+import logging
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from . import doppler_kalman, gapfill
+from .integration import INTEGRATIONS
+from .links import MAX_COND, make_links, point
+from .methods import METHODS, AoaMethod, FusionMethod, IntegrationMethod
+from .records import Candidates, Hop, Nearby, Sample, TrackRow
+from .start import resolve_mirror, side_of_position, start_check
+
+log = logging.getLogger(__name__)
+
+
+class RowEmitter:
+    """Writes the rows of one track; a non-finite value is replaced by the previous row's
+    (flag ``nonfinite_held``, never a NaN in a track)."""
+
+    def __init__(self, names):
+        self.names = names
+        self.rows = []
+        self.last = None     # the last row taken, for the first row of the next batch
+
+    def emit(self, t, p, v, f, flags):
+        """Append a row; returns (its [x, y, vx, vy], whether values were held)."""
+        prev = self.rows[-1] if self.rows else self.last
+        vals = np.array([p[0], p[1], v[0], v[1]], float)
+        fd = np.asarray(f, float)
+        held = not np.all(np.isfinite(vals)) or not np.all(np.isfinite(fd))
+        if held:
+            flags = list(flags) + ["nonfinite_held"]
+            if prev is not None:
+                old = np.array([prev.x_m, prev.y_m, prev.vx_mps, prev.vy_mps])
+                vals = np.where(np.isfinite(vals), vals, old)
+                fd = np.where(np.isfinite(fd), fd, [prev.doppler_hz[n] for n in self.names])
+            vals = np.nan_to_num(vals, nan=0.0, posinf=0.0, neginf=0.0)
+            fd = np.nan_to_num(fd, nan=0.0, posinf=0.0, neginf=0.0)
+        seen = set()
+        fl = tuple(x for x in flags if not (x in seen or seen.add(x)))
+        self.rows.append(TrackRow(float(t), *map(float, vals),
+                                  dict(zip(self.names, map(float, fd))), fl))
+        return vals, held
+
+    def take(self):
+        rows, self.rows = self.rows, []
+        if rows:
+            self.last = rows[-1]
+        return rows
+
+
+class Tracker:
+    """Plain tracker: ``push(Detections) -> [TrackRow]``, ``finish() -> [TrackRow]``.
+
+    receivers: config.Receiver records (or dicts, links.py); method: one of METHODS;
+    initial_position_m: the known start (None: from AoA) at initial_time_s; hop_s: the
+    detector's hop (the grid step).
+
+    offline=True: nothing comes out until every receiver sent "eos" (or finish()
+    is called); then all rows, whole-record smoothing. The steps themselves run as
+    the hops arrive (paper's only at the end: it smooths the whole record first).
+    offline=False: rows come out as soon as every receiver's Doppler covers them,
+    delayed by at most latency_hops (gap-fill look-ahead) + lag_hops (fixed-lag
+    smoothing) hops, plus aoa_window_s at the start when AoA is needed (start from AoA, or the
+    array sides for the aoa and fusion methods). Offline, the sides and the AoA
+    start use the first max(aoa_window_s, mirror_window_s) seconds.
+
+    Gap filler: alpha, gate_hz, max_rate_hz_per_s, latency_hops (gapfill.DopplerGapFiller).
+    Doppler smoother (paper): doppler_sigma_hz, doppler_accel_hz_per_s2.
+    Fusion EKF: fusion_doppler_sigma_hz, aoa_sigma_deg, accel_mps2, start_sigma_m (the start's
+    position sigma), lag_hops. Integration: max_cond (links.MAX_COND), integration
+    ("trapezoid" or the paper's "euler"). aoa_method: "beamscan" or "music". max_speed_mps:
+    a faster jump is implausible; start_speed_mps: the speed a start's AoA check allows for.
+    """
+
+    def __init__(self, receivers, method="fusion", initial_position_m=None, hop_s=0.05,
+                 offline=True, initial_time_s=0.0, alpha=0.5, gate_hz=4.0,
+                 max_rate_hz_per_s=40.0, latency_hops=10, lag_hops=20,
+                 doppler_sigma_hz=0.5, doppler_accel_hz_per_s2=100.0,
+                 fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=4.0, accel_mps2=3.0,
+                 start_sigma_m=1.0, max_cond=MAX_COND, aoa_window_s=3.0, mirror_window_s=8.0,
+                 integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
+                 start_speed_mps=6.0):
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        if not (hop_s > 0 and math.isfinite(hop_s)):
+            raise ValueError(f"hop_s must be positive, got {hop_s}")
+        if integration not in INTEGRATIONS:
+            raise ValueError(f"integration must be 'trapezoid' or 'euler', got {integration!r}")
+        if not (max_cond > 1):
+            raise ValueError(f"max_cond must be > 1, got {max_cond}")
+        if not (aoa_window_s > 0):
+            raise ValueError(f"aoa_window_s must be positive, got {aoa_window_s}")
+        if int(lag_hops) < 0:
+            raise ValueError(f"lag_hops must be >= 0, got {lag_hops}")
+        self.links = make_links(receivers, aoa_method)
+        self.names = [l.name for l in self.links]
+        self.index = {n: i for i, n in enumerate(self.names)}
+        n_arrays = sum(l.estimator is not None for l in self.links)
+        self.p_init = None
+        if initial_position_m is not None:
+            self.p_init = point(initial_position_m, "initial_position_m")
+            for l in self.links:
+                if np.linalg.norm(self.p_init - l.rx) < 0.1 or np.linalg.norm(self.p_init - l.tx) < 0.1:
+                    raise ValueError(f"initial_position_m is at {l.name}'s receiver or illuminator")
+        # fusion with a known start runs on Doppler alone without arrays
+        if n_arrays < 2 and (self.p_init is None or method == "aoa"):
+            raise ValueError(f"method {method!r} without initial_position_m needs AoA: "
+                             f"fewer than 2 receivers have an array")
+        self.method = method
+        self.hop_s = float(hop_s)
+        self.offline = bool(offline)
+        self.t_init = float(initial_time_s)
+        self.max_cond = float(max_cond)
+        # offline there is no latency to save: a longer window separates the pairings better
+        self.aoa_window_s = float(max(aoa_window_s, mirror_window_s) if offline else aoa_window_s)
+        self.integration = integration
+        self.max_speed_mps = float(max_speed_mps)
+        self.start_speed_mps = float(start_speed_mps)
+        self.start_sigma_m = float(start_sigma_m)
+        self.lag = None if offline else int(lag_hops)
+        lat = None if offline else int(latency_hops)
+        self.fillers = [gapfill.DopplerGapFiller(
+            n, alpha, gate_hz, max_rate_hz_per_s, lat,
+            start_check=start_check(l, self.p_init, self.t_init, self.start_speed_mps))
+            for n, l in zip(self.names, self.links)]
+        self.smoothers = [doppler_kalman.DopplerSmoother(doppler_sigma_hz, doppler_accel_hz_per_s2,
+                                                         self.lag if self.lag is not None else 0)
+                          for _ in self.names]
+        self._offline_smooth = (doppler_sigma_hz, doppler_accel_hz_per_s2)
+        self.need_aoa = method in ("aoa", "fusion") or self.p_init is None
+        self.ekf_args = dict(accel_mps2=accel_mps2, doppler_sigma_hz=fusion_doppler_sigma_hz,
+                             aoa_sigma_deg=aoa_sigma_deg)
+        self._hops = [[] for _ in self.names]     # finalized per-receiver Hops (time order)
+        self._times = [[] for _ in self.names]    # their time_s, for bisection
+        self._eos = [False] * len(self.names)
+        self._baseline_prev = [None] * len(self.names)
+        self._grid_t0 = None
+        self._next_grid = 0
+        self._steps = []         # grid steps not yet used (before the start is known)
+        self._started = False
+        self._start_from_aoa = False
+        self._done = False
+        self.sides = [1] * len(self.names)
+        self.mirror_scores = None
+        self.start_m = None
+        self._start_t = None
+        self.unknown = {}
+        self.num_backwards = 0
+        self._out = RowEmitter(self.names)
+        self._method = None      # created at the first step, from the start
+
+    # ---- input --------------------------------------------------------------
+    def push(self, det):
+        """One detections message (records.Detections); returns rows ready now."""
+        i = self.index.get(det.receiver)
+        if i is None:
+            if det.receiver not in self.unknown:
+                log.warning("tracker: detections of unknown receiver %r ignored "
+                            "(known: %s)", det.receiver, self.names)
+            self.unknown[det.receiver] = self.unknown.get(det.receiver, 0) + 1
+            return []
+        if self._eos[i] or self._done:
+            return []
+        if "warmup" in det.flags:  # the CAF window is still filling: not a measurement at all
+            return []
+        if self.method == "baseline":
+            hops = self._baseline_hop(i, det)
+        else:
+            before = self.fillers[i].num_backwards
+            hops = self.fillers[i].push(det)
+            self.num_backwards += self.fillers[i].num_backwards - before
+            if self.method == "paper" and not self.offline:
+                hops = [h2 for h in hops for h2 in self.smoothers[i].push(h)]
+        self._add_hops(i, hops)
+        if "eos" in det.flags:
+            self._end_receiver(i)
+        if all(self._eos):
+            return self.finish()
+        if self.offline and self.method == "paper":
+            return []  # its Doppler smoothing needs the whole record first
+        # offline too: the grid steps need only final hops, so they run while the detectors
+        # work (at the end they would be a serial tail of the run); the rows wait for finish()
+        self._advance()
+        return [] if self.offline else self._out.take()
+
+    def _baseline_hop(self, i, det):
+        if "eos" in det.flags and not det.valid:
+            return []
+        t = float(det.time_s)
+        last = self._hops[i][-1].time_s if self._hops[i] else -math.inf
+        if not math.isfinite(t) or t <= last:
+            self.num_backwards += 1
+            log.warning("tracker: %s time %.6f s not after %.6f s: ignored", det.receiver, t, last)
+            return []
+        f = float(det.baseline_doppler_hz)
+        flags = []
+        if not (det.valid and math.isfinite(f)):
+            if self._baseline_prev[i] is None:
+                return []
+            f = self._baseline_prev[i]
+            flags.append("baseline_held")
+        self._baseline_prev[i] = f
+        snap = None
+        if det.valid and det.count and det.snapshots.shape[0] == det.count:
+            mag = np.nan_to_num(np.asarray(det.magnitude, float), nan=-1.0)
+            snap = det.snapshots[int(np.argmax(mag))] if len(mag) == det.count else None
+        return [Hop(det.receiver, t, det.hop_index, f, tuple(flags), det.count, snap, 0.0)]
+
+    def _add_hops(self, i, hops):
+        l = self.links[i]
+        for h in hops:
+            th = math.nan
+            if self.need_aoa and l.estimator is not None and h.snapshot is not None \
+                    and len(h.snapshot) == l.estimator.num_elements:
+                th = l.estimator.estimate(h.snapshot)
+            h.aoa_deg = th
+            # fusion associates detections itself: every detection's Doppler and AoA
+            c = h.candidates
+            if self.method == "fusion" and c is not None:
+                ok = l.estimator is not None and c.snapshots is not None and \
+                    len(c.snapshots) == len(c.doppler_hz)
+                h.candidates = Candidates(
+                    np.asarray(c.doppler_hz, float), c.snapshots, np.asarray(c.magnitude, float),
+                    np.array([l.estimator.estimate(s) for s in c.snapshots] if ok
+                             else [math.nan] * len(c.doppler_hz), float))
+            self._hops[i].append(h)
+            self._times[i].append(h.time_s)
+
+    def _end_receiver(self, i):
+        self._eos[i] = True
+        if self.method == "baseline":
+            return
+        hops = self.fillers[i].flush()
+        if self.method == "paper" and not self.offline:
+            hops = [h2 for h in hops for h2 in self.smoothers[i].push(h)] + self.smoothers[i].flush()
+        self._add_hops(i, hops)
+
+    def finish(self):
+        """End of all streams (or forced): resolve and return the remaining rows."""
+        if self._done:
+            return self._out.take()
+        for i in range(len(self.names)):
+            if not self._eos[i]:
+                self._end_receiver(i)
+        if self.method == "paper" and self.offline:
+            self._smooth_offline()
+        self._advance(final=True)
+        if not self._started and self._steps:
+            self._try_start(force=True)
+            if self._started:
+                self._run_steps()
+        if self._method is not None:
+            self._method.finish()
+        self._done = True
+        return self._out.take()
+
+    def run(self, detections):
+        """Convenience: push a list of Detections (any order of receivers), then finish."""
+        rows = []
+        for d in detections:
+            rows += self.push(d)
+        return rows + self.finish()
+
+    # ---- grid alignment ----------------------------------------------------------
+    def _smooth_offline(self):
+        for i, hops in enumerate(self._hops):
+            if not hops:
+                continue
+            f, _ = doppler_kalman.smooth([h.time_s for h in hops], [h.doppler_hz for h in hops],
+                                         [h.flags for h in hops], *self._offline_smooth)
+            for h, fs in zip(hops, f):
+                h.doppler_hz = float(fs)
+                h.flags = tuple(h.flags) + ("smoothed",)
+
+    def _interp(self, i, t):
+        """records.Sample of receiver i at grid time t, or None if not covered; its nearby
+        detections are those of the hop within half a hop of t."""
+        hops = self._hops[i]
+        if not hops or hops[-1].time_s < t - 1e-9 or hops[0].time_s > t + 1e-9:
+            return None
+        times = self._times[i]
+        j = bisect.bisect_left(times, t - 1e-9)
+        if times[j] <= t + 1e-9:
+            h = hops[j]
+            return Sample(h.doppler_hz, set(h.flags), h.aoa_deg, self._nearby(h, t))
+        a, b = hops[j - 1], hops[j]
+        w = (t - a.time_s) / (b.time_s - a.time_s)
+        f = (1 - w) * a.doppler_hz + w * b.doppler_hz
+        flags = set(a.flags) | set(b.flags)
+        near = a if w < 0.5 else b
+        close = abs(near.time_s - t) <= 0.5 * self.hop_s
+        ta, tb = a.aoa_deg, b.aoa_deg
+        if math.isfinite(ta) and math.isfinite(tb) and b.time_s - a.time_s < 2.5 * self.hop_s:
+            th = (1 - w) * ta + w * tb
+        else:
+            th = near.aoa_deg if close else math.nan
+        return Sample(f, flags, th, self._nearby(near, t) if close else None)
+
+    @staticmethod
+    def _nearby(h, t):
+        c = h.candidates
+        if c is None or c.aoa_deg is None:
+            return None
+        return Nearby(c.doppler_hz, c.aoa_deg, h.time_s - t, c.magnitude)
+
+    def _advance(self, final=False):
+        if self._grid_t0 is None:
+            if not all(self._hops):
+                return
+            self._grid_t0 = max(h[0].time_s for h in self._hops)
+        while True:
+            t = self._grid_t0 + self._next_grid * self.hop_s
+            samples = [self._interp(i, t) for i in range(len(self.names))]
+            if any(s is None for s in samples):
+                break
+            self._next_grid += 1
+            self._steps.append((t, samples))
+            if not final:
+                self._prune(t)
+            if not self._started:
+                self._try_start()
+            if self._started:
+                self._run_steps()
+
+    def _prune(self, t):
+        for hops, times in zip(self._hops, self._times):
+            j = 0
+            while j + 2 < len(hops) and times[j + 1] <= t - 3 * self.hop_s:
+                j += 1
+            if j:
+                del hops[:j]
+                del times[:j]
+
+    # ---- start --------------------------------------------------------------------
+    def _try_start(self, force=False):
+        if self.p_init is not None:
+            # a known start also tells each array's side: no need to resolve the mirror
+            self.start_m, self._start_t = self.p_init, self.t_init
+            self.sides = [side_of_position(self.p_init, l) for l in self.links]
+            self._started = True
+            return
+        if self._resolve_sides(force):
+            self._started = True
+
+    def _resolve_sides(self, force):
+        span = self._steps[-1][0] - self._steps[0][0] if self._steps else 0.0
+        if span < self.aoa_window_s and not force:
+            return False
+        t = np.array([s[0] for s in self._steps])
+        th = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
+        F = np.array([[x.doppler_hz for x in s[1]] for s in self._steps])
+        try:
+            sides, start, score, scores = resolve_mirror(self.links, t, th, F, self.max_cond)
+        except ValueError as e:
+            if force:
+                log.warning("tracker: %s; no track", e)
+                self._steps = []
+            return False
+        self.sides = sides
+        self.mirror_scores = scores
+        log.info("tracker: array sides %s (scores %s)", sides, scores)
+        self.start_m, self._start_t = start, float(t[0])
+        self._start_from_aoa = True
+        return True
+
+    # ---- the method, step by step ------------------------------------------------------
+    def _row_flags(self, samples):
+        fl = []
+        for n, s in zip(self.names, samples):
+            for f in sorted(s.flags):
+                if f not in ("single", "smoothed"):
+                    fl.append(f"{n}:{f}")
+        return fl
+
+    def _make_method(self):
+        emit = self._out.emit
+        p, t = self.start_m, self._start_t
+        if self.method in ("paper", "baseline"):
+            return IntegrationMethod(emit, self.links, p, t, self.max_cond, self.integration)
+        if self.method == "aoa":
+            return AoaMethod(emit, self.links, p, t, self.sides, self.max_speed_mps)
+        return FusionMethod(emit, self.links, p, t, self.sides, self.ekf_args, self.start_sigma_m,
+                            self.max_cond, self.lag, self.max_speed_mps, self.start_speed_mps)
+
+    def _run_steps(self):
+        steps, self._steps = self._steps, []
+        for t, samples in steps:
+            flags = self._row_flags(samples)
+            if self._method is None:
+                self._method = self._make_method()
+                if self._start_from_aoa:
+                    flags.append("start_from_aoa")
+            self._method.step(t, samples, flags)

@@ -1,0 +1,185 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The fusion EKF: state [x, y, vx, vy] (constant velocity, white acceleration), measurements
+the bistatic Doppler of every receiver and the AoA of every array (records.DopplerMeasurement,
+AoaMeasurement, DetectionSet), Huber-weighted and gated innovations, RTS smoothing."""
+
+import math
+
+import numpy as np
+
+from .. import geometry
+from .records import AoaMeasurement, DetectionSet, DopplerMeasurement
+
+
+class FusionEKF:
+    """EKF on [x, y, vx, vy], measurements: bistatic Doppler and AoA bearings.
+
+    accel_mps2: white acceleration (process noise); doppler_sigma_hz, aoa_sigma_deg:
+    measurement sigmas (the AoA's grows as 1/sin(theta) toward endfire); huber_k: innovations
+    beyond huber_k sigma are down-weighted; gate_sigma: beyond it they are rejected;
+    associate_chi2: the joint (Doppler, AoA) distance within which a detection is associated
+    (chi-square, 2 degrees of freedom, 99 %).
+    """
+
+    def __init__(self, links, sides, accel_mps2=1.0, doppler_sigma_hz=0.5, aoa_sigma_deg=2.0,
+                 huber_k=2.0, gate_sigma=6.0, associate_chi2=9.2):
+        self.links = links
+        self.sides = sides
+        self.q = float(accel_mps2) ** 2
+        self.r_dop = float(doppler_sigma_hz) ** 2
+        self.r_aoa = math.radians(aoa_sigma_deg) ** 2
+        self.huber_k = float(huber_k)
+        self.gate = float(gate_sigma)
+        self.associate_chi2 = float(associate_chi2)
+        # the gap filler's value stands for a detection within this of it (same echo)
+        self.same_echo_hz = 2.0
+        self.hist = []          # (t, x_pred, P_pred, x_filt, P_filt, F)
+        self.x = None
+        self.P = None
+        self.t = None
+        self.num_rejected = 0
+
+    def start(self, t, p, p_sigma, v, v_sigma):
+        self.x = np.array([p[0], p[1], v[0], v[1]], float)
+        self.P = np.diag([p_sigma ** 2] * 2 + [v_sigma ** 2] * 2)
+        self.t = float(t)
+        self.hist = []
+
+    def _FQ(self, dt):
+        F = np.eye(4)
+        F[0, 2] = F[1, 3] = dt
+        q = self.q
+        Q = np.zeros((4, 4))
+        Q[:2, :2] = np.eye(2) * q * dt ** 3 / 3
+        Q[:2, 2:] = Q[2:, :2] = np.eye(2) * q * dt ** 2 / 2
+        Q[2:, 2:] = np.eye(2) * q * dt
+        return F, Q
+
+    def _update(self, z, h, H, R, angle=False):
+        nu = z - h
+        if angle:
+            nu = (nu + math.pi) % (2 * math.pi) - math.pi
+        S = float(H @ self.P @ H + R)
+        zn = abs(nu) / math.sqrt(S)
+        if zn > self.gate:
+            self.num_rejected += 1
+            return False
+        if zn > self.huber_k:          # Huber: inflate R for large residuals
+            R = R * zn / self.huber_k
+            S = float(H @ self.P @ H + R)
+        K = self.P @ H / S
+        self.x = self.x + K * nu
+        self.P = self.P - np.outer(K, H @ self.P)
+        self.P = 0.5 * (self.P + self.P.T)
+        return True
+
+    def _doppler_model(self, i, off):
+        """(predicted Doppler, H) of receiver i, or None at a degenerate position."""
+        l = self.links[i]
+        x, y, vx, vy = self.x.tolist()
+        m = geometry.doppler_and_gradient(x + vx * off, y + vy * off, vx, vy, l.tx, l.doppler_rx,
+                                          l.wavelength)
+        if m is None:
+            return None
+        f, (rowx, rowy), (hpx, hpy) = m
+        return f, np.array([hpx, hpy, rowx + hpx * off, rowy + hpy * off])
+
+    def _aoa_model(self, i, theta, off):
+        """(measured bearing, predicted bearing, H, R) of receiver i, or None."""
+        l = self.links[i]
+        x, y, vx, vy = self.x.tolist()
+        dx, dy = x + vx * off - float(l.rx[0]), y + vy * off - float(l.rx[1])
+        r2 = dx * dx + dy * dy
+        if r2 < 1e-6 or not math.isfinite(theta):
+            return None
+        # the ULA's side is the predicted position's: the track may cross the axis line
+        bearing = math.atan2(dy, dx)
+        z = math.radians(l.axis_deg + geometry.side_of_axis(bearing, l.axis_deg) * theta)
+        hx, hy = -dy / r2, dx / r2
+        # a ULA's angle error grows as 1/sin(theta) toward endfire
+        R = self.r_aoa / max(math.sin(math.radians(theta)), 0.25) ** 2
+        return z, bearing, np.array([hx, hy, hx * off, hy * off]), R
+
+    def _distance2(self, z, h, H, R, angle=False):
+        nu = z - h
+        if angle:
+            nu = (nu + math.pi) % (2 * math.pi) - math.pi
+        return nu * nu / float(H @ self.P @ H + R)
+
+    def _associate(self, i, freqs, thetas, off):
+        """Index of the detection nearest the prediction (Doppler and AoA, normalized), or
+        None when none is inside the gate."""
+        dm = self._doppler_model(i, off)
+        if dm is None or not len(freqs):
+            return None
+        best, best_d2 = None, self.associate_chi2
+        for k, (f, th) in enumerate(zip(freqs, thetas)):
+            if not math.isfinite(f):
+                continue
+            d2 = self._distance2(f, dm[0], dm[1], self.r_dop)
+            am = self._aoa_model(i, th, off)
+            if am is not None:
+                d2 += self._distance2(*am, angle=True)
+            if d2 < best_d2:
+                best, best_d2 = k, d2
+        return best
+
+    def step(self, t, meas):
+        """Predict to t, update with meas (DopplerMeasurement, AoaMeasurement, DetectionSet);
+        a DetectionSet updates with the detection the prediction explains best (with the gap
+        filler's value at t when that is the same echo). Returns the flags of the step."""
+        dt = max(t - self.t, 0.0)
+        F, Q = self._FQ(dt)
+        self.x = F @ self.x
+        self.P = F @ self.P @ F.T + Q
+        xp, Pp = self.x.copy(), self.P.copy()
+        self.t = t
+        flags = []
+        expanded = []
+        for m in meas:
+            if not isinstance(m, DetectionSet):
+                expanded.append(m)
+                continue
+            i = m.receiver
+            k = self._associate(i, m.doppler_hz, m.aoa_deg, m.offset_s)
+            if k is None:
+                if len(m.doppler_hz):
+                    flags.append(f"{self.links[i].name}:unassociated")
+                continue
+            if abs(m.doppler_hz[k] - m.doppler_at_t_hz) <= self.same_echo_hz and \
+                    math.isfinite(m.aoa_at_t_deg):
+                # the gap filler followed the same echo: its value interpolated to t is the
+                # better measurement (no offset to bridge with a constant velocity)
+                expanded += [DopplerMeasurement(i, float(m.doppler_at_t_hz), 1.0, 0.0),
+                             AoaMeasurement(i, float(m.aoa_at_t_deg), 0.0)]
+            else:
+                expanded += [DopplerMeasurement(i, float(m.doppler_hz[k]), 1.0, m.offset_s),
+                             AoaMeasurement(i, float(m.aoa_deg[k]), m.offset_s)]
+        for m in expanded:
+            name = self.links[m.receiver].name
+            if isinstance(m, DopplerMeasurement):
+                f, w = m.doppler_hz, m.weight
+                dm = self._doppler_model(m.receiver, m.offset_s) \
+                    if math.isfinite(f) and w > 0 else None
+                if dm is not None and not self._update(f, dm[0], dm[1], self.r_dop / w):
+                    flags.append(f"{name}:doppler_outlier")
+            else:
+                am = self._aoa_model(m.receiver, m.aoa_deg, m.offset_s)
+                if am is not None and not self._update(*am, angle=True):
+                    flags.append(f"{name}:aoa_outlier")
+        self.hist.append((t, xp, Pp, self.x.copy(), self.P.copy(), F))
+        return flags
+
+    @staticmethod
+    def rts(hist):
+        """RTS over stored steps; returns smoothed states (len(hist) x 4)."""
+        n = len(hist)
+        xs = np.array([h[3] for h in hist])
+        Ps = np.array([h[4] for h in hist])
+        for k in range(n - 2, -1, -1):
+            Fn, xp, Pp = hist[k + 1][5], hist[k + 1][1], hist[k + 1][2]
+            C = Ps[k] @ Fn.T @ np.linalg.inv(Pp)
+            xs[k] = xs[k] + C @ (xs[k + 1] - xp)
+            Ps[k] = Ps[k] + C @ (Ps[k + 1] - Pp) @ C.T
+        return xs

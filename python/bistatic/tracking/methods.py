@@ -1,0 +1,177 @@
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The tracking methods, one class each: ``step(t, samples, flags)`` at every grid time (one
+records.Sample per receiver), ``finish()`` at the end; rows go out through ``emit``.
+
+* :class:`IntegrationMethod` (``paper`` and ``baseline``): v_k = D_k^-1 f_k integrated from the
+  start (integration.py); they differ in the Doppler they are given (gap-filled and smoothed,
+  or the highest CAF peak of each hop).
+* :class:`AoaMethod` (``aoa``): triangulation of the receivers' AoA at every hop.
+* :class:`FusionMethod` (``fusion``): the EKF of fusion.py on every Doppler and AoA, RTS
+  smoothed (whole record offline, fixed lag online), so that a wrong start converges.
+
+``emit(t, p, v, doppler_hz, flags) -> (values, held)`` is the engine's row writer: held is True
+when it had to replace non-finite values by the previous row's, which then become the state of
+the methods that carry one.
+"""
+
+import numpy as np
+
+from . import integration
+from .fusion import FusionEKF
+from .links import velocity_from_doppler
+from .records import AoaMeasurement, DetectionSet, DopplerMeasurement
+from .start import side_of_position, triangulate_sides, velocity_from_aoa_match
+from ..names import METHODS  # noqa: F401 (the methods' names, in the engine's order)
+
+
+def _doppler(samples):
+    return np.array([s.doppler_hz for s in samples])
+
+
+class IntegrationMethod:
+    """Doppler integrated from the start p at time t (``paper`` and ``baseline``)."""
+
+    def __init__(self, emit, links, p, t, max_cond, integration_rule):
+        self.emit, self.links = emit, links
+        self.max_cond, self.integration = max_cond, integration_rule
+        self.p, self.v, self.t = np.asarray(p, float), None, t
+        self.p0_time = None
+        self.held = None     # the first row, waiting for the second step's acceleration
+
+    def _out(self, t, p, v, f, flags):
+        vals, held = self.emit(t, p, v, f, flags)
+        if held:
+            self.p, self.v = vals[:2], vals[2:]
+
+    def step(self, t, samples, flags):
+        f = _doppler(samples)
+        if self.v is None:
+            # first velocity: held from the start time to the first window centre;
+            # corrected at the second step with the acceleration seen there
+            P, V, fl = integration.integrate_doppler([t], f[None, :], self.p, self.t, self.links,
+                                                     self.max_cond, self.integration)
+            self.p0_time, self.held = self.t, (t, f, flags + fl[0])
+            self.p, self.v, self.t = P[0], V[0], t
+            return
+        pk, vk, fl = integration.step(self.p, self.v, t - self.t, f, self.links, self.max_cond,
+                                      self.integration)
+        if self.held is not None:
+            (t0, f0, fl0), self.held = self.held, None
+            acc = (vk - self.v) / (t - t0)
+            shift = -0.5 * acc * (t0 - self.p0_time) ** 2
+            self._out(t0, self.p + shift, self.v, f0, fl0)
+            pk = pk + shift
+        self.p, self.v, self.t = pk, vk, t
+        self._out(t, pk, vk, f, flags + fl)
+
+    def finish(self):
+        if self.held is not None:
+            (t0, f0, fl0), self.held = self.held, None
+            self._out(t0, self.p, self.v, f0, fl0)
+
+
+class AoaMethod:
+    """Triangulation at every step; sides: each array's side at the start.
+
+    A position farther than max_speed_mps allows from the last one is held (nearly parallel
+    rays plus noise can cross far away), at most ``MAX_HELD`` steps in a row."""
+
+    MAX_HELD = 20
+
+    def __init__(self, emit, links, p, t, sides, max_speed_mps):
+        self.emit, self.links = emit, links
+        self.p, self.t = np.asarray(p, float), t
+        self.sides, self.max_speed_mps = sides, max_speed_mps
+        self.first = True
+        self.num_held = 0
+
+    def step(self, t, samples, flags):
+        f = _doppler(samples)
+        theta = np.array([s.aoa_deg for s in samples])
+        # each array's side is the last position's: the track may cross an axis line
+        sides = self.sides if self.first else [side_of_position(self.p, l) for l in self.links]
+        p = triangulate_sides(self.links, theta, sides)
+        if p is None:
+            p = self.p
+            flags.append("aoa_failed")
+        elif not self.first and self.num_held < self.MAX_HELD and np.linalg.norm(p - self.p) > \
+                self.max_speed_mps * (t - self.t) * (1 + self.num_held) + 5.0:
+            p = self.p
+            self.num_held += 1
+            flags.append("aoa_implausible")
+        else:
+            self.num_held = 0
+        v = (p - self.p) / (t - self.t) if t > self.t and not self.first else np.zeros(2)
+        self.p, self.t, self.first = p, t, False
+        vals, held = self.emit(t, p, v, f, flags)
+        if held:
+            self.p = vals[:2]
+
+    def finish(self):
+        pass
+
+
+class FusionMethod:
+    """The fusion EKF from the start p at time t; lag: fixed-lag smoothing in steps (None:
+    offline, the whole record at finish()). With every receiver's nearby detections and an
+    array at each, the EKF associates detections itself; else it takes the gap-filled Doppler
+    (weight 0 for interpolated or extrapolated ones: its own motion model bridges misses
+    better) and AoA."""
+
+    def __init__(self, emit, links, p, t, sides, ekf_args, start_sigma_m, max_cond, lag,
+                 max_speed_mps, start_speed_mps):
+        self.emit, self.links = emit, links
+        self.p, self.t = np.asarray(p, float), t
+        self.sides, self.ekf_args = sides, ekf_args
+        self.start_sigma_m, self.max_cond, self.lag = start_sigma_m, max_cond, lag
+        self.max_speed_mps, self.start_speed_mps = max_speed_mps, start_speed_mps
+        self.ekf = None
+        self.pending = []    # (t, doppler, flags) of the steps not smoothed yet
+
+    def _start(self, samples, f, associate):
+        ekf = FusionEKF(self.links, self.sides, **self.ekf_args)
+        if associate:
+            # the detections whose AoA points at the start give the first velocity; if a
+            # receiver has none, the velocity is left open for the first updates to set
+            v0, v_sigma = velocity_from_aoa_match(self.p, samples, self.links, self.max_cond,
+                                                  self.max_speed_mps, self.start_speed_mps)
+        else:
+            v0, _, _ = velocity_from_doppler(self.p, f, self.links, None, self.max_cond)
+            v_sigma = 1.0
+        ekf.start(self.t, self.p, self.start_sigma_m, v0, v_sigma)
+        self.ekf = ekf
+
+    def step(self, t, samples, flags):
+        f = _doppler(samples)
+        associate = all(s.nearby is not None for s in samples) and \
+            all(l.estimator is not None for l in self.links)
+        if self.ekf is None:
+            self._start(samples, f, associate)
+        meas = []
+        for i, s in enumerate(samples):
+            if associate:
+                # all of the hop's detections: the EKF takes the one its prediction explains
+                # (a walker's or a car's echo is often stronger than the drone's)
+                n = s.nearby
+                meas.append(DetectionSet(i, n.doppler_hz, n.aoa_deg, n.offset_s, s.doppler_hz,
+                                         s.aoa_deg))
+                continue
+            filled = "interpolated" in s.flags or "extrapolated" in s.flags
+            meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0 if filled else 1.0, 0.0))
+            if self.links[i].estimator is not None:
+                meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
+        flags = flags + self.ekf.step(t, meas)
+        self.pending.append((t, f, flags))
+        if self.lag is not None and len(self.ekf.hist) > self.lag:
+            x = FusionEKF.rts(self.ekf.hist)[0]
+            t0, f0, fl0 = self.pending.pop(0)
+            self.ekf.hist.pop(0)
+            self.emit(t0, x[:2], x[2:], f0, fl0)
+
+    def finish(self):
+        if self.ekf is not None and self.pending:
+            xs = FusionEKF.rts(self.ekf.hist)
+            for (t, f, fl), x in zip(self.pending, xs[-len(self.pending):]):
+                self.emit(t, x[:2], x[2:], f, fl)
+            self.pending = []
