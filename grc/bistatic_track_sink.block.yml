@@ -26,7 +26,7 @@ outputs:
   optional: true
 
 asserts:
-- ${ hasattr(receivers, 'names') or len(receivers) >= 1 }
+- ${ receivers is None or hasattr(receivers, 'names') or len(receivers) >= 1 }
 
 templates:
   imports: from gnuradio import bistatic

@@ -42,7 +42,7 @@ outputs:
   optional: true
 
 asserts:
-- ${ hasattr(receivers, 'receivers') or len(receivers) >= 2 }
+- ${ receivers is None or hasattr(receivers, 'receivers') or len(receivers) >= 2 }
 - ${ hop_s is None or hop_s > 0 }
 - ${ initial_position_m is None or initial_position_m == 'scenario' or len(initial_position_m) == 2 }
 
@@ -56,3 +56,4 @@ documentation: |-
   Configuration: bistatic.resolve_config(scenario_path) (a variable), which gives the receivers, the detector's hop and the scenario's start and tracker overrides; or a list of receiver dicts. Hop: None takes the configuration's. Initial position: [x, y] m, 'scenario', or None (from AoA).
 
   Parameters and methods: the class docstrings of python/bistatic/tracking/blocks.py and engine.py; docs/tracking.md.
+file_format: 1

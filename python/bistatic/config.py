@@ -95,13 +95,16 @@ def _tracker_parameters():
         "self", "receivers", "method", "initial_position_m", "hop_s", "offline"}
 
 
-def resolve(scenario, chains=None):
+def resolve(scenario, chains=None, missing_ok=False):
     """The ResolvedConfig of a scenario (a path or scenario.Scenario); chains: the receivers'
     receiver_chain blocks, whose detectors give the grid (else the detector is built once,
-    without a flowgraph, to read it)."""
+    without a flowgraph, to read it). missing_ok: None for a path that does not exist (GRC
+    evaluates its variables when it compiles a graph, before the scenario is given)."""
     import logging
     from .scenario import read_scenario
     log = logging.getLogger("gr-bistatic.config")
+    if missing_ok and isinstance(scenario, (str, os.PathLike)) and not os.path.exists(scenario):
+        return None
     scn = read_scenario(scenario) if isinstance(scenario, (str, os.PathLike)) else scenario
     receivers = [Receiver(r["name"], list(r["position_m"]), list(r["illuminator_m"]),
                           r["carrier_hz"], int(r["num_elements"] or 1), r["array"], rec)

@@ -170,6 +170,8 @@ class track_sink(gr.basic_block):
 
     def __init__(self, filename="track.csv", receivers=("rx1", "rx2")):
         gr.basic_block.__init__(self, name="track_sink", in_sig=None, out_sig=None)
+        if receivers is None:
+            raise ValueError("track_sink: no receivers (was the scenario file found?)")
         if isinstance(receivers, str):
             raise ValueError(f"track_sink: receivers must be names or the resolved configuration "
                              f"(bistatic.resolve_config({receivers!r})), not a path")

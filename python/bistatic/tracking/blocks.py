@@ -30,6 +30,8 @@ class tracker(gr.basic_block):
     def __init__(self, config, method="fusion", initial_position_m=None, hop_s=None,
                  offline=True, **kwargs):
         gr.basic_block.__init__(self, name="tracker", in_sig=None, out_sig=None)
+        if config is None:
+            raise ValueError("tracker: no configuration (was the scenario file found?)")
         if hasattr(config, "receivers"):
             receivers = config.receivers
             if isinstance(initial_position_m, str) and initial_position_m == "scenario":
