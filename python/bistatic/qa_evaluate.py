@@ -312,6 +312,23 @@ class ReportTest(unittest.TestCase):
         self.assertIn("| Proposed, start from AoA | 0.20 m | 1.1 m", md)
         self.assertIn("spectrogram skipped", md)
 
+    def test_truth_doppler_at_the_array_centre(self):
+        """The report's truth Doppler belongs where the tracker models the measurement: the
+        centre of a 4-element ULA (here 0.5 m apart along y, so the centre is 0.75 m up), not
+        element 0. Truth: straight at 2 m/s along x at y = 30 m."""
+        from gnuradio.bistatic import geometry
+        t = np.arange(0.0, 5.0, 0.01)
+        truth = {"time_s": t, "x_m": 5.0 + 2.0 * t, "y_m": np.full_like(t, 30.0)}
+        r = {"name": "rx1", "position_m": [0.0, 0.0], "illuminator_m": [-140.0, 145.0],
+             "carrier_hz": 1.85e9, "num_elements": 4, "array": {"spacing_m": 0.5, "axis_deg": 90.0}}
+        f = report._truth_doppler(truth, [r])["rx1"][1]
+        p = np.column_stack([truth["x_m"], truth["y_m"]])
+        lam = geometry.SPEED_OF_LIGHT_MPS / 1.85e9
+        centre = geometry.bistatic_doppler_hz(p, [2.0, 0.0], [-140.0, 145.0], [0.0, 0.75], lam)
+        element0 = geometry.bistatic_doppler_hz(p, [2.0, 0.0], [-140.0, 145.0], [0.0, 0.0], lam)
+        np.testing.assert_allclose(f[1:-1], centre[1:-1], atol=1e-4)
+        self.assertGreater(np.max(np.abs(centre - element0)), 0.01)
+
     def test_no_cases(self):
         with self.assertRaises(report.ReportError):
             report.write_report(self.dir, [])
