@@ -109,7 +109,11 @@ def resolve(scenario, chains=None, missing_ok=False):
     receivers = [Receiver(r["name"], list(r["position_m"]), list(r["illuminator_m"]),
                           r["carrier_hz"], int(r["num_elements"] or 1), r["array"], rec)
                  for r, rec in zip(scn.receivers, scn.recordings)]
-    overrides = {b: block_overrides(scn, b, keys, log) for b, keys in OVERRIDABLE.items()}
+    # the chains warned about their blocks' unknown keys already
+    quiet = logging.getLogger("gr-bistatic.config.quiet")
+    quiet.disabled = True
+    overrides = {b: block_overrides(scn, b, keys, quiet if chains else log)
+                 for b, keys in OVERRIDABLE.items()}
     overrides["tracker"] = block_overrides(scn, "tracker", _tracker_parameters(), log)
     if chains:
         det = chains[0].detector

@@ -39,6 +39,7 @@ the strongest one kept, None for a miss) whose ``candidates`` hold every detecti
 for a tracker that associates detections itself (not in the block's PMT message).
 """
 
+import dataclasses
 import logging
 import math
 
@@ -50,6 +51,20 @@ from .. import detection
 from .records import Candidates, Hop
 
 log = logging.getLogger(__name__)
+
+@dataclasses.dataclass
+class _Waiting:
+    """A hop inside the gap filler until its estimate is final: its finite detections'
+    Doppler (f), |R| (mag) and snapshots, and its flags so far."""
+
+    time_s: float
+    hop_index: int
+    f: np.ndarray
+    mag: np.ndarray
+    snaps: object
+    flags: list
+    count: int
+
 
 # power share p_m of the strongest detection that makes it stand alone (10 dB over the rest)
 DOMINANT_SHARE = 0.9
@@ -113,15 +128,15 @@ class DopplerGapFiller:
         t1, f1 = self._history[-1]
         return f1 + self._slope() * (t - t1)
 
-    def _gate(self, t, dets):
-        """Indices of detections inside the gate around the prediction at t."""
-        idx = list(range(len(dets["f"])))
+    def _gate(self, t, freqs):
+        """Indices of the detections freqs inside the gate around the prediction at t."""
+        idx = list(range(len(freqs)))
         if not self.use_gate or not self._history:
             return idx, False
         t1 = self._history[-1][0]
         width = self.gate_hz + self.max_rate * max(0.0, t - t1)
         pred = self._predict(t)
-        keep = [i for i in idx if abs(dets["f"][i] - pred) <= width]
+        keep = [i for i in idx if abs(freqs[i] - pred) <= width]
         return keep, len(keep) < len(idx)
 
     # -- input ----------------------------------------------------------------
@@ -143,17 +158,15 @@ class DopplerGapFiller:
             mag = np.ones(len(f))
         ok = np.isfinite(f) & np.isfinite(mag)
         snaps = det.snapshots if det.snapshots.shape[0] == len(f) else None
-        hop = {
-            "receiver": self.receiver, "time_s": t, "hop_index": int(det.hop_index),
-            "f": f[ok] if det.valid else np.zeros(0),
-            "mag": np.maximum(mag[ok], 0.0) if det.valid else np.zeros(0),
-            "snaps": (snaps[ok] if snaps is not None else None) if det.valid else None,
-            "flags": [], "count": int(ok.sum()) if det.valid else 0,
-        }
+        hop = _Waiting(t, int(det.hop_index),
+                       f[ok] if det.valid else np.zeros(0),
+                       np.maximum(mag[ok], 0.0) if det.valid else np.zeros(0),
+                       (snaps[ok] if snaps is not None else None) if det.valid else None,
+                       [], int(ok.sum()) if det.valid else 0)
         if not det.valid:
-            hop["flags"].append("invalid")
+            hop.flags.append("invalid")
         if self._backwards_flag:
-            hop["flags"].append("after_time_backwards")
+            hop.flags.append("after_time_backwards")
             self._backwards_flag = False
         out = self._process(hop)
         if "eos" in det.flags:
@@ -177,7 +190,7 @@ class DopplerGapFiller:
     def _lone(self, hop):
         """Index of the detection that stands alone in the hop (the only one, or one with
         DOMINANT_SHARE of the power that the previous hop's dominant one confirms), or None."""
-        f, mag = hop["f"], hop["mag"]
+        f, mag = hop.f, hop.mag
         prev, self._dominant = self._dominant, None
         if len(f) == 1:
             return 0
@@ -187,9 +200,9 @@ class DopplerGapFiller:
         i = int(np.argmax(p))
         if not p.sum() > 0 or p[i] < DOMINANT_SHARE * p.sum():
             return None
-        self._dominant = (hop["time_s"], float(f[i]))
+        self._dominant = (hop.time_s, float(f[i]))
         if prev is not None and abs(f[i] - prev[1]) <= self.gate_hz + self.max_rate * (
-                hop["time_s"] - prev[0]):
+                hop.time_s - prev[0]):
             return i
         return None
 
@@ -197,32 +210,32 @@ class DopplerGapFiller:
         snap = None
         mag = 0.0
         if chosen is not None:
-            mag = float(hop["mag"][chosen])
-            if hop["snaps"] is not None:
-                snap = np.asarray(hop["snaps"][chosen])
-        if not self._history or hop["time_s"] > self._history[-1][0]:
-            self._history.append((hop["time_s"], float(f)))
+            mag = float(hop.mag[chosen])
+            if hop.snaps is not None:
+                snap = np.asarray(hop.snaps[chosen])
+        if not self._history or hop.time_s > self._history[-1][0]:
+            self._history.append((hop.time_s, float(f)))
             del self._history[:-8]
-        return Hop(self.receiver, hop["time_s"], hop["hop_index"], float(f),
-                   tuple(hop["flags"] + flags), hop["count"], snap, mag,
-                   Candidates(hop["f"], hop["snaps"], hop["mag"]))
+        return Hop(self.receiver, hop.time_s, hop.hop_index, float(f),
+                   tuple(hop.flags + flags), hop.count, snap, mag,
+                   Candidates(hop.f, hop.snaps, hop.mag))
 
     def _classify(self, hop):
         """(kept indices, gated?) for a hop: the gate applied to its detections."""
         if self._history:
-            return self._gate(hop["time_s"], {"f": hop["f"]})
-        return list(range(len(hop["f"]))), False
+            return self._gate(hop.time_s, hop.f)
+        return list(range(len(hop.f))), False
 
     def _resolve(self, hop, keep, gated):
         """A hop with at least one kept detection and a previous estimate."""
         extra = ["gated"] if gated else []
         if len(keep) == 1:
-            return self._emit(hop, hop["f"][keep[0]], ["single"] + extra, keep[0])
-        p = hop["mag"][keep] ** 2
+            return self._emit(hop, hop.f[keep[0]], ["single"] + extra, keep[0])
+        p = hop.mag[keep] ** 2
         p = p / p.sum() if p.sum() > 0 else np.full(len(keep), 1.0 / len(keep))
         prev = self._history[-1][1]
-        f = self.alpha * prev + (1.0 - self.alpha) * float(np.dot(p, hop["f"][keep]))
-        strongest = keep[int(np.argmax(hop["mag"][keep]))]
+        f = self.alpha * prev + (1.0 - self.alpha) * float(np.dot(p, hop.f[keep]))
+        strongest = keep[int(np.argmax(hop.mag[keep]))]
         return self._emit(hop, f, ["averaged"] + extra, strongest)
 
     def _interpolate_to(self, t_next, f_next):
@@ -234,7 +247,7 @@ class DopplerGapFiller:
                 out.append(self._resolve(hop, keep, gated))
                 continue
             t0, f0 = self._history[-1]
-            f = f0 + (f_next - f0) * (hop["time_s"] - t0) / (t_next - t0)
+            f = f0 + (f_next - f0) * (hop.time_s - t0) / (t_next - t0)
             out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if gated else [])))
         self._pending = []
         return out
@@ -243,7 +256,7 @@ class DopplerGapFiller:
         keep, gated = self._classify(hop)
         if keep:
             return self._resolve(hop, keep, gated)
-        return self._emit(hop, self._predict(hop["time_s"]),
+        return self._emit(hop, self._predict(hop.time_s),
                           ["extrapolated"] + (["gated"] if gated else []))
 
     def _start(self, hop, f, chosen):
@@ -256,22 +269,22 @@ class DopplerGapFiller:
         return out
 
     def _emit_before(self, h, f):
-        return Hop(self.receiver, h["time_s"], h["hop_index"], float(f),
-                   tuple(h["flags"] + ["extrapolated", "before_start"]), h["count"], None, 0.0,
-                   Candidates(h["f"], h["snaps"], h["mag"]))
+        return Hop(self.receiver, h.time_s, h.hop_index, float(f),
+                   tuple(h.flags + ["extrapolated", "before_start"]), h.count, None, 0.0,
+                   Candidates(h.f, h.snaps, h.mag))
 
     def _process(self, hop):
         if not self._started:
             cand = hop
-            if self.start_check is not None and hop["snaps"] is not None and len(hop["f"]):
-                ok = np.array([bool(self.start_check(hop["time_s"], x)) for x in hop["snaps"]])
-                cand = {**hop, "f": hop["f"][ok], "mag": hop["mag"][ok]}
+            if self.start_check is not None and hop.snaps is not None and len(hop.f):
+                ok = np.array([bool(self.start_check(hop.time_s, x)) for x in hop.snaps])
+                cand = dataclasses.replace(hop, f=hop.f[ok], mag=hop.mag[ok])
                 keep_idx = np.flatnonzero(ok)
             lone = self._lone(cand)
             if lone is not None:
                 if cand is not hop:
                     lone = int(keep_idx[lone])
-                return self._start(hop, hop["f"][lone], lone)
+                return self._start(hop, hop.f[lone], lone)
             self._prestart.append(hop)
             if self.latency_hops is not None and len(self._prestart) > self.latency_hops:
                 self._prestart.pop(0)
@@ -280,19 +293,19 @@ class DopplerGapFiller:
         keep, gated = self._classify(hop)
         lone = self._lone(hop)
         if gated and not keep and lone is not None:
-            if self._track_moved(hop, hop["f"][lone]):
+            if self._track_moved(hop, hop.f[lone]):
                 out = []
                 while self._pending:
                     out.append(self._extrapolate(self._pending.pop(0)))
                 self._history = []
-                hop["flags"].append("reacquired")
-                return out + [self._emit(hop, hop["f"][lone], ["single"], lone)]
+                hop.flags.append("reacquired")
+                return out + [self._emit(hop, hop.f[lone], ["single"], lone)]
         elif keep:
             self._rejected = []
         out = []
         if len(keep) == 1:
             if self._pending:
-                out += self._interpolate_to(hop["time_s"], hop["f"][keep[0]])
+                out += self._interpolate_to(hop.time_s, hop.f[keep[0]])
             out.append(self._resolve(hop, keep, gated))
             return out
         if len(keep) > 1 and not self._pending:
@@ -307,7 +320,7 @@ class DopplerGapFiller:
     def _track_moved(self, hop, f):
         """Lone gated detections that agree with each other for a while: re-acquire."""
         f = float(f)
-        t = hop["time_s"]
+        t = hop.time_s
         if self._rejected:
             tl, fl = self._rejected[-1]
             if abs(f - fl) > self.gate_hz + self.max_rate * (t - tl):
