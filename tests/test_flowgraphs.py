@@ -73,6 +73,12 @@ class test_flowgraphs(unittest.TestCase):
         cls.tmp = tempfile.mkdtemp(prefix="bistatic_fg_")
         cls.env = dict(os.environ)
         cls.env.setdefault("GRC_BLOCKS_PATH", GRC_DIR)
+        # GRC loads its global block paths after GRC_BLOCKS_PATH, so an installed copy of our
+        # yml would win over the source's: leave out the global folders that hold one
+        from gnuradio import gr
+        paths = gr.prefs().get_string("grc", "global_blocks_path", "").split(os.pathsep)
+        cls.env.setdefault("GR_CONF_GRC_GLOBAL_BLOCKS_PATH", os.pathsep.join(
+            p for p in paths if p and not glob.glob(os.path.join(p, "bistatic_*.block.yml"))))
         cls.env.setdefault("QT_QPA_PLATFORM", "offscreen")
         cls.env.setdefault("XDG_RUNTIME_DIR", cls.tmp)
         # the qt_gui graphs save their window geometry with QSettings: keep it out of $HOME
