@@ -1,7 +1,7 @@
 # Copyright 2026 gr-bistatic authors
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Track rows: the one place that defines them, encodes/decodes them as PMT,
-and writes/reads the track CSV.
+"""Track rows (tracking.records.TrackRow) as PMT and as the track CSV: the one place that
+encodes and decodes them, and writes the CSV (evaluate.read_track reads it).
 
 A track row: ``time_s, x_m, y_m, vx_mps, vy_mps``, the Doppler used for each
 receiver (``doppler_hz``: {receiver name: Hz}) and ``flags`` (tuple of str).
@@ -9,7 +9,8 @@ receiver (``doppler_hz``: {receiver name: Hz}) and ``flags`` (tuple of str).
 CSV: header ``time_s,x_m,y_m,vx_mps,vy_mps,doppler_<name>_hz...,flags``, one
 row per line; flags joined by ``|`` (commas are the field separator). The
 writer is strict (finite numbers, exactly the receivers of its header); the
-reader is liberal (unknown columns are ignored with a warning).
+reader (evaluate.read_track) is liberal where the contract allows (unknown columns are ignored
+with a warning).
 
 Track message (tracker output, track_sink input and output): a PMT vector of
 row dicts (a batch, in time order); a single row dict is accepted too. Row
@@ -21,6 +22,7 @@ import csv
 import logging
 import math
 import os
+
 import pmt
 from gnuradio import gr
 
