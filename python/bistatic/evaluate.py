@@ -7,7 +7,9 @@ then ``doppler_<receiver>_hz`` per receiver, then ``flags``. Only ``time_s``,
 ``x_m`` and ``y_m`` are required; other known columns are read when present,
 unknown columns are ignored with one warning per file.
 
-Truth CSV (written by the simulator): ``time_s,x_m,y_m``, every 10 ms.
+Truth CSV (written by the simulator): ``time_s,x_m,y_m``, then (optional)
+``doppler_<receiver>_hz`` per receiver (the echo's Doppler from the scene's
+path phases), every 10 ms.
 
 The truth is interpolated linearly at the track times (10 ms spacing and a
 drone's speed keep that interpolation error at the mm level); track rows
@@ -132,13 +134,18 @@ def read_track(path):
 
 
 def read_truth(path):
-    """Read a truth CSV; returns a dict of arrays ``time_s``, ``x_m``, ``y_m``."""
+    """Read a truth CSV; returns a dict of arrays ``time_s``, ``x_m``, ``y_m`` and
+    ``doppler_hz`` ({receiver: array}, empty when the file has no Doppler columns)."""
     header, rows = _read_table(path, "truth")
     _check_columns(path, header, TRUTH_REQUIRED, "truth")
-    unknown = [c for c in header if c not in TRUTH_REQUIRED]
+    doppler_cols = {c: _DOPPLER_COLUMN.match(c).group(1)
+                    for c in header if _DOPPLER_COLUMN.match(c)}
+    unknown = [c for c in header if c not in TRUTH_REQUIRED and c not in doppler_cols]
     if unknown:
         log.warning("%s: ignoring unknown truth column(s) %s", path, ", ".join(unknown))
     truth = {name: _float_column(path, header, rows, name) for name in TRUTH_REQUIRED}
+    truth["doppler_hz"] = {rx: _float_column(path, header, rows, c)
+                           for c, rx in doppler_cols.items()}
     _check_time(path, truth["time_s"], strict=True)
     return truth
 

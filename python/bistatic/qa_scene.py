@@ -239,6 +239,142 @@ site_dnr_db: 40
                 with self.assertRaisesRegex(ScenarioError, what):
                     load(bad)
 
+    def test_scene_file_harder_world_keys(self):
+        import tempfile
+        from gnuradio.bistatic import simulate
+        from gnuradio.bistatic.scenario import ScenarioError
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "hard.yml")
+
+            def load(text):
+                with open(path, "w") as f:
+                    f.write(text)
+                return simulate.read_scene(path)
+
+            sc = load("""
+receivers:
+  - {name: a, position_m: [0, 0], illuminator_m: [100, 100], carrier_hz: 2.0e9, clock_ppm: 1.5,
+     array: {num_elements: 2, phase_errors_deg: [0, 10], gain_errors_db: [0, -1]}}
+  - {name: b, position_m: [50, 0], illuminator_m: [-80, 90], carrier_hz: 1.8e9}
+target: {waypoints_m: [[0, 30], [30, 30], [30, 50]], speeds_mps: 3.0, hold_s: [0, 2, 0]}
+echo_multipath_db: -10
+""")
+            a, b = sc.receivers
+            np.testing.assert_allclose(a.element_gain, [1, 10 ** (-1 / 20) * np.exp(1j * np.radians(10))])
+            self.assertEqual((a.clock_ppm, b.clock_ppm, b.element_gain), (1.5, None, None))
+            self.assertAlmostEqual(sc.duration_s, 50 / 3 + 2, places=6)
+            self.assertEqual(sc.echo_multipath_db, -10)
+            for bad in ("receivers: [{position_m: [0, 0], illuminator_m: [9, 9], carrier_hz: 1e9, "
+                        "array: {num_elements: 3, phase_errors_deg: [1, 2]}}]",
+                        "target: {waypoints_m: [[0, 0], [5, 5]], hold_s: -1}"):
+                with self.assertRaisesRegex(ScenarioError, "hard.yml"):
+                    load(bad)
+
+    # -- truth Doppler from the path phases, hand-derived cases ------------------------------
+    def head_on_scene(self, elements=1, **kw):
+        """Receiver at the origin, eNB 200 m behind it on the -x axis, the drone on +x flying
+        straight at the receiver at 3 m/s: R_tx + R_rx - L = 2 x, so the bistatic Doppler is
+        2 v / lambda exactly (37.02 Hz at 1.85 GHz), at every point of the flight."""
+        rxs = [scene.ReceiverSite("rx1", (0.0, 0.0), (-200.0, 0.0), 1.85e9, elements,
+                                  axis_deg=90.0, cfo_hz=40.0, **kw),
+               scene.ReceiverSite("rx2", (0.0, 30.0), (0.0, 250.0), 1.87e9, elements)]
+        traj = scene.WaypointTrajectory([[60.0, 0.0], [20.0, 0.0]], 3.0, turn_s=0.0)
+        return scene.Scene(receivers=rxs, target=traj, duration_s=1.2, noise=False,
+                           leakage_dnr_db=None, clutter_paths=0, reference_multipath_paths=0,
+                           rotors=0)
+
+    def test_truth_doppler_head_on_closed_form(self):
+        sc = self.head_on_scene()
+        lam = 299792458.0 / 1.85e9
+        t = np.arange(0.0, 1.2, 0.05)
+        f = sc.truth_doppler_hz(t)
+        np.testing.assert_allclose(f["rx1"], 2 * 3.0 / lam, atol=1e-6)
+        # rx2 north of the flight line: the drone at (x, 0) moving -x; eNB at (0, 250):
+        # d/dt (|p - tx| + |p - rx|) = -v (x / R_tx + x / R_rx)
+        x = 60.0 - 3.0 * t
+        rate = -3.0 * (x / np.hypot(x, 250.0) + x / np.hypot(x, 30.0))
+        np.testing.assert_allclose(f["rx2"], -rate / (299792458.0 / 1.87e9), atol=1e-6)
+        # a site whose clock runs 50 ppm fast measures the Doppler 50 ppm low
+        sc.receivers[0].clock_ppm = 50.0
+        np.testing.assert_allclose(sc.truth_doppler_hz(t)["rx1"], 2 * 3.0 / lam / (1 + 50e-6),
+                                   rtol=1e-9)
+
+    def test_truth_doppler_is_the_signal_phase(self):
+        """The Doppler measured from the simulated samples' phase (surveillance times the
+        conjugate reference, the LO offset cancels) is the closed form 2 v / lambda."""
+        fs = 1.92e6
+        sc = self.head_on_scene()
+        syn = scene.ReceiverSynth(sc, 0, fs, seed=3)
+        y = syn.generate(int(sc.duration_s * fs))
+        blk = 1920
+        p = (y[1] * np.conj(y[0]))[: len(y[0]) // blk * blk].reshape(-1, blk).sum(axis=1)
+        tb = (np.arange(len(p)) + 0.5) * blk / fs
+        ph = np.unwrap(np.angle(p))
+        f_meas = np.polyfit(tb[100:-100], ph[100:-100], 1)[0] / (2 * np.pi)
+        lam = 299792458.0 / 1.85e9
+        self.assertAlmostEqual(f_meas, 2 * 3.0 / lam, delta=0.05)
+        # the same with a 20 ppm clock offset: the LO moves by 37 kHz, the Doppler by 20 ppm
+        sc.receivers[0].clock_ppm = 20.0
+        syn = scene.ReceiverSynth(sc, 0, fs, seed=3)
+        y = syn.generate(int(sc.duration_s * fs))
+        self.assertAlmostEqual(syn.cfo_hz, 40.0 + 20e-6 * 1.85e9, places=6)
+        p = (y[1] * np.conj(y[0]))[: len(y[0]) // blk * blk].reshape(-1, blk).sum(axis=1)
+        f_meas = np.polyfit(tb[100:-100], np.unwrap(np.angle(p))[100:-100], 1)[0] / (2 * np.pi)
+        self.assertAlmostEqual(f_meas, sc.truth_doppler_hz(0.6)["rx1"], delta=0.05)
+
+    def test_element_gain_errors(self):
+        """Element m relative to element 0: the steering phase (broadside here: 0) times the
+        element's complex gain ratio."""
+        ph, gd = (0.0, 12.0, -17.0, 5.0), (0.0, 1.5, -0.7, 2.0)
+        sc = self.head_on_scene(elements=4, phase_errors_deg=ph, gain_errors_db=gd)
+        # the drone on the array's broadside (axis 90 deg, drone on +x): equal phases
+        syn = scene.ReceiverSynth(sc, 0, FS, seed=4)
+        y = syn.generate(int(0.2 * FS))
+        for m in range(1, 4):
+            r = np.vdot(y[1], y[1 + m]) / np.vdot(y[1], y[1])
+            # the elements sit at m d along y, a 0.5 mrad path difference at 40 m: < 0.1 deg
+            self.assertAlmostEqual(np.degrees(np.angle(r)), ph[m], delta=0.2)
+            self.assertAlmostEqual(20 * np.log10(abs(r)), gd[m], delta=0.02)
+        with self.assertRaises(ValueError):
+            scene.ReceiverSite("rx", (0, 0), (100, 0), 1.85e9, 4, phase_errors_deg=(1, 2))
+
+    def test_ground_bounce(self):
+        """The bounce adds a copy -level dB below the echo, Doppler-shifted by the rate of its
+        extra path (hand-derived: d/dt [sqrt(x^2 + 25^2) - sqrt(x^2 + 15^2)], x = 60 - 3 t)."""
+        fs, dur = 1.92e6, 4.0
+        sc = self.head_on_scene()
+        sc = scene.Scene(**{**sc.__dict__, "duration_s": dur, "echo_multipath_db": -6.0})
+        syn = scene.ReceiverSynth(sc, 0, fs, seed=3)
+        y = syn.generate(int(dur * fs))
+        blk = 1920   # 1 kHz after summing blocks of 1 ms
+        z = (y[1] * np.conj(y[0])).reshape(-1, blk).sum(axis=1)
+        nfft = 1 << 16
+        spec = np.abs(np.fft.fft(z * np.hanning(len(z)), nfft))
+        freqs = np.fft.fftfreq(nfft, blk / fs)
+        lam = 299792458.0 / 1.85e9
+        x = 60.0 - 3.0 * dur / 2
+        extra_rate = -3.0 * (x / np.hypot(x, 25.0) - x / np.hypot(x, 15.0))
+        f_echo, f_bounce = 2 * 3.0 / lam, 2 * 3.0 / lam - extra_rate / lam
+        self.assertGreater(abs(f_bounce - f_echo), 0.8)   # a separate line at 4 s resolution
+
+        def peak(f0):
+            near = np.abs(freqs - f0) < 0.15
+            k = np.argmax(np.where(near, spec, 0))
+            return freqs[k], spec[k]
+        (fe, ae), (fb, ab) = peak(f_echo), peak(f_bounce)
+        self.assertAlmostEqual(fe, f_echo, delta=0.05)
+        self.assertAlmostEqual(fb, f_bounce, delta=0.1)
+        self.assertAlmostEqual(20 * np.log10(ab / ae), -6.0, delta=1.5)
+
+    def test_hover_hold(self):
+        traj = scene.WaypointTrajectory([[0, 0], [20, 0], [20, 20]], 4.0, turn_s=0.3,
+                                        hold_s=[0, 3.0, 0])
+        self.assertAlmostEqual(traj.duration_s, 10.0 + 3.0, places=6)
+        # at the middle of the 3 s hover (5 s .. 8 s) the drone stands at the corner
+        np.testing.assert_allclose(traj.position(6.5), [20, 0], atol=1e-3)
+        np.testing.assert_allclose(traj.velocity(6.5), [0, 0], atol=1e-3)
+        np.testing.assert_allclose(np.linalg.norm(traj.velocity(2.5)), 4.0, atol=1e-3)
+
 
 if __name__ == "__main__":
     gr_unittest.run(qa_scene)

@@ -73,11 +73,11 @@ class qa_scene_source(gr_unittest.TestCase):
             self.assertAlmostEqual(ref_db, 55.0, delta=1.0)
         with open(os.path.join(out, "truth.csv")) as f:
             rows = list(csv.reader(f))
-        self.assertEqual(rows[0], ["time_s", "x_m", "y_m"])
+        self.assertEqual(rows[0], ["time_s", "x_m", "y_m", "doppler_rx1_hz", "doppler_rx2_hz"])
         self.assertEqual(len(rows), 1 + 31)
         self.assertEqual([float(r[0]) for r in rows[1:4]], [0.0, 0.01, 0.02])
         tr = scene.preset_trajectory("u-shape")
-        np.testing.assert_allclose([float(v) for v in rows[-1][1:]], tr.position(0.3), atol=1e-3)
+        np.testing.assert_allclose([float(v) for v in rows[-1][1:3]], tr.position(0.3), atol=1e-3)
         # the recordings replay through sigmf_source with the eos tag
         tb = gr.top_block()
         src = sigmf_source(sc.recordings[0])

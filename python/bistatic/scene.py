@@ -59,9 +59,12 @@ class WaypointTrajectory(Trajectory):
     turns (the constant-speed path is smoothed with a Gaussian of that width),
     which rounds corners over about speed * turn_s metres. The path starts and
     ends at full speed. Past its duration the path is flown back (and forth).
+    hold_s: optional hover time at each waypoint (one value, or one per waypoint; 0 = fly
+    through): the drone stops there, the smoothing turns the stop into a deceleration and
+    an acceleration over about turn_s.
     """
 
-    def __init__(self, waypoints_m, speeds_mps=3.0, turn_s=1.0, grid_s=0.01):
+    def __init__(self, waypoints_m, speeds_mps=3.0, turn_s=1.0, grid_s=0.01, hold_s=None):
         wp = np.asarray(waypoints_m, float)
         if wp.ndim != 2 or wp.shape[1] != 2 or len(wp) < 2:
             raise ValueError("waypoints_m must be a list of at least two [x, y] points")
@@ -78,6 +81,17 @@ class WaypointTrajectory(Trajectory):
         self.speeds_mps = speeds.copy()
         self.turn_s = float(turn_s)
         t_nodes = np.r_[0, np.cumsum(lengths / speeds)]
+        self.hold_s = None
+        if hold_s is not None:
+            hold = np.broadcast_to(np.asarray(hold_s, float), (len(wp),)).copy()
+            if np.any(~np.isfinite(hold)) or np.any(hold < 0):
+                raise ValueError(f"hold_s must be >= 0, got {hold_s}")
+            if np.any(hold > 0):
+                self.hold_s = hold
+                # each waypoint becomes two nodes (arrival, departure) hold apart
+                t_nodes = t_nodes + np.r_[0, np.cumsum(hold[:-1])]
+                t_nodes = np.ravel(np.column_stack([t_nodes, t_nodes + hold]))
+                wp = np.repeat(wp, 2, axis=0)
         self.duration_s = float(t_nodes[-1])
         pad = 4 * self.turn_s + grid_s
         t = np.arange(-pad, self.duration_s + pad + grid_s / 2, grid_s)
@@ -149,6 +163,17 @@ class ReceiverSite:
     axis_deg: float = 0.0
     cell_id: int = 142
     cfo_hz: float = None  # receiver LO offset; default drawn from the seed, |f| < 250 Hz
+    # per-element complex gain of the surveillance array (an uncalibrated array: the LO phase
+    # of each channel, cable and LNA gains); None = ideal. Applied to everything the element
+    # receives (leakage, clutter, echoes), not to its thermal noise.
+    phase_errors_deg: tuple = None
+    gain_errors_db: tuple = None
+    # sampling-clock offset of the site (ppm): its samples are taken at fs * (1 + ppm 1e-6)
+    # true rate while the recording says fs, so the echo's geometry runs on a time axis that
+    # drifts by ppm 1e-6 * t against the other sites and its Doppler is scaled by 1 / (1 + ppm
+    # 1e-6). The LO, derived from the same reference, is off by ppm 1e-6 * carrier_hz on top of
+    # cfo_hz. None or 0 = off.
+    clock_ppm: float = None
 
     def __post_init__(self):
         self.position_m = np.asarray(self.position_m, float)
@@ -165,6 +190,35 @@ class ReceiverSite:
             self.spacing_m = self.wavelength_m / 2
         if not self.spacing_m > 0:
             raise ValueError(f"receiver {self.name}: spacing_m must be positive")
+        self.element_gain = None
+        if self.phase_errors_deg is not None or self.gain_errors_db is not None:
+            ph = self._per_element(self.phase_errors_deg, "phase_errors_deg")
+            gd = self._per_element(self.gain_errors_db, "gain_errors_db")
+            self.element_gain = 10.0 ** (gd / 20.0) * np.exp(1j * np.radians(ph))
+        if self.clock_ppm is not None and not (math.isfinite(self.clock_ppm)
+                                               and abs(self.clock_ppm) < 1000):
+            raise ValueError(f"receiver {self.name}: clock_ppm must be within +-1000, "
+                             f"got {self.clock_ppm}")
+
+    def _per_element(self, v, what):
+        if v is None:
+            return np.zeros(self.num_elements)
+        a = np.asarray(v, float).ravel()
+        if a.shape != (self.num_elements,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"receiver {self.name}: {what} must be {self.num_elements} finite "
+                             f"numbers (one per element), got {v!r}")
+        return a
+
+    @property
+    def clock_scale(self):
+        """True sample rate / nominal sample rate (1 + ppm 1e-6)."""
+        return 1.0 + (self.clock_ppm or 0.0) * 1e-6
+
+    @property
+    def array_centre_m(self):
+        """Centre of the ULA (element 0 at position_m, element m at m * spacing along the axis)."""
+        return self.position_m + 0.5 * (self.num_elements - 1) * self.spacing_m * \
+            geometry.direction(self.axis_deg)
 
     @property
     def baseline_m(self):
@@ -201,6 +255,12 @@ class Scene:
     rotors: number of rotors (sinusoidal phase modulation, peak +-rotor_peak_doppler_hz,
         rates around rotor_rate_hz, each rotor_level_db below the body echo).
     noise: thermal noise on (unit power per channel) or off (for tests).
+    echo_multipath_db: a ground bounce of the drone's echo on its way to each receiver, this
+        many dB relative to the echo (reflection coefficient -1 times the level; None: off).
+        The scene is 2-D; the bounce's extra path is that of a drone at target_height_m over
+        flat ground seen by an antenna at receiver_height_m: sqrt(R^2 + (h_t + h_r)^2) -
+        sqrt(R^2 + (h_t - h_r)^2) with R the horizontal range, so its Doppler differs from the
+        echo's by a fraction of the receive leg's (about 2 h_t h_r / R^2 of it).
     """
     receivers: list
     target: Trajectory
@@ -222,6 +282,9 @@ class Scene:
     rotor_level_db: float = -15.0
     noise: bool = True
     name: str = "custom"
+    echo_multipath_db: float = None
+    target_height_m: float = 20.0
+    receiver_height_m: float = 5.0
 
     def __post_init__(self):
         if self.duration_s is None:
@@ -230,6 +293,10 @@ class Scene:
             raise ValueError(f"duration_s must be positive and finite, got {self.duration_s}")
         if len(self.receivers) < 1:
             raise ValueError("a scene needs at least one receiver")
+        if self.echo_multipath_db is not None and not math.isfinite(self.echo_multipath_db):
+            raise ValueError(f"echo_multipath_db must be a number, got {self.echo_multipath_db}")
+        if not (self.target_height_m > 0 and self.receiver_height_m > 0):
+            raise ValueError("target_height_m and receiver_height_m must be positive")
 
     def truth(self, step_s=0.01):
         """(time_s, x_m, y_m) rows every step_s over the duration."""
@@ -239,6 +306,48 @@ class Scene:
 
     def receiver_configs(self):
         return [r.config() for r in self.receivers]
+
+    def truth_doppler_hz(self, time_s, step_s=1e-3):
+        """{receiver name: bistatic Doppler of the drone's echo (Hz)} at time_s, as the
+        simulator applies it: the time derivative of the echo's phase at the array centre
+        (the mean phase of the elements, echo_phase_rad), by a central difference over step_s
+        on the recording's (the site's own clock's) time axis. The ground bounce
+        (echo_multipath_db) is a corruption, not the truth: it is not included."""
+        t = np.asarray(time_s, float)
+        out = {}
+        for rx in self.receivers:
+            k = rx.clock_scale
+            # recording time tau, true time tau / k: d phase / d tau
+            ph = [echo_phase_rad(rx, self.target.position((t + d) / k)) for d in (-step_s, step_s)]
+            out[rx.name] = (ph[1] - ph[0]) / (2 * step_s) / (2 * math.pi)
+        return out
+
+
+def echo_excess_m(rx, p):
+    """Bistatic excess path R_tx + R_rx - L of a scatterer at p (m), element 0's."""
+    return geometry.bistatic_range_m(p, rx.illuminator_m, rx.position_m) - rx.baseline_m
+
+
+def echo_phase_rad(rx, p):
+    """The echo's carrier phase the simulator gives a scatterer at p (one or many [x, y]),
+    averaged over the array's elements (= the phase at the array centre): element 0's
+    -2 pi excess / lambda plus the mean of element m's m psi (psi = 2 pi d cos(angle from
+    the axis) / lambda), without the element gain errors."""
+    p = np.asarray(p, float)
+    phase = -2 * math.pi * echo_excess_m(rx, p) / rx.wavelength_m
+    if rx.num_elements > 1:
+        u = p - rx.position_m
+        cosg = (u @ geometry.direction(rx.axis_deg)) / np.linalg.norm(u, axis=-1)
+        phase = phase + 0.5 * (rx.num_elements - 1) * 2 * math.pi * rx.spacing_m / \
+            rx.wavelength_m * cosg
+    return phase
+
+
+def ground_bounce_extra_m(rx, p, target_height_m, receiver_height_m):
+    """Extra path (m) of the ground-bounced receive leg over the direct one (see Scene)."""
+    r2 = np.sum((np.asarray(p, float) - rx.position_m) ** 2, axis=-1)
+    return np.sqrt(r2 + (target_height_m + receiver_height_m) ** 2) - \
+        np.sqrt(r2 + (target_height_m - receiver_height_m) ** 2)
 
 
 # --------------------------------------------------------------------------
@@ -417,6 +526,11 @@ class ReceiverSynth:
         else:
             raise ValueError(f"illuminator must be 'synthetic' or 'capture:<path>', got {illuminator!r}")
         self.cfo_hz = rx.cfo_hz if rx.cfo_hz is not None else float(rng.uniform(-250, 250))
+        if rx.clock_ppm:
+            self.cfo_hz += rx.clock_ppm * 1e-6 * rx.carrier_hz
+        # the echo's geometry runs on the site's true time: sample n at n / (fs (1 + ppm))
+        self._fs_true = fs * rx.clock_scale
+        gain = rx.element_gain
         lam = rx.wavelength_m
         M = rx.num_elements
         axis = self._axis = geometry.direction(rx.axis_deg)
@@ -440,6 +554,8 @@ class ReceiverSynth:
             u_bs = (rx.illuminator_m - rx.position_m) / rx.baseline_m
             row = np.zeros(1 + M, complex)
             row[1:] = _db(scene.leakage_dnr_db) * np.exp(2j * np.pi * rng.random()) * element_phases(u_bs)
+            if gain is not None:
+                row[1:] *= gain
             paths.append((0.0, row))
         for _ in range(scene.clutter_paths):
             bearing = rng.uniform(0, 2 * np.pi)
@@ -447,11 +563,15 @@ class ReceiverSynth:
             row = np.zeros(1 + M, complex)
             row[1:] = _db(rng.uniform(*scene.clutter_cnr_db)) * np.exp(2j * np.pi * rng.random()) * \
                 element_phases(u)
+            if gain is not None:
+                row[1:] *= gain
             paths.append((rng.uniform(*scene.clutter_delay_us) * 1e-6 * fs, row))
         # longest echo delay over the scene bounds the filter length
         t_probe = np.linspace(0, scene.duration_s, 2001)
         d_max = max(self._echo_delay_samples(scene.target.position(t_probe)).max(),
                     max(d for d, _ in paths))
+        if scene.echo_multipath_db is not None:
+            d_max = max(d_max, self._echo_delay_samples(scene.target.position(t_probe), True).max())
         for mv in scene.movers:
             d_max = max(d_max, self._echo_delay_samples(mv.trajectory.position(t_probe)).max())
         self.num_taps = L = int(math.ceil(2 * _HALF + d_max)) + 2
@@ -478,11 +598,15 @@ class ReceiverSynth:
         self._rotor_decim = max(1, int(round(fs / 100e3)))
 
     # -- geometry helpers ----------------------------------------------------
-    def _bistatic_excess_m(self, p):
-        return geometry.bistatic_range_m(p, self.rx.illuminator_m, self.rx.position_m) - self.rx.baseline_m
+    def _bistatic_excess_m(self, p, bounce=False):
+        ex = echo_excess_m(self.rx, p)
+        if bounce:
+            sc = self.scene
+            ex = ex + ground_bounce_extra_m(self.rx, p, sc.target_height_m, sc.receiver_height_m)
+        return ex
 
-    def _echo_delay_samples(self, p):
-        return self._bistatic_excess_m(p) / C_MPS * self.fs
+    def _echo_delay_samples(self, p, bounce=False):
+        return self._bistatic_excess_m(p, bounce) / C_MPS * self._fs_true
 
     def _echo_amplitude(self, p, rcs):
         rt = np.linalg.norm(p - self.rx.illuminator_m)
@@ -496,24 +620,25 @@ class ReceiverSynth:
         return 20 * math.log10(self._echo_amplitude(p, self.scene.target_rcs_m2))
 
     # -- synthesis -----------------------------------------------------------
-    def _echo_taps(self, traj, n0, n, fine):
+    def _echo_taps(self, traj, n0, n, fine, bounce=False):
         """Interpolator taps of a scatterer's echo for this chunk (delay at mid-chunk)."""
-        tm = (n0 + n / 2) / self.fs
-        dc = float(self._echo_delay_samples(traj.position(tm)))
+        tm = (n0 + n / 2) / self._fs_true
+        dc = float(self._echo_delay_samples(traj.position(tm), bounce))
         u = self._j - _HALF - dc
         cols = [_kernel(u)] + ([-_dkernel(u)] if fine else [])
         return np.stack(cols, axis=1) * self._rot_taps[:, None], dc
 
-    def _echo(self, base, traj, rcs, n0, n, dc, rotors, out):
-        """Add one scatterer's echo for samples n0..n0+n-1 to out (M, n)."""
-        rx, fs = self.rx, self.fs
+    def _echo(self, base, traj, rcs, n0, n, dc, rotors, out, bounce=False):
+        """Add one scatterer's echo for samples n0..n0+n-1 to out (M, n); bounce: its ground
+        bounce instead (Scene.echo_multipath_db)."""
+        rx, fs = self.rx, self._fs_true
         lam = rx.wavelength_m
         M = rx.num_elements
         t0, t1 = n0 / fs, (n0 + n) / fs
         # exact geometry on a 1 ms grid, linearly interpolated per sample
         tg = np.arange(math.floor(t0 * 1e3) - 1, math.ceil(t1 * 1e3) + 2) * 1e-3
         pg = traj.position(tg)
-        exg = self._bistatic_excess_m(pg)
+        exg = self._bistatic_excess_m(pg, bounce)
         ts = self._arange[:n] * (1.0 / fs) + t0
         tm = (t0 + t1) / 2
         ex_m = float(np.interp(tm, tg, exg))
@@ -524,6 +649,8 @@ class ReceiverSynth:
             dd = rel * np.float32(-lam / (2 * math.pi) * fs / C_MPS) + np.float32(ex_m / C_MPS * fs - dc)
             s = s + dd * base[1]
         amp = self._echo_amplitude(traj.position(tm), rcs)
+        if bounce:
+            amp = -amp * _db(self.scene.echo_multipath_db)
         c0 = np.complex64(amp * np.exp(-2j * math.pi * (ex_m / lam % 1.0)))
         s = s * _cis(rel) * c0
         if rotors and len(self._rotor_rate):
@@ -535,14 +662,15 @@ class ReceiverSynth:
             for f_r, beta, ph in zip(self._rotor_rate, self._rotor_beta, self._rotor_phase):
                 g += self._rotor_amp * np.exp(1j * beta * np.sin(2 * math.pi * f_r * tc + ph))
             s *= np.interp(ts, tc, g).astype(np.complex64)
-        out[0] += s
+        g = rx.element_gain
+        out[0] += s if g is None else s * np.complex64(g[0])
         if M > 1:
             ug = pg - rx.position_m
             cosg = (ug @ self._axis) / np.linalg.norm(ug, axis=-1)
             w = _cis((np.interp(ts, tg, cosg) * self._psi_scale).astype(np.float32))
             for mm in range(1, M):
                 s = s * w
-                out[mm] += s
+                out[mm] += s if g is None else s * np.complex64(g[mm])
 
     def _filter(self, x_rot, taps):
         """Columns of taps applied to the rotated input: (ncols, n)."""
@@ -573,20 +701,22 @@ class ReceiverSynth:
         rot = self._cfo_step[:n] * np.complex64(np.exp(2j * np.pi * ((self.cfo_hz * n0 / self.fs) % 1.0)))
         x_rot = np.concatenate([self._hist, x * rot])
         sc = self.scene
-        scatterers = [(sc.target, sc.target_rcs_m2, True)] + [(m.trajectory, m.rcs_m2, False)
-                                                               for m in sc.movers]
+        scatterers = [(sc.target, sc.target_rcs_m2, True, False)]
+        if sc.echo_multipath_db is not None:
+            scatterers.append((sc.target, sc.target_rcs_m2, True, True))
+        scatterers += [(m.trajectory, m.rcs_m2, False, False) for m in sc.movers]
         cols, spans, delays = [self._static], [], []
         pos = C
-        for traj, _, fine in scatterers:
-            taps, dc = self._echo_taps(traj, n0, n, fine)
+        for traj, _, fine, bounce in scatterers:
+            taps, dc = self._echo_taps(traj, n0, n, fine, bounce)
             cols.append(taps)
             spans.append(slice(pos, pos + taps.shape[1]))
             delays.append(dc)
             pos += taps.shape[1]
         y_all = self._filter(x_rot, np.concatenate(cols, axis=1))  # one product for all paths
         y = y_all[:C]
-        for (traj, rcs, fine), span, dc in zip(scatterers, spans, delays):
-            self._echo(y_all[span], traj, rcs, n0, n, dc, fine, y[1:])
+        for (traj, rcs, fine, bounce), span, dc in zip(scatterers, spans, delays):
+            self._echo(y_all[span], traj, rcs, n0, n, dc, fine, y[1:], bounce)
         if self._noise is not None:
             self._noise.add_to(y, self._n0)
         self._hist = x_rot[len(x_rot) - (self.num_taps - 1):]

@@ -25,11 +25,14 @@ TRUTH_STEP_S = 0.01
 
 
 def write_truth(path, scene, step_s=TRUTH_STEP_S):
+    """time_s,x_m,y_m, then doppler_<receiver>_hz (Scene.truth_doppler_hz), every step_s."""
     rows = scene.truth(step_s)
+    dop = scene.truth_doppler_hz(rows[:, 0])
+    names = list(dop)
     with open(path, "w", encoding="utf-8") as f:
-        f.write("time_s,x_m,y_m\n")
-        for t, x, y in rows:
-            f.write(f"{t:.2f},{x:.4f},{y:.4f}\n")
+        f.write(",".join(["time_s", "x_m", "y_m"] + [f"doppler_{n}_hz" for n in names]) + "\n")
+        for k, (t, x, y) in enumerate(rows):
+            f.write(f"{t:.2f},{x:.4f},{y:.4f}" + "".join(f",{dop[n][k]:.4f}" for n in names) + "\n")
     return path
 
 
@@ -111,10 +114,12 @@ def simulate(preset="u-shape", duration_s=None, elements=4, out_dir="sim", sampl
 # --------------------------------------------------------------------------
 _SCENE_TOP_KEYS = {"receivers", "target", "duration_s", "movers"}
 _SCENE_LEVEL_KEYS = {"reference_dnr_db", "leakage_dnr_db", "site_dnr_db", "clutter_paths",
-                     "rotors", "rotor_rate_hz", "rotor_peak_doppler_hz", "rotor_level_db"}
-_SCENE_RX_KEYS = {"name", "position_m", "illuminator_m", "carrier_hz", "array", "cell_id", "cfo_hz"}
-_SCENE_ARRAY_KEYS = {"num_elements", "spacing_m", "axis_deg"}
-_SCENE_TARGET_KEYS = {"waypoints_m", "speeds_mps", "turn_s", "rcs_m2"}
+                     "rotors", "rotor_rate_hz", "rotor_peak_doppler_hz", "rotor_level_db",
+                     "echo_multipath_db", "target_height_m", "receiver_height_m"}
+_SCENE_RX_KEYS = {"name", "position_m", "illuminator_m", "carrier_hz", "array", "cell_id", "cfo_hz",
+                  "clock_ppm"}
+_SCENE_ARRAY_KEYS = {"num_elements", "spacing_m", "axis_deg", "phase_errors_deg", "gain_errors_db"}
+_SCENE_TARGET_KEYS = {"waypoints_m", "speeds_mps", "turn_s", "rcs_m2", "hold_s"}
 
 
 def read_scene(path, preset="u-shape", elements=4, extra_movers=False):
@@ -169,6 +174,11 @@ def read_scene(path, preset="u-shape", elements=4, extra_movers=False):
                     kw["cell_id"] = int(r["cell_id"])
                 if "cfo_hz" in r:
                     kw["cfo_hz"] = number(r["cfo_hz"], f"receivers[{i}].cfo_hz")
+                if "clock_ppm" in r:
+                    kw["clock_ppm"] = number(r["clock_ppm"], f"receivers[{i}].clock_ppm")
+                for key in ("phase_errors_deg", "gain_errors_db"):
+                    if arr.get(key) is not None:
+                        kw[key] = arr[key]
                 receivers.append(scene_mod.ReceiverSite(
                     str(r.get("name", f"rx{i + 1}")), r["position_m"], r["illuminator_m"],
                     number(r["carrier_hz"], f"receivers[{i}].carrier_hz", True), **kw))
@@ -179,7 +189,7 @@ def read_scene(path, preset="u-shape", elements=4, extra_movers=False):
         if "waypoints_m" in t:
             trajectory = scene_mod.WaypointTrajectory(
                 t["waypoints_m"], t.get("speeds_mps", 3.0),
-                number(t.get("turn_s", 1.0), "target.turn_s"))
+                number(t.get("turn_s", 1.0), "target.turn_s"), hold_s=t.get("hold_s"))
         else:
             trajectory = scene_mod.preset_trajectory(preset)
         kw = {k: doc[k] for k in _SCENE_LEVEL_KEYS if k in doc}
