@@ -276,9 +276,42 @@ def doppler_errors(track_csv, truth):
     return np.concatenate(errs) if errs else np.zeros(0)
 
 
+def replay_subsets(runs, outputs_of):
+    """replay.run for several scenarios over the same recordings (a scene's receivers and
+    subsets of them): one receiver_chain per receiver of the first (full) scenario, and per
+    scenario and (method, start, csv) a tracker fed by the chains of that scenario's
+    receivers only, so every receiver's detections are computed once."""
+    import threading
+    from gnuradio import gr
+    from gnuradio.bistatic import replay
+    from gnuradio.bistatic.receiver_chain import receiver_chain
+    from gnuradio.bistatic.scenario import read_scenario
+    from gnuradio.bistatic.tracker import tracker
+    from gnuradio.bistatic.track_sink import track_sink
+    if len(runs) == 1:
+        return replay.run(runs[0][1], outputs_of(runs[0][0]))
+    tb = gr.top_block("campaign_replay", catch_exceptions=False)
+    full = runs[0][1]
+    chains = {rx["name"]: receiver_chain(full, rx["name"]) for rx in read_scenario(full).receivers}
+    keep = []
+    for subset, path in runs:
+        names = [rx["name"] for rx in read_scenario(path).receivers]
+        for method, start, csv_path in outputs_of(subset):
+            hop = chains[names[0]].hop_s
+            trk = tracker(path, method, "scenario" if start == "scenario" else None, hop, True)
+            snk = track_sink(csv_path, path)
+            for n in names:
+                tb.msg_connect(chains[n], "detections", trk, "detections")
+            tb.msg_connect(trk, "track", snk, "track")
+            keep += [trk, snk]
+    tb.run()
+    for b in keep[1::2]:
+        b.close()
+
+
 def run_scene(spec, out_dir, methods, keep):
     import logging
-    from gnuradio.bistatic import evaluate, replay, scenario, simulate
+    from gnuradio.bistatic import evaluate, scenario, simulate
     logging.getLogger("gnuradio.bistatic.evaluate").setLevel(logging.ERROR)
     folder = os.path.join(out_dir, "scenes", spec["id"])
     os.makedirs(folder, exist_ok=True)
@@ -300,11 +333,13 @@ def run_scene(spec, out_dir, methods, keep):
     truth = evaluate.read_truth(truth_csv)
     results = []
     t1 = time.monotonic()
+    cases = cases_for(n_arrays, methods)
+
+    def outputs_of(subset):
+        return [(m, s, os.path.join(folder, f"track_{subset}_{m}_{s}.csv")) for m, s in cases]
+    replay_subsets(runs, outputs_of)
     for subset, path in runs:
-        cases = cases_for(n_arrays, methods)
-        outputs = [(m, s, os.path.join(folder, f"track_{subset}_{m}_{s}.csv")) for m, s in cases]
-        replay.run(path, outputs)
-        for (m, s), (_, _, csv_path) in zip(cases, outputs):
+        for (m, s), (_, _, csv_path) in zip(cases, outputs_of(subset)):
             r = dict(subset=subset, method=m, start=s, track_csv=os.path.relpath(csv_path, out_dir))
             try:
                 ev = evaluate.evaluate(csv_path, truth_csv)
@@ -383,8 +418,11 @@ def class_rows(out_dir, infos):
 
 
 def markdown(rows, infos, command, wall_s):
-    lines = [f"Command: `{command}`; {len(infos)} scenes, wall time {wall_s / 60:.1f} min "
-             f"(scene simulation + replay, as measured).", "",
+    sim = sum(i["simulate_s"] for i in infos) / 60
+    rep = sum(i["replay_s"] for i in infos) / 60
+    lines = [f"Command: `{command}`; {len(infos)} scenes; wall time of this invocation "
+             f"{wall_s / 60:.1f} min; per scene (summed over scenes, wall in their own process): "
+             f"simulation {sim:.0f} min, replay {rep:.0f} min.", "",
              "| class | case | scenes | p50 m | p90 m | max m | within 1 m | Doppler err p90 Hz "
              "| worst scene (p90 m) |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -395,7 +433,7 @@ def markdown(rows, infos, command, wall_s):
     lines += ["", "Scenes (cond = median cond(D) over the flight):", "",
               "| scene | s | rx | M | cond | RCS dBsm | vmax m/s | hover s | near-zero | data | "
               "illuminator | phase err deg | fusion-scenario p90 m | paper-scenario p90 m | "
-              "baseline-scenario p90 m |", "|---|" * 15]
+              "baseline-scenario p90 m |", "|" + "---|" * 15]
     for i in infos:
         p90 = {f"{r['method']}-{r['start']}": r.get("p90_m", math.nan)
                for r in i["results"] if r["subset"] == "all"}
