@@ -56,7 +56,7 @@ CLASSES = {
                        dict(n_rx=2, elements=1, duration_s=(15, 25))),
     "known-start-M4": (8, 2, "known start, 4-element calibrated arrays",
                        dict(n_rx=2, elements=4, duration_s=(15, 20))),
-    "flight-120s": (3, 1, "120 s flights, no array",
+    "flight-120s": (3, 0, "120 s flights, no array",
                     dict(n_rx=2, elements=1, duration_s=(120, 120))),
     "near-zero-4s": (8, 2, "one receiver near zero Doppler for >= 4 s (leg on its iso-Doppler "
                            "ellipse); half 1-element, half 4-element arrays with phase errors",
@@ -71,7 +71,7 @@ CLASSES = {
                      dict(n_rx=2, elements=1, duration_s=(15, 20), capture=True)),
     "arrays-2-8": (4, 1, "2- and 8-element calibrated arrays",
                    dict(n_rx=2, elements=(2, 8), duration_s=(15, 18))),
-    "multipath-clock": (5, 0, "echo ground bounce (-6..-15 dB), clock offsets +-2 ppm, no array",
+    "multipath-clock": (5, 1, "echo ground bounce (-6..-15 dB), clock offsets +-2 ppm, no array",
                         dict(n_rx=2, elements=1, duration_s=(15, 20), multipath=True)),
 }
 
@@ -553,12 +553,14 @@ def main(argv):
                 while todo and len(running) < a.jobs:
                     s = todo.pop(0)
                     log = open(os.path.join(out, "logs", s["id"] + ".log"), "w")
-                    cmd = ["nice", "-n", "10", sys.executable, os.path.abspath(__file__),
+                    cmd = [sys.executable, os.path.abspath(__file__),
                            "--out", out, "--methods", ",".join(methods), "--one-scene", s["id"]]
                     if a.keep:
                         cmd.append("--keep")
-                    running.append((s, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT),
-                                    time.monotonic(), log))
+                    # niceness 10 (not 10 more than a niced parent): others share the CPU
+                    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                            preexec_fn=lambda: os.nice(max(0, 10 - os.nice(0))))
+                    running.append((s, proc, time.monotonic(), log))
                 time.sleep(1.0)
                 for item in list(running):
                     s, proc, t0, log = item
