@@ -68,6 +68,9 @@ outputs:
   domain: stream
   dtype: complex
   multiplicity: ${ num_surveillance }
+- id: direct_path
+  domain: message
+  optional: true
 
 asserts:
 - ${ sample_rate_hz > 0 }
@@ -106,6 +109,9 @@ documentation: |-
     in1..inM   : surveillance elements, of the same type
     out0 ref   : the reference passed through unchanged (feed it to the CAF detector)
     out1..outM : cleaned surveillance
+    direct_path (message): per sub-CIT, the direct-path coefficient of every element (dict:
+      time_s, offset, coefficients, std_error, misfit, lag_samples ...), for the array
+      calibration (bistatic.calibration, docs/calibration.md); layout in the header Doxygen
   Output item n belongs to input item n on every port; stream tags (rx_time ...) are
   copied one-to-one by absolute offset, so reference and cleaned channels stay aligned.
 

@@ -88,6 +88,26 @@ multicit_canceller_impl::multicit_canceller_impl(double sample_rate_hz,
     // the 0.5 s look-ahead stays in the input buffers (no copy of our own): GNU Radio keeps
     // history() - 1 consumed items readable in front of the new ones
     set_history((unsigned)d_kernel.history_samples() + 1);
+    message_port_register_out(pmt::mp("direct_path"));
+}
+
+void multicit_canceller_impl::publish_direct_path()
+{
+    static const pmt::pmt_t port = pmt::mp("direct_path");
+    for (const auto& e : d_kernel.take_direct_path_estimates()) {
+        pmt::pmt_t d = pmt::make_dict();
+        d = pmt::dict_add(d, pmt::mp("time_s"),
+                          pmt::from_double((double)e.centre_sample / d_kernel.sample_rate_hz()));
+        d = pmt::dict_add(d, pmt::mp("offset"), pmt::from_uint64((uint64_t)e.centre_sample));
+        d = pmt::dict_add(d, pmt::mp("segment"), pmt::from_long((long)e.segment));
+        d = pmt::dict_add(d, pmt::mp("cit_s"), pmt::from_double(d_kernel.cit_s()));
+        d = pmt::dict_add(d, pmt::mp("lag_samples"), pmt::from_long(e.lag_samples));
+        d = pmt::dict_add(d, pmt::mp("delay_samples"), pmt::from_double(e.delay_samples));
+        d = pmt::dict_add(d, pmt::mp("coefficients"), pmt::init_c32vector(e.coefficients.size(), e.coefficients));
+        d = pmt::dict_add(d, pmt::mp("std_error"), pmt::init_f32vector(e.std_error.size(), e.std_error));
+        d = pmt::dict_add(d, pmt::mp("misfit"), pmt::init_f32vector(e.misfit.size(), e.misfit));
+        message_port_pub(port, d);
+    }
 }
 
 multicit_canceller_impl::~multicit_canceller_impl() {}
@@ -174,6 +194,7 @@ int multicit_canceller_impl::general_work(int noutput_items,
         d_kernel.finish(); // end of stream: the held-back tail is released
         d_flushed = true;
     }
+    publish_direct_path();
 
     const int nout = (int)std::min<size_t>(d_kernel.available(), (size_t)noutput_items);
     if (nout > 0) {

@@ -24,6 +24,7 @@ private:
     bool d_flushed = false;
     const bool d_sc16; // complex int16 inputs
     bool stream_ended() const;
+    void publish_direct_path(); // the sub-CITs solved since the last call, on "direct_path"
     template <typename T>
     int push_as(int64_t first, const gr_vector_const_void_star& input_items, int avail);
 

@@ -10,7 +10,9 @@
 #include <gnuradio/fft/fft.h>
 #include <volk/volk.h>
 #include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <deque>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -75,6 +77,8 @@ typedef std::complex<float> cf;
 typedef std::complex<double> cd;
 typedef Eigen::Matrix<cd, Eigen::Dynamic, Eigen::Dynamic> MatXcd;
 constexpr int interp_steps = 64; // filter interpolation steps per segment
+// diagonal loading of the direct-path solve, fraction of the mean diagonal (see solve())
+constexpr double direct_path_loading = 1e-2;
 
 void fail(const std::string& param, const std::string& why)
 {
@@ -162,6 +166,8 @@ struct half_stats {
     int64_t index = -1000; // half-segment index this slot holds
     bool bad = false;
     int blocks_used = 0;
+    int64_t rows = 0;               // samples of the blocks used
+    std::vector<double> s_energy;   // per element, sum |s|^2 over those samples
     std::vector<std::vector<cf>> auto_spec;  // pair (p<=p') -> sum conj(U_p) U_p'
     std::vector<std::vector<cf>> cross_spec; // (p, m) -> sum conj(U_p) V_m
     std::vector<MatXcd> corr;                // pair -> K x K head/tail corrections
@@ -194,10 +200,12 @@ struct multicit_kernel::impl {
     std::vector<cf*> stage_ptr, out_ptr; // per channel: into stage, into a pop()'s outputs
     std::vector<cf> stage_ref; // the reference passed through, x[stage_a ..)
     std::map<int64_t, knot> knots;
+    std::deque<multicit_kernel::direct_path_estimate> direct; // not yet taken
     // work
     std::vector<std::vector<cf>> U, u; // per p, spectra and time samples
     std::vector<const cf*> Up;         // spectra in use (U[p], or fwd's buffer when Q = 1)
     std::vector<cf> tmp, acc, lin;
+    std::vector<double> energy; // per element, of the block being accumulated
     // interpolated filter spectra (p, m) in use, for knot pair cached_j at step cached_step
     std::vector<std::vector<cf>> winterp;
     int64_t cached_j = -1, cached_step = -1;
@@ -241,6 +249,7 @@ struct multicit_kernel::impl {
             r.auto_spec.assign(pair_p.size(), std::vector<cf>(Nf));
             r.cross_spec.assign(Q * M, std::vector<cf>(Nf));
             r.corr.assign(pair_p.size(), MatXcd::Zero(K, K));
+            r.s_energy.assign(M, 0.0);
         }
     }
 
@@ -330,6 +339,8 @@ struct multicit_kernel::impl {
         hs.index = h;
         hs.bad = false;
         hs.blocks_used = 0;
+        hs.rows = 0;
+        std::fill(hs.s_energy.begin(), hs.s_energy.end(), 0.0);
         for (auto& v : hs.auto_spec)
             std::fill(v.begin(), v.end(), cf(0));
         for (auto& v : hs.cross_spec)
@@ -350,6 +361,7 @@ struct multicit_kernel::impl {
             if (((h * nb + bi) % decim) != 0)
                 continue;
             const int b = (int)(e - a);
+            energy.assign(M, 0.0);
             bool ok = load_reference(a, b, false, true);
             if (ok) {
                 for (int pi = 0; pi < (int)pair_p.size(); pi++)
@@ -360,12 +372,18 @@ struct multicit_kernel::impl {
                     cf* in = fwd_s.get_inbuf();
                     s[m].read(a, b, in_count, in);
                     std::fill(in + b, in + Nf, cf(0));
+                    // the surveillance energy, for the residual power of the direct-path
+                    // estimate (Parseval after the FFT would cost as much)
+                    double e = 0.0;
+                    for (int i = 0; i < b; i++)
+                        e += (double)std::norm(in[i]);
                     fwd_s.execute();
                     const cf* V = fwd_s.get_outbuf();
                     if (!finite(V[0])) {
                         ok = false;
                         break;
                     }
+                    energy[m] = e;
                     for (int qi = 0; qi < Q; qi++)
                         accumulate(hs.cross_spec[qi * M + m].data(), V, Up[qi]);
                 }
@@ -377,6 +395,9 @@ struct multicit_kernel::impl {
             for (int pi = 0; pi < (int)pair_p.size(); pi++)
                 add_corrections(u[pair_p[pi]].data(), u[pair_q[pi]].data(), b, hs.corr[pi]);
             hs.blocks_used++;
+            hs.rows += b;
+            for (int m = 0; m < M; m++)
+                hs.s_energy[m] += energy[m];
         }
     }
 
@@ -396,6 +417,8 @@ struct multicit_kernel::impl {
         const int D = K * Q;
         bool bad = false;
         int used = 0;
+        int64_t rows = 0;
+        std::vector<double> esum(M, 0.0);
         std::vector<std::vector<cf>> asum(pair_p.size(), std::vector<cf>(Nf, cf(0)));
         std::vector<std::vector<cf>> csum(Q * M, std::vector<cf>(Nf, cf(0)));
         std::vector<MatXcd> corr(pair_p.size(), MatXcd::Zero(K, K));
@@ -408,6 +431,9 @@ struct multicit_kernel::impl {
             if (hs.bad)
                 bad = true;
             used += hs.blocks_used;
+            rows += hs.rows;
+            for (int m = 0; m < M; m++)
+                esum[m] += hs.s_energy[m];
             for (size_t pi = 0; pi < pair_p.size(); pi++) {
                 volk_32f_x2_add_32f((float*)asum[pi].data(),
                                     (const float*)asum[pi].data(),
@@ -449,6 +475,7 @@ struct multicit_kernel::impl {
             return false;
         // scale-invariant loading; a tiny floor keeps a rank-deficient R solvable
         const double mu = std::max(reg, 1e-12) * tr / D;
+        const MatXcd R0 = R;
         R.diagonal().array() += mu;
         Eigen::LDLT<MatXcd> ldlt(R);
         MatXcd w = ldlt.solve(r);
@@ -458,7 +485,88 @@ struct multicit_kernel::impl {
         for (int m = 0; m < M; m++)
             for (int c = 0; c < D; c++)
                 kn.w[c + (size_t)D * m] = w(c, m);
+        // The direct-path coefficients come from a second, heavily loaded solve: with a
+        // band-limited reference, the canceller's weights carry noise amplified up to
+        // 1/(2 sqrt(mu)) along lag combinations outside the band, which a window of taps no
+        // longer cancels. Loading shrinks every element's filter by the same operator
+        // (R + mu' I)^-1 R, so a common delay profile stays common and the ratios between
+        // elements are kept.
+        MatXcd Rd = R0;
+        Rd.diagonal().array() += direct_path_loading * tr / D;
+        Eigen::LDLT<MatXcd> ldlt_d(Rd);
+        const MatXcd wd = ldlt_d.solve(r);
+        if (ldlt_d.info() == Eigen::Success && wd.allFinite())
+            estimate_direct_path(j, R0, ldlt_d, r, w, wd, esum, rows);
         return true;
+    }
+
+    // see multicit_kernel::direct_path_estimate
+    void estimate_direct_path(int64_t j,
+                              const MatXcd& R0,
+                              const Eigen::LDLT<MatXcd>& ldlt_d,
+                              const MatXcd& r,
+                              const MatXcd& w,
+                              const MatXcd& wd,
+                              const std::vector<double>& s_energy,
+                              int64_t rows)
+    {
+        constexpr int half_width = 2;
+        const int D = K * Q;
+        const int p0 = (Q - 1) / 2 * K; // column offset of the zero-Doppler lags
+        std::vector<double> pw(K, 0.0);
+        for (int k = 0; k < K; k++)
+            for (int m = 0; m < M; m++)
+                pw[k] += std::norm(wd(p0 + k, m));
+        const int k0 = (int)(std::max_element(pw.begin(), pw.end()) - pw.begin());
+        if (!(pw[k0] > 0.0))
+            return;
+        const int lo = std::max(0, k0 - half_width), hi = std::min(K - 1, k0 + half_width);
+        const int nw = hi - lo + 1;
+        const MatXcd Rw = R0.block(p0 + lo, p0 + lo, nw, nw);
+        const MatXcd Ww = wd.block(p0 + lo, 0, nw, M);
+        const MatXcd G = Ww.adjoint() * Rw * Ww; // M x M, Hermitian
+        Eigen::SelfAdjointEigenSolver<MatXcd> eig(G);
+        if (eig.info() != Eigen::Success)
+            return;
+        Eigen::VectorXcd h = Ww * eig.eigenvectors().col(M - 1); // W = h b^T: W conj(b) ~ h
+        if (!(std::abs(h(k0 - lo)) > 0.0))
+            return;
+        h /= h(k0 - lo);
+        const cd hRh = (h.adjoint() * Rw * h)(0, 0);
+        if (!(hRh.real() > 0.0))
+            return;
+        // b_m = q^H w_m, q = R h / (h^H R h) (zero outside the window)
+        Eigen::VectorXcd q = Eigen::VectorXcd::Zero(D);
+        q.segment(p0 + lo, nw) = Rw * h / hRh.real();
+        // cov(wd) = sigma^2 S R S, S = (R + mu' I)^-1: var(b_m) = sigma^2 (S q)^H R (S q)
+        const Eigen::VectorXcd Sq = ldlt_d.solve(q);
+        const double qRq = std::max(0.0, (Sq.adjoint() * R0 * Sq)(0, 0).real());
+        multicit_kernel::direct_path_estimate e;
+        e.segment = j;
+        e.centre_sample = (2 * j + 1) * (int64_t)H;
+        e.lag_samples = k0 - A; // weight k is that of x'[n-k] = x[n-(k-A)]
+        double frac = 0.0;
+        if (k0 > 0 && k0 < K - 1) {
+            const double a = pw[k0 - 1], b = pw[k0], c = pw[k0 + 1];
+            const double den = a - 2 * b + c;
+            if (den < 0.0)
+                frac = std::clamp(0.5 * (a - c) / den, -0.5, 0.5);
+        }
+        e.delay_samples = e.lag_samples + frac;
+        for (int m = 0; m < M; m++) {
+            const cd bm = (q.adjoint() * wd.col(m))(0, 0);
+            // residual power |s - X w|^2 = |s|^2 - 2 Re(w^H r) + w^H R w
+            const double res = s_energy[m] - 2.0 * (w.col(m).adjoint() * r.col(m))(0, 0).real() +
+                               (w.col(m).adjoint() * R0 * w.col(m))(0, 0).real();
+            const double sigma2 = std::max(res, 0.0) / (double)std::max<int64_t>(1, rows - D);
+            const Eigen::VectorXcd dw = Ww.col(m) - h * bm;
+            const double pred = (Ww.col(m).adjoint() * Rw * Ww.col(m))(0, 0).real();
+            const double miss = (dw.adjoint() * Rw * dw)(0, 0).real();
+            e.coefficients.push_back(cf(bm));
+            e.std_error.push_back((float)std::sqrt(sigma2 * qRq));
+            e.misfit.push_back(pred > 0.0 ? (float)std::clamp(miss / pred, 0.0, 1.0) : 1.0f);
+        }
+        direct.push_back(std::move(e));
     }
 
     void make_spectra(knot& kn)
@@ -644,6 +752,14 @@ std::vector<multicit_kernel::cfloat> multicit_kernel::last_weights(int m) const
         w.push_back(cfloat(kn.w[c + (size_t)D * m] * std::polar(1.0, ph)));
     }
     return w;
+}
+
+std::vector<multicit_kernel::direct_path_estimate> multicit_kernel::take_direct_path_estimates()
+{
+    std::vector<direct_path_estimate> out(std::make_move_iterator(d->direct.begin()),
+                                          std::make_move_iterator(d->direct.end()));
+    d->direct.clear();
+    return out;
 }
 
 size_t multicit_kernel::space() const

@@ -42,6 +42,40 @@ public:
     typedef std::complex<float> cfloat;
     typedef std::complex<int16_t> cshort; //!< sc16: read as value / 32768
 
+    /*!
+     * Direct-path coefficient of every surveillance element for one sub-CIT (the filter of
+     * segment j). Model: the direct path reaches element m as b_m h[n - tau] (*) x, with h
+     * the same delay profile for every element (the array is a few wavelengths across, far
+     * below one sample) and b_m = g_m a_m(theta_eNB) c, g_m the element's complex gain.
+     *
+     * Estimation, from the p = 0 (zero-Doppler) lags of the solved filter W (lags x M):
+     * - the dominant lag k0 maximises sum_m |w_m[k]|^2 (one lag for the whole array, so no
+     *   element picks a clutter tap);
+     * - on the window k0-2 .. k0+2 (a fractional delay spreads the path over these: at
+     *   half a sample 90 % of its energy), the common profile h and the coefficients b are
+     *   the best rank-1 fit W ~ h b^T in the metric of the reference's correlation matrix
+     *   R (principal eigenvector of W^H R W). In that metric the fit weighs what the taps
+     *   predict of the surveillance signal: lag combinations outside the reference's band
+     *   (where the least squares weights are only noise) count for nothing, and a
+     *   fractional delay costs nothing because h takes whatever shape it has. h is scaled
+     *   to h[k0] = 1, so b_m is the weight of the dominant tap of the direct path.
+     * Clutter at lags more than ~3 samples away from the direct path does not enter the
+     * window; clutter within it, with another spatial signature, shows as misfit.
+     */
+    struct direct_path_estimate {
+        int64_t segment;        //!< sub-CIT index j
+        int64_t centre_sample;  //!< stream index of the sub-CIT's centre, (j + 1/2) L
+        int lag_samples;        //!< dominant lag k0 (surveillance behind reference), samples
+        double delay_samples;   //!< k0 refined by a parabola through the lag powers
+        std::vector<cfloat> coefficients; //!< b_m, per element
+        //! standard error of b_m (one sigma, complex: E|b - b_true|^2 = std_error^2) from
+        //! the least-squares residual power of element m and R^-1
+        std::vector<float> std_error;
+        //! per element, fraction of the window's predicted power |X (w_m - h b_m)|^2 /
+        //! |X w_m|^2 that the common profile does not explain (0 = a single direct path)
+        std::vector<float> misfit;
+    };
+
     multicit_kernel(double sample_rate_hz,
                     int num_surveillance,
                     int taps,
@@ -108,6 +142,10 @@ public:
     //! weights of the most recent filter for channel m, index i + (K+A)*(p+P), i = 0..K+A-1
     //! being the weight of x[n + A - i] e^{j 2 pi p n / L} (lag i - A)
     std::vector<cfloat> last_weights(int m) const;
+    //! direct-path estimates of the sub-CITs solved since the last call, oldest first (one
+    //! per solved filter; windows skipped for bad data give none). Costs nothing per
+    //! sample: an M x M eigenproblem per sub-CIT.
+    std::vector<direct_path_estimate> take_direct_path_estimates();
 
 private:
     template <typename T>

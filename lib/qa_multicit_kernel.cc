@@ -519,3 +519,81 @@ BOOST_AUTO_TEST_CASE(t10_int16_input_reads_as_value_over_32768)
         return std::string(e.what()).find("input type") != std::string::npos;
     });
 }
+
+namespace {
+// four elements with known complex gains see the direct path at `delay` samples (integer or
+// fractional) and a static clutter path at delay + 7.3 with other per-element coefficients
+// (another direction), 50 dB above independent per-element noise
+struct array_case {
+    std::vector<multicit_kernel::direct_path_estimate> est;
+    std::vector<cf> gain;
+};
+
+array_case direct_path_case(double delay, unsigned seed, double clutter_scale)
+{
+    const double fs = 3.84e6, cit = 0.05;
+    const size_t n = 1 << 19; // 0.137 s: sub-CITs 0 .. 2
+    const int M = 4;
+    const std::vector<cdd> X = lte_like_spectrum(2 * n, seed);
+    const cvec ref = delayed_bandlimited(X, 0.0, 1.0);
+    array_case c;
+    c.gain = { cf(0.8f, 0.3f), cf(-0.5f, 0.7f), cf(0.1f, -1.1f), cf(-0.9f, -0.2f) };
+    const std::vector<cf> clutter = { cf(0.05f, 0.02f), cf(-0.02f, 0.05f), cf(0.05f, -0.02f),
+                                      cf(0.02f, 0.05f) };
+    std::vector<cvec> surv(M);
+    for (int m = 0; m < M; m++) {
+        surv[m] = delayed_bandlimited(X, delay, cdd(c.gain[m]));
+        const cvec cl = delayed_bandlimited(X, delay + 7.3, clutter_scale * cdd(clutter[m]));
+        const cvec nz = noise(n, power(surv[m], 0, n) * 1e-5, seed + 10 + m);
+        for (size_t i = 0; i < n; i++)
+            surv[m][i] += cl[i] + nz[i];
+    }
+    multicit_kernel k(fs, M, 16, cit, 0, 1e-6, 8, 4);
+    std::vector<cvec> out;
+    k.process_all(ref, surv, out);
+    c.est = k.take_direct_path_estimates();
+    BOOST_CHECK(k.take_direct_path_estimates().empty()); // taken once
+    return c;
+}
+} // namespace
+
+BOOST_AUTO_TEST_CASE(t11_direct_path_coefficients_of_every_element)
+{
+    // integer, fractional and leading direct path; without and with the clutter path
+    for (double clutter : { 0.0, 1.0 })
+        for (double delay : { 3.0, 3.4, -0.5 }) {
+            const array_case c = direct_path_case(delay, 21, clutter);
+            BOOST_REQUIRE_GE(c.est.size(), 2u);
+            double worst_ratio = 0, worst_z = 0, worst_misfit = 0;
+            for (const auto& e : c.est) {
+                BOOST_CHECK_EQUAL(e.centre_sample,
+                                  (2 * e.segment + 1) * (int64_t)(0.05 * 3.84e6 / 2));
+                BOOST_REQUIRE_EQUAL(e.coefficients.size(), 4u);
+                BOOST_CHECK_LE(std::abs(e.lag_samples - delay), 0.51); // the nearest tap
+                BOOST_CHECK_SMALL(e.delay_samples - delay, 0.25);
+                for (int m = 0; m < 4; m++) {
+                    // relative to element 0: the common factor (the delay profile's value
+                    // at the dominant tap, which depends on the fraction) cancels
+                    const cf r = e.coefficients[m] / e.coefficients[0];
+                    const cf t = c.gain[m] / c.gain[0];
+                    worst_ratio = std::max(worst_ratio, (double)std::abs(r - t) / std::abs(t));
+                    worst_z = std::max(worst_z,
+                                       (double)e.std_error[m] / std::abs(e.coefficients[m]));
+                    worst_misfit = std::max(worst_misfit, (double)e.misfit[m]);
+                }
+            }
+            BOOST_TEST_MESSAGE("direct path at " << delay << " samples, clutter " << clutter
+                                                 << ": worst relative error of b_m/b_0 "
+                                                 << worst_ratio << ", worst std_error/|b| "
+                                                 << worst_z << ", worst misfit "
+                                                 << worst_misfit);
+            // 50 dB over ~24k estimation rows per filter: std_error/|b| ~ 5e-5 (measured)
+            BOOST_CHECK_GT(worst_z, 1e-5);
+            BOOST_CHECK_LT(worst_z, 2e-4);
+            if (clutter == 0.0) // noise only: the error is what std_error says (1.4e-4 max)
+                BOOST_CHECK_LT(worst_ratio, 4 * worst_z);
+            else // clutter 25 dB below, 7.3 samples away: its tails leak (measured 2.6e-3)
+                BOOST_CHECK_LT(worst_ratio, 5e-3);
+            BOOST_CHECK_LT(worst_misfit, 0.01);
+        }
+}

@@ -40,6 +40,32 @@ namespace bistatic {
  * is lost; the reference after the end is taken as zeros for the last lead_taps items).
  * Windows with NaN/Inf samples are not used for estimation (the previous filter is
  * kept); non-finite surveillance samples stay non-finite at the same items only.
+ *
+ * Message output `direct_path`: for every solved sub-CIT, the direct-path coefficient of
+ * every surveillance element, for array calibration (python/bistatic/calibration.py,
+ * docs/calibration.md). The direct path reaches element m with b_m = g_m a_m(theta_eNB) c
+ * (g_m the element's complex gain, a_m the steering vector, c common to all elements).
+ * b is the best rank-1 fit W ~ h b^T of the zero-Doppler filter weights on lags k0-2..k0+2
+ * around the dominant lag k0 (the argmax of the sum over elements of |w_m[k]|^2), in the
+ * metric of the reference's correlation matrix, h scaled to 1 at k0. Why: one lag chosen for
+ * the whole array cannot follow clutter on one element; the common profile h absorbs any
+ * fractional delay (which spreads the path over neighbouring taps, identically on every
+ * element), and the correlation metric ignores weight combinations outside the reference's
+ * band, which only carry noise. Clutter more than ~3 samples from the direct path is
+ * outside the window. Published when the sub-CIT's filter is solved (about 1.5*cit_s after
+ * its centre); nothing is computed per sample (an M x M eigenproblem per sub-CIT).
+ * The message is a PMT dict:
+ * - "time_s" (double): centre of the sub-CIT, s from the block's first input item
+ * - "offset" (uint64): the same as an absolute input item index (match it to rx_time tags)
+ * - "segment" (long): sub-CIT index j; "cit_s" (double): sub-CIT length, s
+ * - "lag_samples" (long): the dominant lag k0 (surveillance behind reference), samples;
+ *   "delay_samples" (double): k0 refined by a parabola through the lag powers
+ * - "coefficients" (c32vector, M): b_m
+ * - "std_error" (f32vector, M): one-sigma complex standard error of b_m (from the residual
+ *   power of element m and the correlation matrix)
+ * - "misfit" (f32vector, M): fraction of element m's direct-path window power the common
+ *   profile does not explain (clutter or multipath near the direct path's delay)
+ * Sub-CITs whose window holds NaN/Inf (filter kept) publish nothing.
  */
 class BISTATIC_API multicit_canceller : virtual public gr::block
 {
