@@ -68,6 +68,9 @@ outputs:
   domain: stream
   dtype: complex
   multiplicity: ${ num_surveillance }
+- id: direct_path
+  domain: message
+  optional: true
 
 asserts:
 - ${ sample_rate_hz > 0 }
@@ -100,7 +103,7 @@ cpp_templates:
 documentation: |-
   Multi-CIT least-squares interference canceller: removes the direct path and static (zero-Doppler) clutter from the surveillance channels before the CAF detector (notch edge 0.34/T_c: 1.4 Hz at the default 0.25 s).
 
-  Ports: in0 ref (reference channel) and in1..inM surveillance elements, complex float or int16 (sc16, read as value/32768); out0 the reference unchanged, out1..outM the cleaned surveillance, complex float. Items and stream tags stay aligned one-to-one; at end of stream every input item gets an output item.
+  Ports: in0 ref (reference channel) and in1..inM surveillance elements, complex float or int16 (sc16, read as value/32768); out0 the reference unchanged, out1..outM the cleaned surveillance, complex float. Items and stream tags stay aligned one-to-one; at end of stream every input item gets an output item. Message out direct_path: per sub-CIT, the direct-path coefficient of every element, for the array calibration (docs/calibration.md).
 
   Parameters, latency and bad input: include/gnuradio/bistatic/multicit_canceller.h; method, measured depth and the choice of defaults: docs/canceller.md.
 file_format: 1

@@ -12,7 +12,7 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(multicit_canceller.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(5f44f57974366ca2382cc70474efa735)                     */
+/* BINDTOOL_HEADER_FILE_HASH(86af3fb94cceeca78105ea57e930db3a)                     */
 /***********************************************************************************/
 // Hand-written in bindtool's style: bindtool's castxml fails on this platform's
 // libstdc++ headers (clang "non-usual operator delete" errors).
