@@ -99,8 +99,6 @@ void multicit_canceller_impl::publish_direct_path()
         d = pmt::dict_add(d, pmt::mp("time_s"),
                           pmt::from_double((double)e.centre_sample / d_kernel.sample_rate_hz()));
         d = pmt::dict_add(d, pmt::mp("offset"), pmt::from_uint64((uint64_t)e.centre_sample));
-        d = pmt::dict_add(d, pmt::mp("segment"), pmt::from_long((long)e.segment));
-        d = pmt::dict_add(d, pmt::mp("cit_s"), pmt::from_double(d_kernel.cit_s()));
         d = pmt::dict_add(d, pmt::mp("lag_samples"), pmt::from_long(e.lag_samples));
         d = pmt::dict_add(d, pmt::mp("delay_samples"), pmt::from_double(e.delay_samples));
         d = pmt::dict_add(d, pmt::mp("coefficients"), pmt::init_c32vector(e.coefficients.size(), e.coefficients));

@@ -48,7 +48,11 @@ public:
      * the same delay profile for every element (the array is a few wavelengths across, far
      * below one sample) and b_m = g_m a_m(theta_eNB) c, g_m the element's complex gain.
      *
-     * Estimation, from the p = 0 (zero-Doppler) lags of the solved filter W (lags x M):
+     * Estimation, from the p = 0 (zero-Doppler) lags of the filter W (lags x M) of a second
+ * solve with the loading raised to 1e-2 of the mean diagonal (with a band-limited reference
+ * the canceller's own weights carry noise amplified along lag combinations outside the band,
+ * which a window of taps no longer cancels; the loading shrinks every element's filter by
+ * the same operator, so the ratios between elements are kept):
      * - the dominant lag k0 maximises sum_m |w_m[k]|^2 (one lag for the whole array, so no
      *   element picks a clutter tap);
      * - on the window k0-2 .. k0+2 (a fractional delay spreads the path over these: at

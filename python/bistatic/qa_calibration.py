@@ -194,10 +194,14 @@ class qa_calibration(unittest.TestCase):
         self.assertLess(np.max(np.abs(before.gains - g1 / g1[0])), 0.01)
         self.assertEqual(c.restarts, 1)
         self.assertTrue(c.valid, c.reason)
-        self.assertLess(np.max(np.abs(c.gains - g2 / g2[0]) / np.abs(g2 / g2[0])), 0.01)
+        err = np.max(np.abs(c.gains - g2 / g2[0]) / np.abs(g2 / g2[0]))
+        self.assertLess(err, 0.01)
         snap = echo_snapshot(clean, x, n - int(0.3 * FS), n)
         est = aoa.AoaEstimator(m, SPACING, 0.0, CARRIER_HZ)
-        self.assertLess(abs(est.estimate(cal.apply(snap)) - 108.0), 0.3)
+        fixed, raw = est.estimate(cal.apply(snap)), est.estimate(snap)
+        print(f"retune at 0.5 s: {c.sub_cits} sub-CITs since the restart, max |g err| "
+              f"{err:.2e}, echo 108 deg: uncalibrated {raw:.2f}, calibrated {fixed:.3f}")
+        self.assertLess(abs(fixed - 108.0), 0.3)
 
     def test_004_endfire_and_weak_direct_path_are_flagged(self):
         x = lte_reference(int(0.3 * FS), 7)

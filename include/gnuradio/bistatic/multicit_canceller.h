@@ -45,7 +45,8 @@ namespace bistatic {
  * every surveillance element, for array calibration (python/bistatic/calibration.py,
  * docs/calibration.md). The direct path reaches element m with b_m = g_m a_m(theta_eNB) c
  * (g_m the element's complex gain, a_m the steering vector, c common to all elements).
- * b is the best rank-1 fit W ~ h b^T of the zero-Doppler filter weights on lags k0-2..k0+2
+ * b is the best rank-1 fit W ~ h b^T of the zero-Doppler filter weights (of a second solve
+ * loaded by 1e-2 of the mean diagonal: bounded out-of-band noise) on lags k0-2..k0+2
  * around the dominant lag k0 (the argmax of the sum over elements of |w_m[k]|^2), in the
  * metric of the reference's correlation matrix, h scaled to 1 at k0. Why: one lag chosen for
  * the whole array cannot follow clutter on one element; the common profile h absorbs any
@@ -57,7 +58,6 @@ namespace bistatic {
  * The message is a PMT dict:
  * - "time_s" (double): centre of the sub-CIT, s from the block's first input item
  * - "offset" (uint64): the same as an absolute input item index (match it to rx_time tags)
- * - "segment" (long): sub-CIT index j; "cit_s" (double): sub-CIT length, s
  * - "lag_samples" (long): the dominant lag k0 (surveillance behind reference), samples;
  *   "delay_samples" (double): k0 refined by a parabola through the lag powers
  * - "coefficients" (c32vector, M): b_m

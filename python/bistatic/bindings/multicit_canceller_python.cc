@@ -12,7 +12,7 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(multicit_canceller.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(60868f5bdc604ebacd07bd66bad2fcd7)                     */
+/* BINDTOOL_HEADER_FILE_HASH(6b3dc18a7f03a3dff52a126f371e4d34)                     */
 /***********************************************************************************/
 // Hand-written in bindtool's style: bindtool's castxml fails on this platform's
 // libstdc++ headers (clang "non-usual operator delete" errors).
