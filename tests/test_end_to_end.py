@@ -209,5 +209,85 @@ class test_end_to_end(unittest.TestCase):
         self.assertLess(stats(out, os.path.join(sim, "truth.csv"))["p90"], 0.5)
 
 
+class test_user_flowgraph(unittest.TestCase):
+    """The blocks as a user combines them (issue 11): raw interleaved files through
+    blocks.file_source -> multicit_canceller -> caf_detector -> tracker -> track_sink. Nothing
+    marks the end of the streams but the sources ending (no eos tag), and nothing of ours is
+    called after run(): the tracker and the sink must flush by themselves."""
+
+    @classmethod
+    def setUpClass(cls):
+        from gnuradio.bistatic import read_scenario, simulate
+        cls.tmp = tempfile.mkdtemp(prefix="bistatic_user_fg_")
+        cls.duration_s = 4.0
+        scenario = simulate.simulate(preset="u-shape", duration_s=cls.duration_s, elements=1,
+                                     out_dir=cls.tmp, datatype="cf32_le")
+        cls.scn = read_scenario(scenario)
+        cls.truth = os.path.join(cls.tmp, "truth.csv")
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.tmp, ignore_errors=True)
+
+    def flowgraph(self, out_csv, offline, throttle_sps=None):
+        from gnuradio import blocks, bistatic, gr
+        tb = gr.top_block()
+        fs = self.scn.sample_rate_hz
+        trk = bistatic.tracker(self.scn.receivers, "fusion", self.scn.initial_position_m, 0.05,
+                               offline)
+        snk = bistatic.track_sink(out_csv, [rx["name"] for rx in self.scn.receivers])
+        tb.msg_connect(trk, "track", snk, "track")
+        for rx, meta in zip(self.scn.receivers, self.scn.recordings):
+            m = rx["num_elements"]
+            src = blocks.file_source(gr.sizeof_gr_complex, meta.replace("-meta", "-data"), False)
+            split = blocks.deinterleave(gr.sizeof_gr_complex)
+            canceller = bistatic.multicit_canceller(fs, m)
+            detector = bistatic.caf_detector(fs, m, receiver=rx["name"])
+            if throttle_sps:
+                thr = blocks.throttle(gr.sizeof_gr_complex, throttle_sps * (m + 1))
+                tb.connect(src, thr, split)
+            else:
+                tb.connect(src, split)
+            for k in range(m + 1):
+                tb.connect((split, k), (canceller, k), (detector, k))
+            tb.connect(detector, blocks.null_sink(gr.sizeof_float * detector.doppler_bins()))
+            tb.msg_connect(detector, "detections", trk, "detections")
+        tb.tracker = trk
+        return tb
+
+    def track(self, out_csv):
+        rows = np.genfromtxt(out_csv, delimiter=",", names=True, dtype=None, encoding="utf-8")
+        return np.atleast_1d(rows)
+
+    def test_run_to_the_end_of_the_files(self):
+        for offline in (True, False):
+            with self.subTest(offline=offline):
+                out = os.path.join(self.tmp, f"run_{offline}.csv")
+                self.flowgraph(out, offline).run()
+                rows = self.track(out)
+                # a row every 0.05 s hop from the first full CAF window (0.5 s) to the end
+                expected = (self.duration_s - 0.5) / 0.05
+                self.assertGreater(len(rows), 0.9 * expected)
+                self.assertGreater(rows["time_s"][-1], self.duration_s - 0.5)
+                self.assertLess(stats(out, self.truth)["p90"], 0.5)
+
+    def test_stop_keeps_the_rows(self):
+        import time
+        out = os.path.join(self.tmp, "stopped.csv")
+        # paced at real time so that tb.stop() comes before the end of the recordings
+        tb = self.flowgraph(out, True, throttle_sps=self.scn.sample_rate_hz)
+        tb.start()
+        deadline = time.monotonic() + 120
+        while min(tb.tracker.hops.values()) < 30 and time.monotonic() < deadline:
+            time.sleep(0.05)   # 1.5 s of hops from each receiver, then the stop button
+        tb.stop()
+        tb.wait()
+        rows = self.track(out)
+        self.assertGreater(len(rows), 20)
+        self.assertLess(rows["time_s"][-1], self.duration_s - 0.5)
+        self.assertTrue(all("interrupted" in str(f) for f in rows["flags"]))
+        self.assertLess(stats(out, self.truth)["p90"], 0.5)
+
+
 if __name__ == "__main__":
     unittest.main()

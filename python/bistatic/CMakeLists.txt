@@ -15,6 +15,11 @@ GR_PYTHON_INSTALL(
     FILES ${bistatic_py_files}
     DESTINATION ${GR_PYTHON_DIR}/gnuradio/bistatic
 )
+# the module's version, defined once in the top CMakeLists.txt (`gr-bistatic --version`)
+configure_file(_version.py.in ${CMAKE_CURRENT_BINARY_DIR}/_version.py @ONLY)
+configure_file(_version.py.in ${PROJECT_BINARY_DIR}/test_modules/gnuradio/bistatic/_version.py @ONLY)
+GR_PYTHON_INSTALL(FILES ${CMAKE_CURRENT_BINARY_DIR}/_version.py
+                  DESTINATION ${GR_PYTHON_DIR}/gnuradio/bistatic)
 # GR_PYTHON_INSTALL leaves legacy foo.pyc beside foo.py, which Python 3 never reads: without a
 # __pycache__ (users cannot write one under /usr/local) every run compiles the package again,
 # ~50 ms of each `gr-bistatic track`

@@ -41,6 +41,10 @@ class CliError(Exception):
     """A user-facing error: printed as one line."""
 
 
+class Interrupted(Exception):
+    """Ctrl-C, after the command kept what it had computed: one line, exit 130."""
+
+
 _nonfinite = []   # NaN/Inf warnings of the recordings read in this run
 
 
@@ -54,6 +58,14 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     sys.stderr.write(f"gr-bistatic: warning: {text}\n")
 
 
+class _LowerLevelFormatter(logging.Formatter):
+    """Log records in the warnings' format: `gr-bistatic: warning: ...`."""
+
+    def format(self, record):
+        record.levelname = record.levelname.lower()
+        return super().format(record)
+
+
 class Progress:
     """A progress(done_s, total_s) callback drawing a tqdm bar; tqdm stays silent when stderr is
     not a terminal (headless receiver sites, CI). Use as a context manager."""
@@ -64,9 +76,10 @@ class Progress:
 
     def __call__(self, done_s, total_s):
         from tqdm import tqdm
-        if self.bar is None:
-            self.bar = tqdm(total=round(total_s, 1), desc=self.desc, unit="s", leave=False,
-                            dynamic_ncols=True, disable=None, mininterval=0.5)
+        if self.bar is None:  # initial: the rate counts from here, not from a zero time span
+            self.bar = tqdm(total=round(total_s, 1), initial=round(min(done_s, total_s), 1),
+                            desc=self.desc, unit="s", leave=False, dynamic_ncols=True,
+                            disable=None, mininterval=0.5)
         self.bar.n = round(min(done_s, total_s), 1)
         self.bar.refresh()
 
@@ -84,11 +97,16 @@ def cmd_simulate(a):
     if a.scene:
         scene = simulate.read_scene(a.scene, preset=a.preset, elements=a.elements,
                                     extra_movers=a.extra_movers)
-    with Progress("simulate") as progress:
-        scenario = simulate.simulate(preset=a.preset, duration_s=a.duration, elements=a.elements,
-                                     out_dir=a.out, sample_rate_hz=a.sample_rate, seed=a.seed,
-                                     illuminator=a.illuminator, datatype=a.datatype,
-                                     extra_movers=a.extra_movers, progress=progress, scene=scene)
+    try:
+        with Progress("simulate") as progress:
+            scenario = simulate.simulate(
+                preset=a.preset, duration_s=a.duration, elements=a.elements, out_dir=a.out,
+                sample_rate_hz=a.sample_rate, seed=a.seed, illuminator=a.illuminator,
+                datatype=a.datatype, extra_movers=a.extra_movers, progress=progress, scene=scene)
+    except simulate.SimulationInterrupted as e:
+        kept = (f"{e.scenario} and truth.csv describe the {e.written_s:.1f} s recorded"
+                if e.scenario else f"nothing recorded; {a.out} holds empty recordings")
+        raise Interrupted(f"{e}: {kept}") from None
     print(f"wrote {scenario}")
     return 0
 
@@ -99,9 +117,15 @@ def cmd_track(a):
     with Progress("track") as progress:
         result = replay.track(a.scenario, out, method=a.method, start=a.start,
                               raster_dir=a.raster_dir, progress=progress)
+    rows = result.rows[0]
+    if result.interrupted:
+        raise Interrupted(f"interrupted after {result.processed_s:.1f} of {result.duration_s:.1f} "
+                          f"s: {out} keeps {rows} rows, flagged 'interrupted'")
     dt = time.monotonic() - _T_START  # start-up and imports included
-    print(f"wrote {out}: {result['rows']} rows, {result['duration_s']:.1f} s of recording "
-          f"in {dt:.1f} s ({result['duration_s'] / max(dt, 1e-9):.1f}x real time)")
+    print(f"wrote {out}: {rows} rows, {result.duration_s:.1f} s of recording "
+          f"in {dt:.1f} s ({result.duration_s / max(dt, 1e-9):.1f}x real time)")
+    if rows == 0:
+        raise CliError(f"no track: {result.no_track_reason(a.start)}")
     if _nonfinite:  # the track is written; the bad samples still deserve a failing exit
         raise CliError(f"{_nonfinite[0].split(' (')[0]}: the CAF windows holding them were "
                        f"flagged and left out of the track ({out})")
@@ -127,15 +151,28 @@ def cmd_demo(a):
                     seed=a.seed)
 
 
+def _version():
+    try:
+        from ._version import __version__
+    except ImportError:  # a source tree that CMake has not configured
+        return "unknown (not built)"
+    return __version__
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="gr-bistatic", description=(
         "Passive bistatic drone tracking with LTE illuminators: simulate recordings, track them "
         "with the replay flowgraph, evaluate against truth, or run the whole demo."))
     p.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
+    p.add_argument("--version", action="version", version=f"gr-bistatic {_version()}")
+    # --debug also after the subcommand; SUPPRESS keeps a subcommand from resetting it
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show tracebacks and debug logs")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
-    s = sub.add_parser("simulate", help="simulate the paper's scenario into SigMF recordings",
+    s = sub.add_parser("simulate", parents=[common], help="simulate the paper's scenario into SigMF recordings",
                        description="Simulate an LTE-illuminated drone scene: one SigMF recording "
                        "per receiver, truth.csv and scenario.yml in --out.")
     s.add_argument("--preset", choices=PRESETS, default="u-shape", help="trajectory (default u-shape)")
@@ -157,7 +194,7 @@ def build_parser():
     s.add_argument("--extra-movers", action="store_true", help="add a walker and a car")
     s.set_defaults(func=cmd_simulate)
 
-    t = sub.add_parser("track", help="track a drone from a scenario's recordings",
+    t = sub.add_parser("track", parents=[common], help="track a drone from a scenario's recordings",
                        description="Run the replay flowgraph (grc/bistatic_replay.grc) on the "
                        "scenario's recordings and write the track CSV.")
     t.add_argument("scenario", metavar="SCENARIO.yml")
@@ -170,7 +207,7 @@ def build_parser():
                    help="also save each receiver's time-Doppler raster (float32 dB) there")
     t.set_defaults(func=cmd_track)
 
-    e = sub.add_parser("evaluate", help="errors of a track against truth",
+    e = sub.add_parser("evaluate", parents=[common], help="errors of a track against truth",
                        description="Position error of a track CSV against truth.csv: p50, p90, "
                        "max; with --report, a Markdown report with plots.")
     e.add_argument("--track", required=True, metavar="CSV")
@@ -178,7 +215,7 @@ def build_parser():
     e.add_argument("--report", default=None, metavar="DIR")
     e.set_defaults(func=cmd_evaluate)
 
-    d = sub.add_parser("demo", help="simulate, track with every method, evaluate, report",
+    d = sub.add_parser("demo", parents=[common], help="simulate, track with every method, evaluate, report",
                        description="Simulate the paper's two trajectories, track each with every "
                        "method, evaluate and write the report with the paper's table.")
     d.add_argument("--out", default="demo", metavar="DIR", help="output folder (default demo)")
@@ -192,14 +229,19 @@ def build_parser():
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
+    handler = logging.StreamHandler()
+    handler.setFormatter(_LowerLevelFormatter("gr-bistatic: %(levelname)s: %(message)s"))
     logging.basicConfig(level=logging.DEBUG if args.debug else logging.WARNING,
-                        format="gr-bistatic: %(levelname)s: %(message)s")
+                        handlers=[handler])
     if not args.debug:  # GNU Radio's buffer and scheduler notices are not for the user
         from gnuradio import gr
         gr.logging().set_default_level(gr.log_levels.err)
     warnings.showwarning = _show_warning
     try:
         return args.func(args)
+    except Interrupted as e:
+        sys.stderr.write(f"gr-bistatic: {e}\n")
+        return 130
     except KeyboardInterrupt:
         sys.stderr.write("gr-bistatic: interrupted\n")
         return 130

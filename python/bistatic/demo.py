@@ -34,7 +34,13 @@ def run(progress, out_dir="demo", duration_s=None, elements=4, seed=1):
         outputs = [(m, s, os.path.join(folder, f"track_{m}_{s}.csv")) for m, s, _ in CASES]
         raster_dir = os.path.join(folder, "raster")
         with progress(f"{preset}: track") as p:
-            replay.run(scenario, outputs, raster_dir=raster_dir, progress=p)
+            result = replay.run(scenario, outputs, raster_dir=raster_dir, progress=p)
+        if result.interrupted:  # the tracks so far are on disk; no report of half a demo
+            raise KeyboardInterrupt
+        for (method, start, _), rows in zip(CASES, result.rows):
+            if rows == 0:
+                raise RuntimeError(f"{preset}: {method}, start {start}: no track: "
+                                   f"{result.no_track_reason(start)}")
         truth = os.path.join(folder, "truth.csv")
         for (method, start, label), (_, _, csv_path) in zip(CASES, outputs):
             cases.append(dict(trajectory=preset, method=f"{method}-{start}", label=label,

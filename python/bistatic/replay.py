@@ -10,6 +10,7 @@ out to one tracker each (the demo uses that).
 """
 
 import threading
+from dataclasses import dataclass
 
 from gnuradio import gr
 
@@ -24,7 +25,13 @@ class replay_flowgraph(gr.top_block):
         """outputs: list of (method, start, csv_path), start "scenario" or "aoa"."""
         gr.top_block.__init__(self, "bistatic_replay", catch_exceptions=False)
         scn = read_scenario(scenario_path)
+        self.scenario = scn
         self.chains = [receiver_chain(scn, rx["name"], raster_dir or "") for rx in scn.receivers]
+        for chain, rec in zip(self.chains, scn.recordings):
+            window_s = chain.detector.window_s()
+            if chain.duration_s < window_s:
+                raise ValueError(f"{rec}: {chain.duration_s:.3f} s of recording, shorter than one "
+                                 f"CAF window ({window_s:g} s): nothing to track")
         self.duration_s = max(c.duration_s for c in self.chains)
         self.trackers, self.sinks = [], []
         for method, start, csv_path in outputs:
@@ -42,8 +49,38 @@ class replay_flowgraph(gr.top_block):
         return min(c.processed_s() for c in self.chains)
 
 
+@dataclass
+class ReplayResult:
+    """What a replay computed: rows per output (in the order of `outputs`), and per receiver
+    the hops its detector produced and how many held a detection."""
+    duration_s: float
+    processed_s: float
+    rows: list
+    interrupted: bool
+    hops: dict
+    detected_hops: dict
+    recordings: dict          # receiver name -> recording path
+
+    def no_track_reason(self, start="scenario"):
+        """One line saying why a track has no rows: the receiver that saw nothing and the
+        likely cause, else the start."""
+        for name, n in self.hops.items():
+            if n == 0:
+                return f"{name} ({self.recordings[name]}): no complete CAF window in the recording"
+        for name, n in self.hops.items():
+            if self.detected_hops[name] == 0:
+                return (f"{name} ({self.recordings[name]}): no detection in {n} hops; check gain, "
+                        f"cable, channel count")
+        if start == "aoa":
+            return ("the start could not be found from AoA; give target.initial_position_m in "
+                    "the scenario and use --start scenario")
+        return "no track rows (the receivers' detections never overlap in time)"
+
+
 def run(scenario_path, outputs, raster_dir=None, progress=None):
-    """Runs the replay flowgraph; progress(done_s, total_s) is called twice a second."""
+    """Runs the replay flowgraph; progress(done_s, total_s) is called twice a second.
+    Ctrl-C stops the flowgraph: the result then holds the rows computed so far (flagged
+    `interrupted`) and says interrupted."""
     tb = replay_flowgraph(scenario_path, outputs, raster_dir)
     errors = []
 
@@ -54,6 +91,7 @@ def run(scenario_path, outputs, raster_dir=None, progress=None):
             errors.append(e)
 
     worker = threading.Thread(target=body, daemon=True)
+    interrupted = False
     worker.start()
     try:
         while worker.is_alive():
@@ -61,17 +99,20 @@ def run(scenario_path, outputs, raster_dir=None, progress=None):
             if progress:
                 progress(tb.progress_s(), tb.duration_s)
     except KeyboardInterrupt:
-        tb.stop()  # the sinks keep every row written so far
-        tb.wait()
-        raise
+        interrupted = True
+        tb.stop()  # each tracker publishes the rows of the time processed, flagged
+        worker.join()
     if errors:
         raise errors[0]
     for snk in tb.sinks:
         snk.close()
-    return dict(duration_s=tb.duration_s, rows=[s.rows for s in tb.sinks])
+    counts = tb.trackers[0]
+    return ReplayResult(duration_s=tb.duration_s, processed_s=tb.progress_s(),
+                        rows=[s.rows for s in tb.sinks], interrupted=interrupted,
+                        hops=dict(counts.hops), detected_hops=dict(counts.detected_hops),
+                        recordings=dict(zip(counts.engine.names, tb.scenario.recordings)))
 
 
 def track(scenario_path, out_csv, method="fusion", start="scenario", raster_dir=None, progress=None):
     """The CLI's `track`: one method, one CSV."""
-    result = run(scenario_path, [(method, start, out_csv)], raster_dir, progress)
-    return dict(duration_s=result["duration_s"], rows=result["rows"][0])
+    return run(scenario_path, [(method, start, out_csv)], raster_dir, progress)

@@ -26,7 +26,7 @@ import warnings
 import numpy as np
 import yaml
 
-from .sigmf_io import RecordingError, SigmfRecording
+from .sigmf_io import RecordingError, SigmfRecording, recording_paths
 
 _TOP_KEYS = {"receivers", "target", "processing"}
 _RX_KEYS = {"name", "recording", "position_m", "illuminator_m", "array"}
@@ -84,6 +84,12 @@ def load_yaml_mapping(path, what, hint=""):
     return doc
 
 
+def _same_file(a, b):
+    """Whether two recording paths (either .sigmf-meta or .sigmf-data) name one recording."""
+    a, b = (os.path.realpath(recording_paths(p)[1]) for p in (a, b))
+    return a == b
+
+
 def read_scenario(path, open_recordings=True):
     """Scenario from a YAML file; ScenarioError/RecordingError on bad input."""
     path = os.fspath(path)
@@ -97,7 +103,7 @@ def read_scenario(path, open_recordings=True):
     if len(rxs) < 2:
         raise ScenarioError(f"{path}: only one receiver (need at least two)")
     base = os.path.dirname(os.path.abspath(path))
-    receivers, recordings, names, rates = [], [], set(), []
+    receivers, recordings, names, rates, names_in_order = [], [], set(), [], []
     for i, r in enumerate(rxs):
         if not isinstance(r, dict):
             raise ScenarioError(f"{path}: receivers[{i}] must be a mapping")
@@ -114,6 +120,11 @@ def read_scenario(path, open_recordings=True):
         if np.hypot(pos[0] - ill[0], pos[1] - ill[1]) < 1.0:
             raise ScenarioError(f"{path}: receiver {name}: illuminator at the receiver")
         rec_path = os.path.join(base, os.path.expanduser(str(r["recording"])))
+        same = [n for n, p in zip(names_in_order, recordings) if _same_file(p, rec_path)]
+        if same:  # a copy-and-paste slip: the receivers would track one signal twice
+            raise ScenarioError(f"{path}: receivers {same[0]} and {name} name the same "
+                                f"recording ({r['recording']})")
+        names_in_order.append(name)
         arr = r.get("array")
         if arr is not None and not isinstance(arr, dict):
             raise ScenarioError(f"{path}: receiver {name}: array must be a mapping")
@@ -169,16 +180,17 @@ def receivers_config(path):
 
 
 def write_scenario(path, receivers, initial_position_m=None, processing=None):
-    """Write a scenario file. receivers: dicts with name, recording (path,
-    written relative to the YAML's folder when inside it), position_m,
-    illuminator_m and array ({spacing_m, axis_deg} or None)."""
+    """Write a scenario file. receivers: dicts with name, recording (a path as the caller
+    names it: absolute or relative to the working directory; written relative to the YAML's
+    folder, absolute when outside it), position_m, illuminator_m and array ({spacing_m,
+    axis_deg} or None)."""
     path = os.fspath(path)
     if len(receivers) < 2:
         raise ValueError(f"a scenario needs at least two receivers, got {len(receivers)}")
     base = os.path.dirname(os.path.abspath(path))
     out = []
     for r in receivers:
-        rec = os.path.abspath(os.path.join(base, os.fspath(r["recording"])))
+        rec = os.path.abspath(os.fspath(r["recording"]))
         rel = os.path.relpath(rec, base)
         entry = {"name": str(r["name"]),
                  "recording": rel if not rel.startswith("..") else rec,

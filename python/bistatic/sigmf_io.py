@@ -130,8 +130,14 @@ class SigmfRecording:
                                  f"{declared} samples of {nch} channels ({declared * frame} bytes): "
                                  f"core:num_channels or core:datatype wrong?")
         if declared is None and size % frame:
-            warnings.warn(f"{self.data_path}: {size % frame} trailing bytes ignored "
-                          f"(not a whole sample of {nch} channels)")
+            # whole sample values that do not fill whole samples of every channel: the file was
+            # written with another channel count; a part of one value: the recording was cut
+            if size % DATATYPES[dt] == 0:
+                raise RecordingError(
+                    f"{self.data_path}: {size // DATATYPES[dt]} {dt} values do not divide into "
+                    f"{nch} channels (core:num_channels wrong, or the file cut inside a sample?)")
+            warnings.warn(f"{self.data_path}: partial last sample, {size % frame} trailing bytes "
+                          f"ignored")
         self.num_samples = declared if declared is not None else have
         if self.num_samples == 0:
             raise RecordingError(f"{self.data_path}: no samples")

@@ -91,6 +91,17 @@ def simulate(preset="u-shape", duration_s=None, elements=4, out_dir="sim", sampl
         tb.wait()
         for s in sinks:
             s.close()
+    except KeyboardInterrupt:
+        tb.stop()
+        tb.wait()
+        for s in sinks:  # complete recordings of what was written, with their metadata
+            s.close()
+        written_s = min(s.samples_written for s in sinks) / sample_rate_hz
+        scenario = None
+        if written_s > 0:
+            scenario = _write_outputs(out_dir, scene_mod.Scene(
+                **{**sc.__dict__, "duration_s": written_s}), receivers)
+        raise SimulationInterrupted(written_s, total_s, scenario) from None
     except BaseException:
         tb.stop()
         tb.wait()
@@ -100,6 +111,21 @@ def simulate(preset="u-shape", duration_s=None, elements=4, out_dir="sim", sampl
     for s in sinks:
         if s.samples_written != total_n:
             raise RuntimeError(f"{s.writer.data_path}: wrote {s.samples_written} of {total_n} samples")
+    return _write_outputs(out_dir, sc, receivers)
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """Ctrl-C during simulate(): the recordings hold what was written (written_s of total_s
+    seconds, the receivers' shortest) and scenario (its path, None if nothing was written) with
+    truth.csv describe them, so they can be tracked."""
+
+    def __init__(self, written_s, total_s, scenario):
+        super().__init__(f"interrupted after {written_s:.1f} of {total_s:.1f} s")
+        self.written_s, self.total_s, self.scenario = written_s, total_s, scenario
+
+
+def _write_outputs(out_dir, sc, receivers):
+    """truth.csv and scenario.yml of a simulated scene; returns the scenario's path."""
     write_truth(os.path.join(out_dir, "truth.csv"), sc)
     p0 = sc.target.position(0.0)
     return write_scenario(os.path.join(out_dir, "scenario.yml"), receivers,

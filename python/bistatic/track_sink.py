@@ -21,6 +21,8 @@ import csv
 import logging
 import math
 import os
+import threading
+import weakref
 from dataclasses import dataclass, field
 
 import pmt
@@ -125,6 +127,9 @@ class TrackCsvWriter:
         self.rows_written = 0
 
     def write(self, rows):
+        if self._f.closed:  # closed when a flowgraph stopped; later rows are appended
+            self._f = open(self.path, "a", newline="")
+            self._w = csv.writer(self._f, lineterminator="\n")
         lines = []
         for r in rows:
             if set(r.doppler_hz) != set(self.names):
@@ -195,12 +200,21 @@ def read_csv(path):
     return rows
 
 
+# track sinks whose flowgraph is stopping: a tracker that flushes in its own stop() publishes
+# after the sink's thread may have ended, so it drains these queues itself (drain_stopped_sinks)
+_stopped_sinks = weakref.WeakSet()
+
+
 class track_sink(gr.basic_block):
     """GR block: track messages in on ``track``; written to ``filename`` (CSV,
     flushed per batch) and republished unchanged on ``track``.
 
     receivers: list of receiver names (or receiver dicts with "name", or a scenario YAML), the
     Doppler columns. filename "" : no file, only republish.
+
+    The file is complete whenever the flowgraph ends: at the end of the streams and on
+    ``tb.stop()`` the sink handles the rows still queued (a tracker's last rows, published as
+    it finishes) and syncs the file to disk; ``close()`` closes it.
     """
 
     def __init__(self, filename="track.csv", receivers=("rx1", "rx2")):
@@ -209,9 +223,13 @@ class track_sink(gr.basic_block):
             from .scenario import read_scenario
             receivers = read_scenario(receivers, open_recordings=False).receivers
         names = [r["name"] if isinstance(r, dict) else str(r) for r in receivers]
+        if filename:
+            folder = os.path.dirname(os.path.abspath(filename))
+            os.makedirs(folder, exist_ok=True)
         self.writer = TrackCsvWriter(filename, names) if filename else None
         self.rows = 0
         self.num_rejected = 0
+        self._drain_lock = threading.Lock()
         self.message_port_register_in(pmt.intern("track"))
         self.message_port_register_out(pmt.intern("track"))
         self.set_msg_handler(pmt.intern("track"), self.handle_track)
@@ -228,11 +246,36 @@ class track_sink(gr.basic_block):
         self.rows += len(rows)
         self.message_port_pub(pmt.intern("track"), msg)
 
+    def drain(self):
+        """Handle the track messages still queued (the scheduler no longer does once the
+        sink's thread has ended)."""
+        port = pmt.intern("track")
+        with self._drain_lock:
+            while True:
+                msg = self.gateway.delete_head_nowait(port)
+                if msg is None:
+                    break
+                self.handle_track(msg)
+
+    def start(self):
+        _stopped_sinks.discard(self)
+        return True
+
     def stop(self):
+        _stopped_sinks.add(self)  # first: a tracker publishing from now on drains this queue
+        self.drain()
         if self.writer is not None:
-            self.writer._f.flush()
+            self.writer.close()
         return True
 
     def close(self):
+        self.drain()
+        _stopped_sinks.discard(self)
         if self.writer is not None:
             self.writer.close()
+
+
+def drain_stopped_sinks():
+    """Write the rows published to sinks whose flowgraph has already stopped."""
+    for snk in list(_stopped_sinks):
+        snk.drain()

@@ -33,6 +33,7 @@ import bisect
 import itertools
 import logging
 import math
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,7 +41,7 @@ import pmt
 from gnuradio import gr
 
 from . import aoa, detection, doppler_kalman, gapfill, geometry
-from .track_sink import TrackRow, rows_to_pmt
+from .track_sink import TrackRow, drain_stopped_sinks, rows_to_pmt
 
 log = logging.getLogger(__name__)
 
@@ -640,6 +641,11 @@ class Tracker:
             hops = [h2 for h in hops for h2 in self.smoothers[i].push(h)] + self.smoothers[i].flush()
         self._add_hops(i, hops)
 
+    @property
+    def finished(self):
+        """Whether finish() has run (every receiver's eos, or forced)."""
+        return self._done
+
     def finish(self):
         """End of all streams (or forced): resolve and return the remaining rows."""
         if self._done:
@@ -942,7 +948,14 @@ class Tracker:
 # -- the GR block -----------------------------------------------------------------------
 class tracker(gr.basic_block):
     """GR block: message ``detections`` in (every receiver's detector connects
-    here), track row batches out on ``track`` (track_sink's message schema)."""
+    here), track row batches out on ``track`` (track_sink's message schema).
+
+    The track ends with the streams, however they end: an ``eos`` flag from every receiver,
+    every upstream block done (a file or device source that simply stops), or ``tb.stop()``.
+    Stopped before every receiver ended, the rows of the time already processed are
+    published, each flagged ``interrupted``.
+    hops / detected_hops: per receiver, the hops received and those with a detection.
+    """
 
     def __init__(self, receivers, method="fusion", initial_position_m=None, hop_s=0.05,
                  offline=True, **kwargs):
@@ -964,6 +977,9 @@ class tracker(gr.basic_block):
             hop_s = float((scn.processing.get("caf_detector") or {}).get("hop_s", hop_s))
         self.engine = Tracker(receivers, method, initial_position_m, hop_s, offline, **kwargs)
         self.num_bad = 0
+        self.hops = {n: 0 for n in self.engine.names}
+        self.detected_hops = {n: 0 for n in self.engine.names}
+        self.interrupted = False
         self.message_port_register_in(pmt.intern("detections"))
         self.message_port_register_out(pmt.intern("track"))
         self.set_msg_handler(pmt.intern("detections"), self.handle_detections)
@@ -984,6 +1000,10 @@ class tracker(gr.basic_block):
             self.num_bad += 1
             log.warning("tracker: %s", e)
             return
+        if det.receiver in self.hops and "warmup" not in det.flags and \
+                not ("eos" in det.flags and not det.valid):
+            self.hops[det.receiver] += 1
+            self.detected_hops[det.receiver] += bool(det.valid and det.count)
         self._publish(self.engine.push(det))
 
     def handle_system(self, msg):
@@ -991,15 +1011,32 @@ class tracker(gr.basic_block):
             self._upstream_done += 1
             if self._upstream_done < len(self.engine.names):
                 return
+            self.finish()  # the streams ended, with or without an eos tag
         self.system_handler(msg)
+
+    def start(self):
+        self._upstream_done = 0
+        return True
+
+    def stop(self):
+        """Called by the scheduler as this block's thread ends: at the end of the streams
+        (then finished already) and on tb.stop() (then the rows so far, flagged)."""
+        if not self.engine.finished:
+            self.interrupted = True
+            self.finish(flag="interrupted")
+        return True
 
     def _publish(self, rows):
         if rows:
             self.message_port_pub(pmt.intern("track"), rows_to_pmt(rows))
 
-    def finish(self):
-        """Force the end (e.g. a flowgraph stopped without eos): publish what remains."""
-        self._publish(self.engine.finish())
+    def finish(self, flag=None):
+        """End the track now: publish what remains (each row flagged `flag` if given)."""
+        rows = self.engine.finish()
+        if flag:
+            rows = [dataclasses.replace(r, flags=tuple(r.flags) + (flag,)) for r in rows]
+        self._publish(rows)
+        drain_stopped_sinks()  # a sink whose thread ended before this one still writes them
 
 
 # -- synthetic scenes (tests, measurements) ---------------------------------------------------
