@@ -25,6 +25,14 @@ def command(*args):
     return [sys.executable, "-m", "gnuradio.bistatic.cli", *args]
 
 
+def interruptible(*args, cwd):
+    """The command started as from a terminal: SIGINT at its default (a test runner started in
+    the background hands its children SIGINT ignored, and Python then keeps it ignored)."""
+    return subprocess.Popen(command(*args), cwd=cwd, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+
 def cli(cwd, *args, check=True, timeout=900):
     p = subprocess.run(command(*args), cwd=cwd, capture_output=True, text=True, timeout=timeout)
     if check and p.returncode != 0:
@@ -57,14 +65,18 @@ class CliCase(unittest.TestCase):
     def run_cli(self, *args, **kw):
         return cli(self.cwd, *args, **kw)
 
-    def assertOneLine(self, p, *expected, code=None, prefix="gr-bistatic: error:"):
-        """p failed (or exited `code`) with exactly one line on stderr holding `expected`."""
+    def assertOneLine(self, p, *expected, code=None, prefix="gr-bistatic: error:",
+                      warnings_too=False):
+        """p failed (or exited `code`) with exactly one line on stderr holding `expected`
+        (warnings_too: besides one-line warnings)."""
         if code is None:
             self.assertNotEqual(p.returncode, 0, p.stdout)
         else:
             self.assertEqual(p.returncode, code, p.stderr)
         self.assertNotIn("Traceback", p.stderr)
         lines = p.stderr.strip().splitlines()
+        if warnings_too:
+            lines = [l for l in lines if not l.startswith("gr-bistatic: warning: ")]
         self.assertEqual(len(lines), 1, p.stderr)
         self.assertTrue(lines[0].startswith(prefix), lines[0])
         for e in expected:
@@ -196,7 +208,16 @@ class test_bad_input(CliCase):
                 x.tofile(data(f, rx))
                 self.edit_meta(f, self.drop_annotation, rx)
 
+        def truncated(f):
+            with open(data(f), "r+b") as fh:
+                fh.truncate(os.path.getsize(data(f)) // 3)
+
+        def no_receivers(f):
+            self.edit_scenario(f, lambda sc: sc.pop("receivers"))
+
         return [
+            ("truncated data", truncated, ("rx2.sigmf-data", "truncated"), False),
+            ("no receivers", no_receivers, ("scenario.yml", "no receivers"), False),
             ("missing data", lambda f: os.remove(data(f)), ("rx2.sigmf-data", "not found"), False),
             ("directory as data", dir_for_data, ("rx2.sigmf-data",), False),
             ("malformed metadata", malformed, ("rx2.sigmf-meta", "JSON"), False),
@@ -230,11 +251,12 @@ class test_bad_input(CliCase):
                 rel = os.path.relpath(folder, self.cwd)
                 p = self.run_cli("track", f"{rel}/scenario.yml", "--out", f"{rel}/t.csv",
                                  check=False)
-                self.assertOneLine(p, *expected)
+                # a receiver that saw nothing is also warned about by its gap filler
+                self.assertOneLine(p, *expected, warnings_too=name == "dead surveillance channel")
                 if tracked:   # tracks through: the rows are there, sane, the windows flagged
                     rows = read_track(os.path.join(folder, "t.csv"))
                     self.assertGreater(len(rows), 40)
-                    flagged = [t for t, f in zip(rows["time_s"], rows["flags"]) if "nonfinite" in f]
+                    flagged = [t for t, f in zip(rows["time_s"], rows["flags"]) if "invalid" in f]
                     self.assertTrue(flagged, "no row flags the NaN windows")
                     self.assertTrue(all(1.0 <= t <= 2.4 for t in flagged), flagged)
                     self.assertLess(p90(self.cwd, f"{rel}/t.csv", "sim/truth.csv"), 0.5)
@@ -289,11 +311,21 @@ class test_interrupt(CliCase):
         super().setUpClass()
         cli(cls.cwd, "simulate", "--duration", "24", "--elements", "1", "--out", "long")
 
+    def wait_for_progress(self, path, ready, size=False, timeout_s=120):
+        """Until ready(the file's size, or its number of lines) holds."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if os.path.exists(path):
+                with open(path, "rb") as f:
+                    if ready(os.path.getsize(path) if size else f.read().count(b"\n")):
+                        return
+            time.sleep(0.05)
+        self.fail(f"{path}: no progress in {timeout_s} s")
+
     def test_sigint_during_track_keeps_the_rows(self):
-        proc = subprocess.Popen(command("track", "long/scenario.yml", "--out", "t.csv"),
-                                cwd=self.cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
-        time.sleep(3.5)   # start-up, then some seconds of the recording
+        proc = interruptible("track", "long/scenario.yml", "--out", "t.csv", cwd=self.cwd)
+        self.wait_for_progress(os.path.join(self.cwd, "t.csv"), lambda n: n >= 1)  # built
+        time.sleep(3.0)   # some seconds of the recording
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=120)
         self.assertEqual(proc.returncode, 130, err)
@@ -313,11 +345,11 @@ class test_interrupt(CliCase):
         self.assertLess(p90(self.cwd, "t.csv", "long/truth.csv"), 1.0)
 
     def test_sigint_during_simulate_leaves_a_scenario(self):
-        proc = subprocess.Popen(command("simulate", "--duration", "60", "--elements", "1",
-                                        "--out", "cut"),
-                                cwd=self.cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
-        time.sleep(4.0)
+        proc = interruptible("simulate", "--duration", "60", "--elements", "1", "--out", "cut",
+                             cwd=self.cwd)
+        # at least 1 s of the 2-channel ci16 recording written (4 bytes a value)
+        self.wait_for_progress(os.path.join(self.cwd, "cut", "rx2.sigmf-data"),
+                               lambda n: n > 2.5e6 * 2 * 4, size=True)
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=120)
         self.assertEqual(proc.returncode, 130, err)

@@ -9,6 +9,7 @@ come out as one line on stderr and a non-zero exit, never a traceback (--debug s
 import argparse
 import logging
 import os
+import signal
 import sys
 import time
 import warnings
@@ -159,6 +160,10 @@ def _version():
     return __version__
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="gr-bistatic", description=(
         "Passive bistatic drone tracking with LTE illuminators: simulate recordings, track them "
@@ -237,6 +242,9 @@ def main(argv=None):
         from gnuradio import gr
         gr.logging().set_default_level(gr.log_levels.err)
     warnings.showwarning = _show_warning
+    # a receiver site's service manager stops a run with SIGTERM: keep what it computed, as
+    # for Ctrl-C
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         return args.func(args)
     except Interrupted as e:

@@ -104,11 +104,14 @@ def run(scenario_path, outputs, raster_dir=None, progress=None):
         worker.join()
     if errors:
         raise errors[0]
+    for trk in tb.trackers:  # the scheduler may still be in a tracker's stop() (after tb.stop())
+        trk.stopped.wait(60)
     for snk in tb.sinks:
-        snk.close()
+        snk.close()  # handles the rows still queued, then closes the CSV
     counts = tb.trackers[0]
     return ReplayResult(duration_s=tb.duration_s, processed_s=tb.progress_s(),
-                        rows=[s.rows for s in tb.sinks], interrupted=interrupted,
+                        rows=[s.rows for s in tb.sinks],
+                        interrupted=interrupted and any(t.interrupted for t in tb.trackers),
                         hops=dict(counts.hops), detected_hops=dict(counts.detected_hops),
                         recordings=dict(zip(counts.engine.names, tb.scenario.recordings)))
 

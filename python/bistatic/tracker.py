@@ -30,10 +30,11 @@ Receivers are dicts ``{"name", "position_m", "illuminator_m", "carrier_hz",
 """
 
 import bisect
+import dataclasses
 import itertools
 import logging
 import math
-import dataclasses
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -980,6 +981,7 @@ class tracker(gr.basic_block):
         self.hops = {n: 0 for n in self.engine.names}
         self.detected_hops = {n: 0 for n in self.engine.names}
         self.interrupted = False
+        self.stopped = threading.Event()  # set when stop() has published the last rows
         self.message_port_register_in(pmt.intern("detections"))
         self.message_port_register_out(pmt.intern("track"))
         self.set_msg_handler(pmt.intern("detections"), self.handle_detections)
@@ -1016,6 +1018,7 @@ class tracker(gr.basic_block):
 
     def start(self):
         self._upstream_done = 0
+        self.stopped.clear()
         return True
 
     def stop(self):
@@ -1024,6 +1027,7 @@ class tracker(gr.basic_block):
         if not self.engine.finished:
             self.interrupted = True
             self.finish(flag="interrupted")
+        self.stopped.set()
         return True
 
     def _publish(self, rows):
