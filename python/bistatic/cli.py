@@ -63,7 +63,7 @@ class _LowerLevelFormatter(logging.Formatter):
     """Log records in the warnings' format: `gr-bistatic: warning: ...`."""
 
     def format(self, record):
-        record.levelname = record.levelname.lower()
+        record = logging.makeLogRecord({**record.__dict__, "levelname": record.levelname.lower()})
         return super().format(record)
 
 
@@ -177,7 +177,8 @@ def build_parser():
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
-    s = sub.add_parser("simulate", parents=[common], help="simulate the paper's scenario into SigMF recordings",
+    s = sub.add_parser("simulate", parents=[common],
+                       help="simulate the paper's scenario into SigMF recordings",
                        description="Simulate an LTE-illuminated drone scene: one SigMF recording "
                        "per receiver, truth.csv and scenario.yml in --out.")
     s.add_argument("--preset", choices=PRESETS, default="u-shape", help="trajectory (default u-shape)")
@@ -199,7 +200,8 @@ def build_parser():
     s.add_argument("--extra-movers", action="store_true", help="add a walker and a car")
     s.set_defaults(func=cmd_simulate)
 
-    t = sub.add_parser("track", parents=[common], help="track a drone from a scenario's recordings",
+    t = sub.add_parser("track", parents=[common],
+                       help="track a drone from a scenario's recordings",
                        description="Run the replay flowgraph (grc/bistatic_replay.grc) on the "
                        "scenario's recordings and write the track CSV.")
     t.add_argument("scenario", metavar="SCENARIO.yml")
@@ -220,7 +222,8 @@ def build_parser():
     e.add_argument("--report", default=None, metavar="DIR")
     e.set_defaults(func=cmd_evaluate)
 
-    d = sub.add_parser("demo", parents=[common], help="simulate, track with every method, evaluate, report",
+    d = sub.add_parser("demo", parents=[common],
+                       help="simulate, track with every method, evaluate, report",
                        description="Simulate the paper's two trajectories, track each with every "
                        "method, evaluate and write the report with the paper's table.")
     d.add_argument("--out", default="demo", metavar="DIR", help="output folder (default demo)")

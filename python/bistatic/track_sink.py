@@ -214,7 +214,8 @@ class track_sink(gr.basic_block):
 
     The file is complete whenever the flowgraph ends: at the end of the streams and on
     ``tb.stop()`` the sink handles the rows still queued (a tracker's last rows, published as
-    it finishes) and syncs the file to disk; ``close()`` closes it.
+    it finishes) and closes the file; rows that arrive later (a tracker still finishing, a
+    restarted flowgraph) are appended.
     """
 
     def __init__(self, filename="track.csv", receivers=("rx1", "rx2")):
