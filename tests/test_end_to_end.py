@@ -135,7 +135,7 @@ class test_user_flowgraph(unittest.TestCase):
                 tb.connect((split, k), (canceller, k), (detector, k))
             tb.connect(detector, blocks.null_sink(gr.sizeof_float * detector.doppler_bins()))
             tb.msg_connect(detector, "detections", trk, "detections")
-        tb.tracker = trk
+        tb.tracker, tb.sink = trk, snk  # as GRC's generated code does: Python blocks live on
         return tb
 
     def track(self, out_csv):
