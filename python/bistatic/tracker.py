@@ -1013,7 +1013,12 @@ class tracker(gr.basic_block):
             self._upstream_done += 1
             if self._upstream_done < len(self.engine.names):
                 return
-            self.finish()  # the streams ended, with or without an eos tag
+            # the streams ended, with or without an eos tag; the scheduler may hand this
+            # "done" over before the detections still queued (the receivers' last hops)
+            port = pmt.intern("detections")
+            while (queued := self.gateway.delete_head_nowait(port)) is not None:
+                self.handle_detections(queued)
+            self.finish()
         self.system_handler(msg)
 
     def start(self):
