@@ -12,6 +12,7 @@ import tempfile
 import unittest
 
 import numpy as np
+from gnuradio.bistatic.testing import main, needs_shared_data
 
 SOURCE = os.environ.get("BISTATIC_SOURCE_DIR", os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SHARED = os.environ.get("BISTATIC_SHARED_DIR", os.path.join(SOURCE, "..", "shared"))
@@ -199,7 +200,7 @@ class test_end_to_end(unittest.TestCase):
         self.assertEqual(len(warn), 1, p.stderr)
         self.assertTrue(warn[0].startswith("gr-bistatic: warning:"), p.stderr)
 
-    @unittest.skipUnless(os.path.exists(CAPTURE), "real LTE capture not found")
+    @needs_shared_data(CAPTURE)
     def test_real_lte_capture_as_illuminator(self):
         sim = os.path.join(self.tmp, "capture")
         cli("simulate", "--preset", "triangle", "--duration", "6", "--elements", "4",
@@ -210,4 +211,4 @@ class test_end_to_end(unittest.TestCase):
 
 
 if __name__ == "__main__":
-    unittest.main()
+    main()

@@ -32,7 +32,15 @@ add_custom_target(
 
 file(GLOB bistatic_qa_files RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS qa_*.py)
 set(GR_TEST_ENVIRONS "BISTATIC_SHARED_DIR=${BISTATIC_SHARED_DIR}")
+# a file whose tests need the real LTE captures runs as two tests, the second with only those
+# (testing.py): each shows as Skipped when all its tests were skipped (exit 77)
 foreach(qa_file ${bistatic_qa_files})
     get_filename_component(qa_name ${qa_file} NAME_WE)
     GR_ADD_TEST(${qa_name} ${PYTHON_EXECUTABLE} -B ${CMAKE_CURRENT_SOURCE_DIR}/${qa_file})
+    file(STRINGS ${qa_file} _marks REGEX "@needs_shared_data")
+    if(_marks)
+        GR_ADD_TEST(${qa_name}_shared_data ${PYTHON_EXECUTABLE} -B
+                    ${CMAKE_CURRENT_SOURCE_DIR}/${qa_file} --shared-data)
+        set_tests_properties(${qa_name} ${qa_name}_shared_data PROPERTIES SKIP_RETURN_CODE 77)
+    endif()
 endforeach()

@@ -7,7 +7,6 @@
 #
 """Known-answer QA of the CAF + adaptive-threshold detector block."""
 
-import glob
 import math
 import os
 
@@ -22,8 +21,10 @@ except ImportError:
     dirname, filename = os.path.split(os.path.abspath(__file__))
     sys.path.append(os.path.join(dirname, "bindings"))
     from gnuradio.bistatic import caf_detector, detection
+from gnuradio.bistatic.testing import main, needs_shared_data, shared_data_dir
 
 FS = 2.5e6
+CAPTURE = "f1860_s1.92_g0_1s_strong.bin"
 HOP = 125000
 C_LIGHT = 299792458.0
 
@@ -180,13 +181,9 @@ class qa_caf_detector(gr_unittest.TestCase):
             self.assertEqual(int(np.argmax(vecs[i])) - 100, round(37.3 / 2))
             self.assertAlmostEqual(vecs[i].max(), 20 * np.log10(0.01), delta=1.0)
 
+    @needs_shared_data(CAPTURE)
     def test_002_real_capture_reference(self):
-        data = os.path.join(os.environ.get("BISTATIC_SHARED_DIR", "/work/shared"), "data")
-        files = sorted(glob.glob(os.path.join(data, "*strong*.bin"))) or sorted(
-            glob.glob(os.path.join(data, "*.bin")))
-        if not files:
-            self.skipTest(f"no capture in {data}")
-        raw = np.fromfile(files[0], np.uint8, offset=128).astype(np.float32)
+        raw = np.fromfile(os.path.join(shared_data_dir(), CAPTURE), np.uint8, offset=128).astype(np.float32)
         ref = ((raw[0::2] - 127.5) + 1j * (raw[1::2] - 127.5)).astype(np.complex64) / 128
         fs = 1.92e6
         hop = int(0.05 * fs)
@@ -387,4 +384,4 @@ class qa_caf_detector(gr_unittest.TestCase):
 
 
 if __name__ == '__main__':
-    gr_unittest.run(qa_caf_detector)
+    main()

@@ -11,8 +11,9 @@ from scipy import signal
 from gnuradio import gr_unittest
 
 from gnuradio.bistatic import lte, lte_capture
+from gnuradio.bistatic.testing import main, needs_shared_data, shared_data_dir
 
-DATA = os.path.join(os.environ.get("BISTATIC_SHARED_DIR", "/work/shared"), "data")
+DATA = shared_data_dir()
 STRONG = os.path.join(DATA, "f1860_s1.92_g0_1s_strong.bin")
 WEAK = os.path.join(DATA, "f1860_s1.92_g0_1s.bin")
 
@@ -75,6 +76,7 @@ class qa_lte(gr_unittest.TestCase):
         with self.assertRaises(ValueError):
             lte.LteDownlink(0.5e6)
 
+    @needs_shared_data(STRONG, WEAK)
     def test_capture_header_and_cfo(self):
         hdr = lte_capture.read_header(STRONG)
         self.assertEqual(hdr["center_hz"], 1.86e9)
@@ -96,6 +98,7 @@ class qa_lte(gr_unittest.TestCase):
         x = x * np.exp(2j * np.pi * -23456.0 * np.arange(len(x)) / 1.92e6)
         self.assertAlmostEqual(lte_capture.estimate_cfo_hz(x, 1.92e6), -23456.0, delta=20)
 
+    @needs_shared_data(STRONG)
     def test_capture_illuminator(self):
         ci = lte_capture.CaptureIlluminator(STRONG, 2.5e6, cfo_hz=-41.8e3)
         self.assertEqual(ci.sample_rate_hz, 2.5e6)
@@ -109,4 +112,4 @@ class qa_lte(gr_unittest.TestCase):
 
 
 if __name__ == "__main__":
-    gr_unittest.run(qa_lte)
+    main()

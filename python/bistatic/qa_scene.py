@@ -9,6 +9,7 @@ import numpy as np
 from gnuradio import gr_unittest
 
 from gnuradio.bistatic import geometry, scene
+from gnuradio.bistatic.testing import main, needs_shared_data, shared_data_dir
 
 FS = 2.5e6
 
@@ -118,10 +119,10 @@ class qa_scene(gr_unittest.TestCase):
         c = np.corrcoef(n[1], n[2])[0, 1]
         self.assertLess(abs(c), 0.01)  # independent per element
 
+    @needs_shared_data("f1860_s1.92_g0_1s_strong.bin")
     def test_capture_illuminator(self):
         # the real downlink as the illuminator: same physics, the echo's Doppler still exact
-        cap = "capture:" + os.path.join(os.environ.get("BISTATIC_SHARED_DIR", "/work/shared"),
-                                        "data", "f1860_s1.92_g0_1s_strong.bin")
+        cap = "capture:" + os.path.join(shared_data_dir(), "f1860_s1.92_g0_1s_strong.bin")
         sc = echo_only(duration_s=0.6)
         syn = scene.ReceiverSynth(sc, 0, FS, seed=5, illuminator=cap)
         y = syn.generate(int(0.6 * FS))
@@ -241,4 +242,4 @@ site_dnr_db: 40
 
 
 if __name__ == "__main__":
-    gr_unittest.run(qa_scene)
+    main()
