@@ -9,6 +9,7 @@
 #include "item_type.h"
 #include <gnuradio/io_signature.h>
 #include <algorithm>
+#include <cmath>
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
@@ -43,10 +44,11 @@ recording_source::sptr recording_source::make(const std::string& data_path,
                                               bool ci16,
                                               uint64_t num_samples,
                                               bool repeat,
-                                              const std::string& output_type)
+                                              const std::string& output_type,
+                                              double sample_rate_hz)
 {
     return gnuradio::make_block_sptr<recording_source_impl>(
-        data_path, num_channels, ci16, num_samples, repeat, output_type);
+        data_path, num_channels, ci16, num_samples, repeat, output_type, sample_rate_hz);
 }
 
 recording_source_impl::recording_source_impl(const std::string& data_path,
@@ -54,7 +56,8 @@ recording_source_impl::recording_source_impl(const std::string& data_path,
                                              bool ci16,
                                              uint64_t num_samples,
                                              bool repeat,
-                                             const std::string& output_type)
+                                             const std::string& output_type,
+                                             double sample_rate_hz)
     : gr::sync_block("recording_source",
                      gr::io_signature::make(0, 0, 0),
                      gr::io_signature::make(checked_channels(num_channels),
@@ -68,6 +71,7 @@ recording_source_impl::recording_source_impl(const std::string& data_path,
       d_num_samples(num_samples),
       d_repeat(repeat),
       d_sc16(is_sc16(output_type, ci16)),
+      d_sample_rate_hz(sample_rate_hz),
       d_eos(pmt::intern("eos"))
 {
     if (num_samples == 0)
@@ -95,6 +99,57 @@ recording_source_impl::~recording_source_impl()
         std::fclose(d_file);
 }
 
+void recording_source_impl::set_start_time(uint64_t secs, double frac)
+{
+    gr::thread::scoped_lock guard(d_setlock);
+    d_have_start_time = true;
+    d_start_secs = secs + (uint64_t)std::floor(frac);
+    d_start_frac = frac - std::floor(frac);
+}
+
+// NaN and Inf are the floats whose exponent bits are all ones: one integer test per value
+// (vectorised), then the frames located only in the rare slice that holds one.
+void recording_source_impl::count_nonfinite(size_t frames)
+{
+    const uint32_t* v = reinterpret_cast<const uint32_t*>(d_raw.data());
+    const size_t per_frame = 2 * (size_t)d_channels, n = frames * per_frame;
+    constexpr uint32_t exponent = 0x7f800000u;
+    uint32_t any = 0;
+    for (size_t i = 0; i < n; i++)
+        any |= (uint32_t)((v[i] & exponent) == exponent);
+    if (!any)
+        return;
+    for (size_t f = 0; f < frames; f++) {
+        bool bad = false;
+        for (size_t j = 0; j < per_frame; j++)
+            bad |= (v[f * per_frame + j] & exponent) == exponent;
+        if (!bad)
+            continue;
+        d_nonfinite++;
+        if (d_first_nonfinite < 0) {
+            d_first_nonfinite = (int64_t)(d_pos + f);
+            if (d_sample_rate_hz > 0)
+                d_logger->warn("{:s}: NaN/Inf samples from {:.6f} s (sample {:d}): passed "
+                               "through, the CAF detector flags the windows holding them",
+                               d_path,
+                               (double)d_first_nonfinite / d_sample_rate_hz,
+                               d_first_nonfinite);
+            else
+                d_logger->warn("{:s}: NaN/Inf samples from sample {:d}: passed through, the "
+                               "CAF detector flags the windows holding them",
+                               d_path,
+                               d_first_nonfinite);
+        }
+    }
+}
+
+bool recording_source_impl::stop()
+{
+    if (d_nonfinite)
+        d_logger->warn("{:s}: {:d} samples held NaN/Inf", d_path, d_nonfinite);
+    return true;
+}
+
 void recording_source_impl::seek_start()
 {
     std::fseek(d_file, 0, SEEK_SET);
@@ -119,6 +174,8 @@ int recording_source_impl::work(int noutput_items,
             d_logger->error("{:s}: read failed at sample {:d}", d_path, d_pos);
             break;
         }
+        if (!d_ci16)
+            count_nonfinite(got);
         const size_t C = (size_t)d_channels;
         for (size_t c = 0; c < C; c++) {
             if (d_sc16) { // one 32-bit move per complex int16
@@ -144,6 +201,12 @@ int recording_source_impl::work(int noutput_items,
         d_pos += got;
         if (got < n)
             break;
+    }
+    if (d_have_start_time && nitems_written(0) == 0 && done > 0) {
+        const pmt::pmt_t t =
+            pmt::make_tuple(pmt::from_uint64(d_start_secs), pmt::from_double(d_start_frac));
+        for (int c = 0; c < d_channels; c++)
+            add_item_tag(c, 0, pmt::mp("rx_time"), t);
     }
     d_played += done;
     if (!d_repeat && d_pos >= d_num_samples && done > 0) {

@@ -27,12 +27,19 @@ private:
     const uint64_t d_num_samples;
     const bool d_repeat;
     const bool d_sc16; // complex int16 outputs
+    const double d_sample_rate_hz;
     uint64_t d_pos = 0;    // frame in the file
     uint64_t d_played = 0; // frames produced
     std::vector<char> d_raw;
     const pmt::pmt_t d_eos;
+    uint64_t d_nonfinite = 0;        // frames with a NaN/Inf value
+    int64_t d_first_nonfinite = -1;  // frame index of the first one
+    bool d_have_start_time = false;
+    uint64_t d_start_secs = 0;
+    double d_start_frac = 0.0;
 
     void seek_start();
+    void count_nonfinite(size_t frames);
 
 public:
     recording_source_impl(const std::string& data_path,
@@ -40,10 +47,15 @@ public:
                           bool ci16,
                           uint64_t num_samples,
                           bool repeat,
-                          const std::string& output_type);
+                          const std::string& output_type,
+                          double sample_rate_hz);
     ~recording_source_impl() override;
 
     uint64_t samples_played() const override { return d_played; }
+    uint64_t nonfinite_samples() const override { return d_nonfinite; }
+    int64_t first_nonfinite_sample() const override { return d_first_nonfinite; }
+    void set_start_time(uint64_t secs, double frac) override;
+    bool stop() override;
 
     int work(int noutput_items,
              gr_vector_const_void_star& input_items,

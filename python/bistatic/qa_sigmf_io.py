@@ -135,14 +135,159 @@ class qa_sigmf_io(gr_unittest.TestCase):
             r.read(0, 500)
         self.assertTrue(np.isnan(a[1, 10]))
         self.assertEqual(sum("NaN" in str(i.message) for i in w), 1)
-        # the scan before a run finds the same sample, also across its chunks
-        r = SigmfRecording(meta)
+
+    def test_source_counts_nonfinite_as_it_streams(self):
+        # NaN at frames 10 (channel 1), 700 (channel 0, imaginary) and Inf at 701: three frames,
+        # the first at 10 ms (1 kHz); nothing is known before the samples are read
+        x = test_block(2, 1000)
+        x[1, 10] = np.nan
+        x[0, 700] = complex(0.0, np.nan)
+        x[1, 701] = np.inf
+        meta = self.write("nan_src", x, "cf32_le", fs=1000.0)
         with warnings.catch_warnings(record=True) as w:
             warnings.simplefilter("always")
-            r.warn_nonfinite(chunk_samples=7)
-            r.read(0, 500)
-        self.assertEqual([str(i.message).split(" from ")[1].split(" s ")[0] for i in w],
-                         ["0.010"])  # sample 10 at 1 kHz
+            src = sigmf_io.sigmf_source(meta)
+            self.assertEqual(w, [])           # no scan before the run
+        self.assertEqual(src.nonfinite_samples(), 0)
+        tb = gr.top_block()
+        sinks = [blocks.vector_sink_c() for _ in range(2)]
+        for c, snk in enumerate(sinks):
+            tb.connect((src, c), snk)
+        tb.run()
+        self.assertEqual(src.nonfinite_samples(), 3)
+        self.assertEqual(src.source.first_nonfinite_sample(), 10)
+        self.assertTrue(np.isnan(sinks[1].data()[10]))  # passed through
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            src.warn_nonfinite()
+        self.assertEqual(len(w), 1)
+        self.assertTrue(issubclass(w[0].category, sigmf_io.NonFiniteSamplesWarning))
+        self.assertIn("from 0.010 s", str(w[0].message))
+        self.assertIn("nan_src.sigmf-data", str(w[0].message))
+        # a clean recording: no warning
+        meta = self.write("clean_src", test_block(2, 1000), "cf32_le", fs=1000.0)
+        src = sigmf_io.sigmf_source(meta)
+        tb = gr.top_block()
+        for c in range(2):
+            tb.connect((src, c), blocks.null_sink(gr.sizeof_gr_complex))
+        tb.run()
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            src.warn_nonfinite()
+        self.assertEqual((src.nonfinite_samples(), w), (0, []))
+
+    def edit_meta(self, meta, edit):
+        with open(meta) as f:
+            m = json.load(f)
+        edit(m)
+        with open(meta, "w") as f:
+            json.dump(m, f)
+
+    def test_datetime_becomes_rx_time_tag(self):
+        # 2026-05-01T12:00:00.25Z is 1777636800 + 0.25 s Unix time (date -u -d ... +%s)
+        meta = self.write("dt", test_block(2, 5000), "ci16_le", fs=1000.0)
+        self.edit_meta(meta, lambda m: m["captures"][0].update(
+            {"core:datetime": "2026-05-01T12:00:00.250000000Z"}))
+        r = SigmfRecording(meta)
+        self.assertEqual(r.start_time, (1777636800, 0.25))
+        for rx_time, expect in ((True, [(0, 1777636800, 0.25)]), (False, [])):
+            src = sigmf_io.sigmf_source(meta, rx_time=rx_time)
+            tb = gr.top_block()
+            sinks = [blocks.vector_sink_c() for _ in range(2)]
+            for c, snk in enumerate(sinks):
+                tb.connect((src, c), snk)
+            tb.run()
+            for snk in sinks:
+                tags = [(t.offset, pmt.to_uint64(pmt.tuple_ref(t.value, 0)),
+                         pmt.to_double(pmt.tuple_ref(t.value, 1)))
+                        for t in snk.tags() if pmt.symbol_to_string(t.key) == "rx_time"]
+                self.assertEqual(tags, expect)
+
+    def test_aligned_start_times(self):
+        metas = [self.write(f"al{k}", test_block(2, 2000), "ci16_le", fs=1000.0) for k in range(2)]
+        recs = lambda: [SigmfRecording(m) for m in metas]
+        self.assertIsNone(sigmf_io.aligned_start_times(recs()))  # neither has a time: silent
+        self.edit_meta(metas[0], lambda m: m["captures"][0].update(
+            {"core:datetime": "2026-05-01T12:00:00Z"}))
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            self.assertIsNone(sigmf_io.aligned_start_times(recs()))
+        self.assertEqual(len(w), 1)
+        self.assertIn("al1.sigmf-meta: no core:datetime", str(w[0].message))
+        # 2 s long each: 1.5 s later overlaps, 2.5 s later does not
+        self.edit_meta(metas[1], lambda m: m["captures"][0].update(
+            {"core:datetime": "2026-05-01T12:00:01.5Z"}))
+        self.assertEqual(sigmf_io.aligned_start_times(recs()),
+                         [(1777636800, 0.0), (1777636801, 0.5)])
+        self.edit_meta(metas[1], lambda m: m["captures"][0].update(
+            {"core:datetime": "2026-05-01T12:00:02.5Z"}))
+        with self.assertRaises(RecordingError) as cm:
+            sigmf_io.aligned_start_times(recs())
+        self.assertIn("do not overlap", str(cm.exception))
+        self.assertIn("0.500 s after", str(cm.exception))
+
+    def test_retune_refused_and_subrange_annotation_ignored(self):
+        meta = self.write("retune", test_block(2, 3000), "ci16_le")
+        self.edit_meta(meta, lambda m: m["captures"].append(
+            {"core:sample_start": 1000, "core:frequency": 1.86e9}))
+        with self.assertRaises(RecordingError) as cm:
+            SigmfRecording(meta)
+        self.assertIn("retune", str(cm.exception))
+        self.assertIn("retune.sigmf-meta", str(cm.exception))
+        # a later capture at the same frequency (e.g. a new timestamp) is fine
+        self.edit_meta(meta, lambda m: m["captures"][1].update({"core:frequency": 1.85e9}))
+        self.assertEqual(SigmfRecording(meta).num_samples, 3000)
+        # another tool's "recording" annotation over samples 500..1499: the file is 3000 long
+        meta = self.write("sub", test_block(2, 3000), "ci16_le")
+
+        def other_tool(m):
+            m["global"]["core:recorder"] = "another recorder"
+            m["annotations"] = [{"core:sample_start": 500, "core:sample_count": 1000,
+                                 "core:label": "recording"}]
+        self.edit_meta(meta, other_tool)
+        self.assertEqual(SigmfRecording(meta).num_samples, 3000)
+
+    def test_archive_said_not_read(self):
+        import tarfile
+        meta = self.write("arch", test_block(2, 100), "ci16_le")
+        archive = os.path.join(self.dir, "arch.sigmf")
+        with tarfile.open(archive, "w") as t:
+            t.add(meta, "arch/arch.sigmf-meta")
+        with self.assertRaises(RecordingError) as cm:
+            SigmfRecording(archive)
+        self.assertIn("arch.sigmf: SigMF archives are not read", str(cm.exception))
+
+    def test_writer_time_hw_author(self):
+        x = test_block(2, 2000)
+        w = SigmfWriter(os.path.join(self.dir, "wt"), 1000.0, 1.85e9, 2, "ci16_le",
+                        start_time=(1777636800, 0.125), hw="USRP-2953R", author="site A")
+        w.write(x)
+        w.close()
+        with open(w.meta_path) as f:
+            m = json.load(f)
+        self.assertEqual(m["captures"][0]["core:datetime"], "2026-05-01T12:00:00.125000000Z")
+        self.assertEqual((m["global"]["core:hw"], m["global"]["core:author"]),
+                         ("USRP-2953R", "site A"))
+        self.assertEqual(SigmfRecording(w.meta_path).start_time, (1777636800, 0.125))
+
+    def test_sink_datetime_from_rx_time(self):
+        # a device stream: rx_time (GPS seconds 1400000000 + 0.5 s) on its sample 100 at 1 kHz,
+        # so sample 0 was at 1400000000.4 s: 2014-05-13T16:53:20.4Z
+        x = test_block(1, 1000)[0]
+        tag = gr.tag_utils.python_to_tag((100, pmt.intern("rx_time"), pmt.make_tuple(
+            pmt.from_uint64(1400000000), pmt.from_double(0.5)), pmt.intern("src")))
+        tb = gr.top_block()
+        src = blocks.vector_source_c(x.tolist(), False, 1, [tag])
+        snk = sigmf_io.sigmf_sink(os.path.join(self.dir, "dev"), 1000.0, 1.85e9, 2,
+                                  hw="USRP-2953R")
+        tb.connect(src, (snk, 0))
+        tb.connect(blocks.vector_source_c(x.tolist()), (snk, 1))
+        tb.run()
+        snk.close()
+        with open(snk.meta_path) as f:
+            m = json.load(f)
+        self.assertEqual(m["captures"][0]["core:datetime"], "2014-05-13T16:53:20.400000000Z")
+        self.assertEqual(m["global"]["core:hw"], "USRP-2953R")
 
     def test_source_block_eos(self):
         x = test_block(3, 12345)

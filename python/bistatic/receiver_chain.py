@@ -41,7 +41,7 @@ class receiver_chain(gr.hier_block2):
     def __init__(self, scenario, receiver=0, raster_dir=""):
         from . import bistatic_python as cpp
         from .scenario import read_scenario
-        from .sigmf_io import sigmf_source
+        from .sigmf_io import SigmfRecording, aligned_start_times, sigmf_source
 
         scn = read_scenario(scenario) if isinstance(scenario, (str, os.PathLike)) else scenario
         names = [rx["name"] for rx in scn.receivers]
@@ -63,9 +63,11 @@ class receiver_chain(gr.hier_block2):
         # a whole number of hops, so that the detector sees the "eos" tag and ends its
         # messages; ci16 samples stay int16 into the canceller (half the memory and traffic
         # for the 0.5 s it holds: two 4-element chains 15 % less CPU, docs/canceller.md)
+        # receivers aligned by core:datetime (rx_time tags) only when every recording has one
+        aligned = aligned_start_times([SigmfRecording(p) for p in scn.recordings]) is not None
         self.source = sigmf_source(scn.recordings[index],
                                    length_multiple=int(round(self.hop_s * fs)),
-                                   output_type="native")
+                                   output_type="native", rx_time=aligned)
         self.canceller = cpp.multicit_canceller(
             fs, m, **block_overrides(scn, "multicit_canceller", CANCELLER_PARAMETERS),
             input_type=self.source.output_type)

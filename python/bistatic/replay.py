@@ -68,10 +68,14 @@ def run(scenario_path, outputs, raster_dir=None, progress=None):
         raise errors[0]
     for snk in tb.sinks:
         snk.close()
-    return dict(duration_s=tb.duration_s, rows=[s.rows for s in tb.sinks])
+    for chain in tb.chains:  # NaN/Inf counted by the sources as they read
+        chain.source.warn_nonfinite()
+    return dict(duration_s=tb.duration_s, rows=[s.rows for s in tb.sinks],
+                time_origin_s=tb.trackers[0].engine.time_origin_s)
 
 
 def track(scenario_path, out_csv, method="fusion", start="scenario", raster_dir=None, progress=None):
     """The CLI's `track`: one method, one CSV."""
     result = run(scenario_path, [(method, start, out_csv)], raster_dir, progress)
-    return dict(duration_s=result["duration_s"], rows=result["rows"][0])
+    return dict(duration_s=result["duration_s"], rows=result["rows"][0],
+                time_origin_s=result["time_origin_s"])

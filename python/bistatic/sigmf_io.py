@@ -20,10 +20,14 @@ at "eos" and by close().
 """
 
 import json
+import logging
+import math
 import os
 import warnings
 
 import numpy as np
+
+log = logging.getLogger(__name__)
 
 DATATYPES = {"cf32_le": 8, "ci16_le": 4}   # bytes per complex sample (one channel)
 CI16_SCALE = 32768.0
@@ -42,11 +46,42 @@ class NonFiniteSamplesWarning(UserWarning):
 def recording_paths(path):
     """(meta_path, data_path) from NAME, NAME.sigmf-meta or NAME.sigmf-data."""
     path = os.fspath(path)
+    if path.endswith(".sigmf") and os.path.isfile(path):
+        raise RecordingError(f"{path}: SigMF archives are not read; extract it (tar xf) and "
+                             f"give the .sigmf-meta file")
     for ext in (".sigmf-meta", ".sigmf-data", ".sigmf"):
         if path.endswith(ext):
             path = path[: -len(ext)]
             break
     return path + ".sigmf-meta", path + ".sigmf-data"
+
+
+def parse_datetime(text):
+    """SigMF core:datetime (ISO 8601 UTC, e.g. 2026-05-01T12:00:00.123456789Z) -> (secs, frac):
+    whole Unix seconds and the fraction, kept apart so that nanoseconds survive; None if it
+    does not parse."""
+    import calendar
+    import re
+    m = re.fullmatch(r"(\d{4})-(\d{2})-(\d{2})T(\d{2}):(\d{2}):(\d{2})(\.\d+)?"
+                     r"(Z|[+-]00:?00)?", str(text).strip())
+    if not m:
+        return None
+    try:
+        secs = calendar.timegm(tuple(int(g) for g in m.groups()[:6]))
+    except (ValueError, OverflowError):
+        return None
+    return int(secs), float(m.group(7) or 0.0)
+
+
+def format_datetime(secs, frac=0.0):
+    """(Unix secs, frac) -> SigMF core:datetime, to the nanosecond."""
+    import datetime
+    whole = int(secs) + int(math.floor(frac))
+    ns = int(round((frac - math.floor(frac)) * 1e9))
+    if ns == 1000000000:
+        whole, ns = whole + 1, 0
+    t = datetime.datetime.fromtimestamp(whole, datetime.timezone.utc)
+    return t.strftime("%Y-%m-%dT%H:%M:%S") + f".{ns:09d}Z"
 
 
 def read_meta(meta_path):
@@ -67,11 +102,15 @@ def read_meta(meta_path):
 
 
 class SigmfRecording:
-    """A recording opened for reading (memory-mapped data).
+    """A recording opened for reading (metadata checked; the samples are read only by read()).
 
     Attributes: meta_path, data_path, datatype, sample_rate_hz, carrier_hz,
-    num_channels, num_surveillance (= num_channels - 1), num_samples (per channel).
+    num_channels, num_surveillance (= num_channels - 1), num_samples (per channel),
+    start_time: (Unix secs, frac) of the first sample from captures[0] core:datetime, or None.
     read(start, count) -> complex64 (num_channels, count).
+    A later capture that changes core:frequency (a retune) is refused. The length is the data
+    file's, or the "recording" annotation this module's writer puts from sample 0; other
+    annotations (another tool's "recording" over a sub-range) describe parts and are not read.
     """
 
     def __init__(self, path, min_channels=1):
@@ -105,6 +144,19 @@ class SigmfRecording:
             raise RecordingError(f"{mp}: incomplete SigMF metadata: missing captures[0] core:frequency")
         if not isinstance(fc, (int, float)) or isinstance(fc, bool) or not (np.isfinite(fc) and fc > 0):
             raise RecordingError(f"{mp}: malformed SigMF metadata: core:frequency {fc!r}")
+        for c in caps[1:]:
+            f2 = c.get("core:frequency", fc) if isinstance(c, dict) else fc
+            if f2 != fc:
+                raise RecordingError(f"{mp}: a later capture (from sample "
+                                     f"{c.get('core:sample_start')}) retunes {fc!r} Hz -> {f2!r} "
+                                     f"Hz: not supported, split the recording at the retune")
+        self.start_time = None
+        dtime = caps[0].get("core:datetime")
+        if dtime is not None:
+            self.start_time = parse_datetime(dtime)
+            if self.start_time is None:
+                warnings.warn(f"{mp}: captures[0] core:datetime {dtime!r} is not ISO 8601 UTC: "
+                              f"ignored")
         self.datatype, self.sample_rate_hz, self.carrier_hz = dt, float(fs), float(fc)
         self.num_channels = nch
         self.num_surveillance = nch - 1
@@ -118,10 +170,12 @@ class SigmfRecording:
             raise RecordingError(f"{self.data_path}: data file not readable")
         have = size // frame
         declared = None
+        ours = g.get("core:recorder") == RECORDER
         for a in meta.get("annotations") or []:
-            if isinstance(a, dict) and a.get("core:label") == "recording" and \
+            if ours and isinstance(a, dict) and a.get("core:label") == "recording" and \
+                    a.get("core:sample_start", 0) == 0 and \
                     isinstance(a.get("core:sample_count"), int):
-                declared = a.get("core:sample_start", 0) + a["core:sample_count"]
+                declared = a["core:sample_count"]
         if declared is not None and declared > have:
             raise RecordingError(f"{self.data_path}: truncated: metadata says {declared} samples, "
                                  f"the file holds {have}")
@@ -135,10 +189,6 @@ class SigmfRecording:
         self.num_samples = declared if declared is not None else have
         if self.num_samples == 0:
             raise RecordingError(f"{self.data_path}: no samples")
-        if dt == "cf32_le":
-            self._mm = np.memmap(self.data_path, np.complex64, "r", shape=(self.num_samples, nch))
-        else:
-            self._mm = np.memmap(self.data_path, np.int16, "r", shape=(self.num_samples, nch, 2))
         self._nan_warned = False
 
     @property
@@ -149,7 +199,12 @@ class SigmfRecording:
         """count samples of every channel from start: complex64 (num_channels, count)."""
         start, count = int(start), int(count)
         count = max(0, min(count, self.num_samples - start))
-        block = self._mm[start:start + count]
+        frame = DATATYPES[self.datatype] * self.num_channels
+        raw = np.fromfile(self.data_path, np.uint8, count * frame, offset=start * frame)
+        if self.datatype == "cf32_le":
+            block = raw.view(np.complex64).reshape(count, self.num_channels)
+        else:
+            block = raw.view(np.int16).reshape(count, self.num_channels, 2)
         if self.datatype == "cf32_le":
             out = np.ascontiguousarray(block.T)
             self._check_finite(start, block)
@@ -171,22 +226,35 @@ class SigmfRecording:
             warnings.warn(f"{self.data_path}: NaN/Inf samples from {time_s:.3f} s (passed "
                           f"through, the receiver flags them)", NonFiniteSamplesWarning)
 
-    def warn_nonfinite(self, chunk_samples=1 << 17):
-        """One NonFiniteSamplesWarning, before a run, if the samples hold NaN or Inf."""
-        if self.datatype != "cf32_le":
-            return
-        for start in range(0, self.num_samples, chunk_samples):
-            self._check_finite(start, self._mm[start:start + chunk_samples])
-            if self._nan_warned:
-                return
-
-    def close(self):
-        self._mm = None
+def aligned_start_times(recordings):
+    """The receivers' start times ((Unix secs, frac) each, from core:datetime) when every
+    recording has one, else None (then they are aligned by their first samples: one line says
+    so when only some have it). RecordingError when the recordings do not overlap in time."""
+    starts = [r.start_time for r in recordings]
+    if all(s is None for s in starts):
+        log.info("recordings without core:datetime: receivers aligned by their first samples")
+        return None
+    if any(s is None for s in starts):
+        lacking = [r.meta_path for r, s in zip(recordings, starts) if s is None]
+        warnings.warn(f"{lacking[0]}: no core:datetime while other recordings have one: "
+                      f"receivers aligned by their first samples, not by time")
+        return None
+    t0 = min(s[0] for s in starts)
+    spans = [(s[0] - t0 + s[1], s[0] - t0 + s[1] + r.duration_s) for r, s in zip(recordings, starts)]
+    if max(a for a, _ in spans) >= min(b for _, b in spans):
+        first = min(range(len(spans)), key=lambda k: spans[k][1])
+        last = max(range(len(spans)), key=lambda k: spans[k][0])
+        raise RecordingError(f"{recordings[last].meta_path}: starts "
+                             f"{spans[last][0] - spans[first][1]:.3f} s after "
+                             f"{recordings[first].data_path} ends (core:datetime): the "
+                             f"recordings do not overlap")
+    return starts
 
 
 def make_meta(sample_rate_hz, carrier_hz, num_channels, datatype, sample_count=None,
-              description=None, extra_global=None):
-    """A SigMF metadata dict of the contract (validated)."""
+              description=None, extra_global=None, start_time=None, hw=None, author=None):
+    """A SigMF metadata dict of the contract (validated). start_time: (Unix secs, frac) of the
+    first sample, written as captures[0] core:datetime; hw, author: core:hw, core:author."""
     if datatype not in DATATYPES:
         raise ValueError(f"datatype must be one of {sorted(DATATYPES)}, got {datatype!r}")
     if not (np.isfinite(sample_rate_hz) and sample_rate_hz > 0):
@@ -204,9 +272,15 @@ def make_meta(sample_rate_hz, carrier_hz, num_channels, datatype, sample_count=N
         g["core:version"] = sigmf.__specification__
     except Exception:  # validation below is skipped too then
         g["core:version"] = "1.2.0"
+    if hw:
+        g["core:hw"] = str(hw)
+    if author:
+        g["core:author"] = str(author)
     g.update(extra_global or {})
-    meta = {"global": g, "captures": [{"core:sample_start": 0, "core:frequency": float(carrier_hz)}],
-            "annotations": []}
+    capture = {"core:sample_start": 0, "core:frequency": float(carrier_hz)}
+    if start_time is not None:
+        capture["core:datetime"] = format_datetime(*start_time)
+    meta = {"global": g, "captures": [capture], "annotations": []}
     if sample_count is not None:
         meta["annotations"].append({"core:sample_start": 0, "core:sample_count": int(sample_count),
                                     "core:label": "recording"})
@@ -233,13 +307,16 @@ class SigmfWriter:
     takes the data file's size) and rewritten with the length on close().
     ci16_le: value * 32768 rounded and clipped to int16 (scale the signal so its
     peaks stay below 1); cf32_le stores the values as they are.
+    start_time ((Unix secs, frac) of the first sample; also set_start_time() before close()),
+    hw and author go into core:datetime, core:hw and core:author.
     """
 
     def __init__(self, path, sample_rate_hz, carrier_hz, num_channels, datatype="ci16_le",
-                 description=None):
+                 description=None, start_time=None, hw=None, author=None):
         self.meta_path, self.data_path = recording_paths(path)
         self.args = (sample_rate_hz, carrier_hz, int(num_channels), datatype, description)
-        make_meta(*self.args[:4], description=description)  # refuses bad parameters now
+        self.meta_fields = dict(start_time=start_time, hw=hw, author=author)
+        self._meta()  # refuses bad parameters now
         self.num_channels = int(num_channels)
         self.datatype = datatype
         self.num_samples = 0
@@ -253,7 +330,15 @@ class SigmfWriter:
         os.makedirs(d, exist_ok=True)
         self._f = open(self.data_path, "wb")
         self.num_samples = 0
-        write_meta(self.meta_path, make_meta(*self.args[:4], description=self.args[4]))
+        write_meta(self.meta_path, self._meta())
+
+    def _meta(self, sample_count=None):
+        return make_meta(*self.args[:4], sample_count=sample_count, description=self.args[4],
+                         **self.meta_fields)
+
+    def set_start_time(self, secs, frac=0.0):
+        """The device time of the first sample (an rx_time tag), for core:datetime."""
+        self.meta_fields["start_time"] = (int(secs), float(frac))
 
     def write(self, block):
         """Append samples: block is (num_channels, n) complex, or a list of channel arrays."""
@@ -285,8 +370,7 @@ class SigmfWriter:
             return
         self._f.close()
         self._f = None
-        write_meta(self.meta_path, make_meta(*self.args[:4], sample_count=self.num_samples,
-                                             description=self.args[4]))
+        write_meta(self.meta_path, self._meta(self.num_samples))
         if self.clipped:
             warnings.warn(f"{self.data_path}: {self.clipped} values clipped to the int16 range")
 
@@ -311,12 +395,18 @@ if gr is not None:
         output_type: "fc32" (complex float) or, for a ci16_le recording, "sc16" (the complex
         int16 samples as they are: half the bytes, for the multi-CIT canceller's sc16 input);
         "native" picks sc16 for ci16_le and fc32 for cf32_le (self.output_type says which).
+        rx_time: tag the first item of every output with rx_time = the recording's
+        captures[0] core:datetime (Unix time), when it has one, so that the CAF detector
+        timestamps it as it would a device's stream and receivers are aligned by time;
+        False: no tag (time counts from the first sample).
         The metadata is checked here; the samples stream from the C++ recording_source
-        (no Python, and no GIL, in the sample path).
+        (no Python, and no GIL, in the sample path), which counts NaN/Inf samples as they
+        pass: nonfinite_samples() after the run, and warn_nonfinite() turns them into a
+        NonFiniteSamplesWarning.
         """
 
         def __init__(self, meta_path, repeat=False, min_channels=2, expected_channels=None,
-                     length_multiple=1, output_type="fc32"):
+                     length_multiple=1, output_type="fc32", rx_time=True):
             from .bistatic_python import recording_source
             self.recording = rec = SigmfRecording(meta_path, min_channels=min_channels)
             if output_type not in ("fc32", "sc16", "native"):
@@ -342,12 +432,28 @@ if gr is not None:
             gr.hier_block2.__init__(self, "bistatic_sigmf_source", gr.io_signature(0, 0, 0),
                                     gr.io_signature(nch, nch, itemsize))
             self.repeat = bool(repeat)
-            if rec.datatype == "cf32_le":
-                rec.warn_nonfinite()
             self.source = recording_source(rec.data_path, nch, rec.datatype == "ci16_le",
-                                           self.num_samples, self.repeat, output_type)
+                                           self.num_samples, self.repeat, output_type,
+                                           rec.sample_rate_hz)
+            self.start_time = rec.start_time if rx_time else None
+            if self.start_time is not None:
+                self.source.set_start_time(*self.start_time)
             for c in range(nch):
                 self.connect((self.source, c), (self, c))
+
+        def nonfinite_samples(self):
+            """Samples (of all channels) read so far that held NaN or Inf."""
+            return self.source.nonfinite_samples()
+
+        def warn_nonfinite(self):
+            """One NonFiniteSamplesWarning if the samples read so far held NaN/Inf."""
+            first = self.source.first_nonfinite_sample()
+            if first >= 0:
+                rec = self.recording
+                warnings.warn(f"{rec.data_path}: NaN/Inf samples from "
+                              f"{first / rec.sample_rate_hz:.3f} s ({self.nonfinite_samples()} "
+                              f"samples; passed through, the receiver flags them)",
+                              NonFiniteSamplesWarning)
 
         @property
         def sample_rate_hz(self):
@@ -361,11 +467,16 @@ if gr is not None:
         metadata is written at construction without a length (readers then use
         the data size) and completed with the length when the "eos" tag arrives,
         or by close(). (No Python start()/stop() overrides: not needed, and the
-        data is written in work().)
+        data is written in work().) The first rx_time tag of input 0 (a device's time) gives
+        core:datetime of the first sample; hw and author: core:hw and core:author.
         """
 
-        def __init__(self, path, sample_rate_hz, carrier_hz, num_channels=2, datatype="ci16_le"):
-            self.writer = SigmfWriter(path, sample_rate_hz, carrier_hz, num_channels, datatype)
+        def __init__(self, path, sample_rate_hz, carrier_hz, num_channels=2, datatype="ci16_le",
+                     hw="", author=""):
+            self.writer = SigmfWriter(path, sample_rate_hz, carrier_hz, num_channels, datatype,
+                                      hw=hw or None, author=author or None)
+            self.sample_rate_hz = float(sample_rate_hz)
+            self._have_time = False
             self.meta_path, self.data_path = self.writer.meta_path, self.writer.data_path
             gr.sync_block.__init__(self, name="bistatic_sigmf_sink",
                                    in_sig=[np.complex64] * int(num_channels), out_sig=None)
@@ -385,6 +496,20 @@ if gr is not None:
             """True once the "eos" tag arrived (the recording is complete)."""
             return self._eos
 
+        def _take_rx_time(self, tag):
+            v = tag.value
+            if not (pmt.is_tuple(v) and pmt.length(v) >= 2):
+                return
+            secs, frac = pmt.tuple_ref(v, 0), pmt.tuple_ref(v, 1)
+            if not (pmt.is_integer(secs) or pmt.is_uint64(secs)) or not pmt.is_number(frac):
+                return
+            secs = pmt.to_uint64(secs) if pmt.is_uint64(secs) else pmt.to_long(secs)
+            # the time of sample 0 from the tag's sample
+            frac = pmt.to_double(frac) - tag.offset / self.sample_rate_hz
+            whole = math.floor(frac)
+            self.writer.set_start_time(int(secs) + whole, frac - whole)
+            self._have_time = True
+
         def close(self):
             """Close the data file and complete the metadata (idempotent)."""
             if not self._closed:
@@ -395,6 +520,10 @@ if gr is not None:
             n = len(input_items[0])
             if self._closed:
                 return n
+            if not self._have_time:
+                for t in self.get_tags_in_window(0, 0, n, pmt.intern("rx_time")):
+                    self._take_rx_time(t)
+                    break
             tags = self.get_tags_in_window(0, 0, n, pmt.intern("eos"))
             end = n if not tags else int(min(t.offset for t in tags) - self.nitems_read(0)) + 1
             try:

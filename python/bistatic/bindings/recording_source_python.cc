@@ -12,7 +12,7 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(recording_source.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(d7c5eed8a87af36d591ef54c50d5d5d5)                     */
+/* BINDTOOL_HEADER_FILE_HASH(44074e85eee63a8f466bd49bb5fbf09d)                     */
 /***********************************************************************************/
 // Hand-written in bindtool's style (bindtool's castxml fails on this platform).
 
@@ -45,12 +45,30 @@ void bind_recording_source(py::module& m)
              py::arg("num_samples"),
              py::arg("repeat") = false,
              py::arg("output_type") = "fc32",
+             py::arg("sample_rate_hz") = 0.0,
              D(recording_source, make))
 
 
         .def("samples_played",
              &recording_source::samples_played,
              D(recording_source, samples_played))
+
+
+        .def("nonfinite_samples",
+             &recording_source::nonfinite_samples,
+             D(recording_source, nonfinite_samples))
+
+
+        .def("first_nonfinite_sample",
+             &recording_source::first_nonfinite_sample,
+             D(recording_source, first_nonfinite_sample))
+
+
+        .def("set_start_time",
+             &recording_source::set_start_time,
+             py::arg("secs"),
+             py::arg("frac"),
+             D(recording_source, set_start_time))
 
         ;
 }

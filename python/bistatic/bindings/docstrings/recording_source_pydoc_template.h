@@ -23,3 +23,12 @@ static const char* __doc_gr_bistatic_recording_source_make = R"doc()doc";
 
 
 static const char* __doc_gr_bistatic_recording_source_samples_played = R"doc()doc";
+
+
+static const char* __doc_gr_bistatic_recording_source_nonfinite_samples = R"doc()doc";
+
+
+static const char* __doc_gr_bistatic_recording_source_first_nonfinite_sample = R"doc()doc";
+
+
+static const char* __doc_gr_bistatic_recording_source_set_start_time = R"doc()doc";
