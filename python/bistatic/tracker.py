@@ -30,6 +30,7 @@ Receivers are dicts ``{"name", "position_m", "illuminator_m", "carrier_hz",
 """
 
 import bisect
+import dataclasses
 import itertools
 import logging
 import math
@@ -45,6 +46,9 @@ from .track_sink import TrackRow, rows_to_pmt
 log = logging.getLogger(__name__)
 
 METHODS = ("fusion", "paper", "baseline", "aoa")
+# stream times beyond this are device time (rx_time: Unix or GPS seconds), not a count from
+# the stream's first sample: ~11.6 days, longer than any recording, far below any epoch time
+DEVICE_TIME_MIN_S = 1e6
 
 
 # -- receivers and geometry checks ------------------------------------------------
@@ -470,7 +474,7 @@ class Tracker:
                  fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=4.0, accel_mps2=3.0,
                  start_sigma_m=1.0, max_cond=25.0, aoa_window_s=3.0, mirror_window_s=8.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
-                 start_speed_mps=6.0):
+                 start_speed_mps=6.0, window_s=0.5):
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
         if not (hop_s > 0 and math.isfinite(hop_s)):
@@ -537,6 +541,12 @@ class Tracker:
         self.num_backwards = 0
         self._rows_out = []
         self._state = {}
+        # time 0 (see push): the device time of the earliest receiver's first sample
+        self.window_s = float(window_s)
+        self.time_origin_s = None
+        self._bad_time_base = set()
+        self._first_seen = set()
+        self._before_origin = []
 
     def _start_check(self, link, tolerance_deg=START_AOA_TOLERANCE_DEG):
         """With a known start and an array: the gap filler starts only on a detection whose
@@ -555,7 +565,60 @@ class Tracker:
 
     # ---- input --------------------------------------------------------------
     def push(self, det):
-        """One detections message (detection.Detections); returns rows ready now."""
+        """One detections message (detection.Detections); returns rows ready now.
+
+        Time 0 is the first sample of the earliest receiver. A stream counted from its first
+        sample (no rx_time) is already in that time base; a stream in device time (rx_time:
+        GPS or Unix seconds, or a recording's core:datetime) is moved to it once every
+        receiver has sent its first message: time_origin_s is then that sample's device time
+        (0.0 for counted streams), and row time + time_origin_s is absolute time."""
+        if self.time_origin_s is not None:
+            return self._push(self._to_track_time(det))
+        if det.receiver in self.index:
+            self._first_seen.add(det.receiver)
+        self._before_origin.append(det)
+        if len(self._first_seen) < len(self.names):
+            return []
+        return self._set_origin()
+
+    def _first_sample_s(self, det):
+        """A message's stream start in its own time base: the window centre of hop k lies
+        (k + 1) hop_s - window_s / 2 after the first sample (to within the detector's
+        decimation filter delay, microseconds)."""
+        return float(det.time_s) - ((int(det.hop_index) + 1) * self.hop_s - 0.5 * self.window_s)
+
+    def _set_origin(self):
+        starts = {}
+        for d in self._before_origin:
+            if d.receiver in self.index and d.receiver not in starts:
+                starts[d.receiver] = self._first_sample_s(d)
+        origin = min(starts.values()) if starts else 0.0
+        # streams counted from their first sample start within a window of 0
+        self.time_origin_s = origin if abs(origin) > DEVICE_TIME_MIN_S else 0.0
+        self._bad_time_base = set()
+        for name, t in starts.items():
+            if abs(t - self.time_origin_s) > DEVICE_TIME_MIN_S:
+                self._bad_time_base.add(name)
+                log.error("tracker: %s starts %.0f s from the other receivers: one stream has "
+                          "device time (rx_time) and another not; its detections are ignored",
+                          name, t - self.time_origin_s)
+        if self.time_origin_s:
+            log.info("tracker: time 0 = device time %.6f s (first sample of the earliest "
+                     "receiver)", self.time_origin_s)
+        pending, self._before_origin = self._before_origin, []
+        rows = []
+        for d in pending:
+            rows += self._push(self._to_track_time(d))
+        return rows
+
+    def _to_track_time(self, det):
+        if det.receiver in self._bad_time_base:
+            return dataclasses.replace(det, receiver=det.receiver + " (time base)")
+        if not self.time_origin_s:
+            return det
+        return dataclasses.replace(det, time_s=float(det.time_s) - self.time_origin_s)
+
+    def _push(self, det):
         i = self.index.get(det.receiver)
         if i is None:
             if det.receiver not in self.unknown:
@@ -644,6 +707,8 @@ class Tracker:
         """End of all streams (or forced): resolve and return the remaining rows."""
         if self._done:
             return self._take_rows()
+        if self.time_origin_s is None:  # a receiver never sent anything
+            self._set_origin()
         for i in range(len(self.names)):
             if not self._eos[i]:
                 self._end_receiver(i)
@@ -962,6 +1027,8 @@ class tracker(gr.basic_block):
                 "self", "receivers", "method", "initial_position_m", "hop_s", "offline"}
             kwargs = {**block_overrides(scn, "tracker", known), **kwargs}
             hop_s = float((scn.processing.get("caf_detector") or {}).get("hop_s", hop_s))
+            if "window_s" in (scn.processing.get("caf_detector") or {}):
+                kwargs.setdefault("window_s", float(scn.processing["caf_detector"]["window_s"]))
         self.engine = Tracker(receivers, method, initial_position_m, hop_s, offline, **kwargs)
         self.num_bad = 0
         self.message_port_register_in(pmt.intern("detections"))
