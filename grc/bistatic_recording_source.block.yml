@@ -36,6 +36,11 @@ parameters:
   option_attributes:
     dtype: [complex, sc16]
   hide: part
+- id: sample_rate_hz
+  label: Sample rate (for the log)
+  dtype: real
+  default: '0'
+  hide: part
 
 asserts:
 - ${ num_channels >= 1 }
@@ -50,12 +55,12 @@ outputs:
 
 templates:
   imports: from gnuradio import bistatic
-  make: bistatic.recording_source(${data_path}, ${num_channels}, ${ci16}, ${num_samples}, ${repeat}, '${output_type}')
+  make: bistatic.recording_source(${data_path}, ${num_channels}, ${ci16}, ${num_samples}, ${repeat}, '${output_type}', ${sample_rate_hz})
 
 cpp_templates:
   includes: ['#include <gnuradio/bistatic/recording_source.h>']
   declarations: 'gr::bistatic::recording_source::sptr ${id};'
-  make: 'this->${id} = gr::bistatic::recording_source::make("${data_path}", ${num_channels}, ${ci16}, ${num_samples}, ${repeat}, "${output_type}");'
+  make: 'this->${id} = gr::bistatic::recording_source::make("${data_path}", ${num_channels}, ${ci16}, ${num_samples}, ${repeat}, "${output_type}", ${sample_rate_hz});'
   link: ['gnuradio::gnuradio-bistatic']
 
 documentation: |-
@@ -71,6 +76,7 @@ documentation: |-
   Without Repeat the last item of every output carries the tag "eos" (PMT_T) and the block
   finishes (the CAF detector then closes its message stream); with Repeat the file loops.
   A file shorter than num_samples frames, or one that cannot be opened, fails at construction
-  with a one-line error naming the file.
+  with a one-line error naming the file. cf32 NaN/Inf samples pass through and are counted as
+  they are read; the first one is logged once, with its time when the sample rate is set.
 
 file_format: 1

@@ -30,6 +30,13 @@ parameters:
   option_attributes:
     dtype: [complex, sc16]
   hide: part
+- id: rx_time
+  label: Time tag
+  dtype: bool
+  default: 'True'
+  options: ['True', 'False']
+  option_labels: [rx_time from core:datetime, none]
+  hide: part
 
 asserts:
 - ${ num_channels >= 2 }
@@ -43,7 +50,7 @@ outputs:
 
 templates:
   imports: from gnuradio import bistatic
-  make: bistatic.sigmf_source(${meta_path}, repeat=${repeat}, expected_channels=${num_channels}, length_multiple=${length_multiple}, output_type='${output_type}')
+  make: bistatic.sigmf_source(${meta_path}, repeat=${repeat}, expected_channels=${num_channels}, length_multiple=${length_multiple}, output_type='${output_type}', rx_time=${rx_time})
 
 documentation: |-
   Plays a receiver's SigMF recording (NAME.sigmf-meta + NAME.sigmf-data).
@@ -59,8 +66,13 @@ documentation: |-
   End of stream: the last item of every output carries the tag "eos" (PMT_T), then
   the block finishes. Set Length multiple to the CAF detector's hop in samples
   (hop_s * sample rate) so that the recording ends on a whole hop and the detector sees
-  "eos" (its last message then tells offline trackers to finish) (Repeat = True loops forever, without "eos"). NaN samples pass
-  through (the canceller and detector flag them); a warning is printed once.
+  "eos" (its last message then tells offline trackers to finish) (Repeat = True loops forever,
+  without "eos"). Time tag: the recording's captures[0] core:datetime, if any, becomes an
+  rx_time tag on the first sample (as a USRP's device time), so that receivers are aligned by
+  time. A later capture with another core:frequency (a retune) is refused; SigMF archives
+  (.sigmf) are not read (extract them). The file is streamed, never read up front: NaN/Inf
+  samples pass through (the detector flags their windows) and are counted as they are read,
+  the first one's time logged once.
   Bad files (missing, malformed or incomplete metadata, other datatypes, data
   shorter than the metadata says) fail at construction with a one-line error that
   names the file.

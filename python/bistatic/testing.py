@@ -60,11 +60,16 @@ def _skip_reason(test):
 
 def main(argv=None):
     """Run the tests of __main__: with --shared-data only those marked needs_shared_data, else
-    the others. Exit 1 on a failure, SKIP_RETURN_CODE when every selected test was skipped."""
+    the others (or the tests named in argv, as unittest takes them). Exit 1 on a failure,
+    SKIP_RETURN_CODE when every selected test was skipped."""
     argv = sys.argv[1:] if argv is None else list(argv)
     want = SHARED_DATA_ARG in argv
-    tests = [t for t in _flat(unittest.defaultTestLoader.loadTestsFromModule(
-        sys.modules["__main__"])) if _marked(t) == want]
+    names = [a for a in argv if not a.startswith("-")]  # e.g. qa_x.test_y: those tests only
+    module = sys.modules["__main__"]
+    loader = unittest.defaultTestLoader
+    suite = loader.loadTestsFromNames(names, module) if names else \
+        loader.loadTestsFromModule(module)
+    tests = [t for t in _flat(suite) if names or _marked(t) == want]
     reasons = [_skip_reason(t) for t in tests]
     if tests and all(reasons):  # the class set-ups (simulations) would be wasted
         for t, why in zip(tests, reasons):

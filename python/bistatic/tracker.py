@@ -583,8 +583,9 @@ class Tracker:
 
     def _first_sample_s(self, det):
         """A message's stream start in its own time base: the window centre of hop k lies
-        (k + 1) hop_s - window_s / 2 after the first sample (to within the detector's
-        decimation filter delay, microseconds)."""
+        (k + 1) hop_s - window_s / 2 after the first sample, less the detector's decimation
+        delay (1.8 ms with its defaults), which this estimate leaves in: device-time rows run
+        that much behind the first sample's time."""
         return float(det.time_s) - ((int(det.hop_index) + 1) * self.hop_s - 0.5 * self.window_s)
 
     def _set_origin(self):
@@ -707,8 +708,11 @@ class Tracker:
         """End of all streams (or forced): resolve and return the remaining rows."""
         if self._done:
             return self._take_rows()
+        early = []
         if self.time_origin_s is None:  # a receiver never sent anything
-            self._set_origin()
+            early = self._set_origin()
+            if self._done:  # the held messages ended every receiver
+                return early + self._take_rows()
         for i in range(len(self.names)):
             if not self._eos[i]:
                 self._end_receiver(i)
@@ -721,7 +725,7 @@ class Tracker:
                 self._run_steps()
         self._finalize()
         self._done = True
-        return self._take_rows()
+        return early + self._take_rows()
 
     def run(self, detections):
         """Convenience: push a list of Detections (any order of receivers), then finish."""
