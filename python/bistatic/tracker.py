@@ -289,7 +289,7 @@ class FusionEKF:
         # chi-square, 2 degrees of freedom, 99 %
         self.associate_chi2 = float(associate_chi2)
         self.same_echo_hz = 2.0
-        self.hist = []          # (t, x_pred, P_pred, x_filt, P_filt, F)
+        self.hist = []          # per step one array: t, x_pred, P_pred, x_filt, P_filt, F
         self.x = None
         self.P = None
         self.t = None
@@ -432,17 +432,20 @@ class FusionEKF:
                 am = self._aoa_model(i, theta, off)
                 if am is not None and not self._update(*am, angle=True):
                     flags.append(f"{name}:aoa_outlier")
-        self.hist.append((t, xp, Pp, self.x.copy(), self.P.copy(), F))
+        # one flat array per step (half the memory of six objects: offline keeps every step)
+        self.hist.append(np.concatenate(([t], xp, Pp.ravel(), self.x, self.P.ravel(), F.ravel())))
         return flags
 
     @staticmethod
     def rts(hist):
         """RTS over stored steps; returns smoothed states (len(hist) x 4)."""
         n = len(hist)
-        xs = np.array([h[3] for h in hist])
-        Ps = np.array([h[4] for h in hist])
+        H = np.array(hist)
+        xp_all, Pp_all = H[:, 1:5], H[:, 5:21].reshape(n, 4, 4)
+        xs, Ps = H[:, 21:25].copy(), H[:, 25:41].reshape(n, 4, 4).copy()
+        F_all = H[:, 41:57].reshape(n, 4, 4)
         for k in range(n - 2, -1, -1):
-            Fn, xp, Pp = hist[k + 1][5], hist[k + 1][1], hist[k + 1][2]
+            Fn, xp, Pp = F_all[k + 1], xp_all[k + 1], Pp_all[k + 1]
             C = Ps[k] @ Fn.T @ np.linalg.inv(Pp)
             xs[k] = xs[k] + C @ (xs[k + 1] - xp)
             Ps[k] = Ps[k] + C @ (Ps[k + 1] - Pp) @ C.T
@@ -1064,9 +1067,11 @@ class tracker(gr.basic_block):
                 return
         self.system_handler(msg)
 
-    def _publish(self, rows):
-        if rows:
-            self.message_port_pub(pmt.intern("track"), rows_to_pmt(rows))
+    def _publish(self, rows, batch=256):
+        # offline, finish() returns the whole track: in batches, so that it never exists as
+        # one PMT (three copies of the track at the end of a long recording)
+        for k in range(0, len(rows), batch):
+            self.message_port_pub(pmt.intern("track"), rows_to_pmt(rows[k:k + batch]))
 
     def finish(self):
         """Force the end (e.g. a flowgraph stopped without eos): publish what remains."""
