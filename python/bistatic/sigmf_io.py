@@ -6,7 +6,9 @@ The contract (issue 4): NAME.sigmf-meta + NAME.sigmf-data; core:datatype
 cf32_le or ci16_le (ci16 values are scaled by 1/32768 on read and by 32768 on
 write, clipped); core:sample_rate; core:num_channels = 1 + M interleaved per
 sample (channel 0 the reference, 1..M the surveillance elements);
-captures[0]["core:frequency"] the carrier in Hz; time 0 the first sample.
+captures[0]["core:frequency"] the carrier in Hz (later captures may not retune);
+captures[0]["core:datetime"], when present, the UTC time of the first sample (the source
+tags it as rx_time, the writer writes it from the first rx_time tag).
 The writer also records the length as one annotation (core:sample_start 0,
 core:sample_count N, label "recording"): a data file shorter than that is
 reported as truncated. Metadata is read liberally (plain JSON, only what we
