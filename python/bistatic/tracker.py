@@ -1067,11 +1067,9 @@ class tracker(gr.basic_block):
                 return
         self.system_handler(msg)
 
-    def _publish(self, rows, batch=256):
-        # offline, finish() returns the whole track: in batches, so that it never exists as
-        # one PMT (three copies of the track at the end of a long recording)
-        for k in range(0, len(rows), batch):
-            self.message_port_pub(pmt.intern("track"), rows_to_pmt(rows[k:k + batch]))
+    def _publish(self, rows):
+        if rows:
+            self.message_port_pub(pmt.intern("track"), rows_to_pmt(rows))
 
     def finish(self):
         """Force the end (e.g. a flowgraph stopped without eos): publish what remains."""
