@@ -125,6 +125,8 @@ def cmd_track(a):
     dt = time.monotonic() - _T_START  # start-up and imports included
     print(f"wrote {out}: {rows} rows, {result.duration_s:.1f} s of recording "
           f"in {dt:.1f} s ({result.duration_s / max(dt, 1e-9):.1f}x real time)")
+    if result.time_origin_s:
+        print(f"time 0 of the track is {result.time_origin_s:.6f} s of the recordings' device time")
     if rows == 0:
         raise CliError(f"no track: {result.no_track_reason(a.start)}")
     if _nonfinite:  # the track is written; the bad samples still deserve a failing exit

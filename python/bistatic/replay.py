@@ -60,6 +60,7 @@ class ReplayResult:
     hops: dict
     detected_hops: dict
     recordings: dict          # receiver name -> recording path
+    time_origin_s: float      # absolute time (rx_time / core:datetime) of track time 0; 0 if none
 
     def no_track_reason(self, start="scenario"):
         """One line saying why a track has no rows: the receiver that saw nothing and the
@@ -108,12 +109,15 @@ def run(scenario_path, outputs, raster_dir=None, progress=None):
         trk.stopped.wait(60)
     for snk in tb.sinks:
         snk.close()  # handles the rows still queued, then closes the CSV
+    for chain in tb.chains:  # NaN/Inf counted by the sources as they read
+        chain.source.warn_nonfinite()
     counts = tb.trackers[0]
     return ReplayResult(duration_s=tb.duration_s, processed_s=tb.progress_s(),
                         rows=[s.rows for s in tb.sinks],
                         interrupted=interrupted and any(t.interrupted for t in tb.trackers),
                         hops=dict(counts.hops), detected_hops=dict(counts.detected_hops),
-                        recordings=dict(zip(counts.engine.names, tb.scenario.recordings)))
+                        recordings=dict(zip(counts.engine.names, tb.scenario.recordings)),
+                        time_origin_s=counts.engine.time_origin_s)
 
 
 def track(scenario_path, out_csv, method="fusion", start="scenario", raster_dir=None, progress=None):
