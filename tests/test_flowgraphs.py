@@ -2,12 +2,14 @@
 # Copyright 2026 gr-bistatic authors
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The GRC flowgraphs of grc/: every one compiles with grcc; the compiled replay gives the CLI's
-track byte for byte; the simulation GUI runs offscreen and its track follows the truth; the live
+track byte for byte, replays 3 receivers, passes its Method through (and refuses a bad one);
+the simulation GUI runs offscreen and its track follows the truth; the live
 USRP graph without a device fails fast with a one-line error naming the device args."""
 
 import glob
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -18,6 +20,17 @@ SOURCE = os.environ.get("BISTATIC_SOURCE_DIR",
                         os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 GRC_DIR = os.path.join(SOURCE, "grc")
 PYTHON = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
+CLI = [PYTHON, "-m", "gnuradio.bistatic.cli"]
+
+# three receivers around the drone, two elements each (the replay graph has no fixed count)
+SCENE3 = """receivers:
+  - {name: rx1, position_m: [0.0, 0.0], illuminator_m: [-140.0, 145.0], carrier_hz: 1.85e9,
+     array: {num_elements: 2, spacing_m: 0.081, axis_deg: 0.0}}
+  - {name: rx2, position_m: [40.0, 0.0], illuminator_m: [230.0, -100.0], carrier_hz: 1.87e9,
+     array: {num_elements: 2, spacing_m: 0.081, axis_deg: 10.0}}
+  - {name: rx3, position_m: [20.0, -30.0], illuminator_m: [190.0, 160.0], carrier_hz: 1.86e9,
+     array: {num_elements: 2, spacing_m: 0.081, axis_deg: 5.0}}
+"""
 
 # Runs a compiled Qt flowgraph in this process's Qt event loop: at least MIN_S seconds and until
 # the track plot has rows (at most MAX_S), then stops it as its window close would, and prints
@@ -73,6 +86,11 @@ class test_flowgraphs(unittest.TestCase):
         cls.tmp = tempfile.mkdtemp(prefix="bistatic_fg_")
         cls.env = dict(os.environ)
         cls.env.setdefault("GRC_BLOCKS_PATH", GRC_DIR)
+        # GRC loads the global block paths after GRC_BLOCKS_PATH and the later one wins: an
+        # installed gr-bistatic's ymls in /usr/local would replace the ones under test
+        from gnuradio import gr
+        cls.env["GR_CONF_GRC_GLOBAL_BLOCKS_PATH"] = os.path.join(gr.prefix(), "share", "gnuradio",
+                                                                 "grc", "blocks")
         cls.env.setdefault("QT_QPA_PLATFORM", "offscreen")
         cls.env.setdefault("XDG_RUNTIME_DIR", cls.tmp)
         # the qt_gui graphs save their window geometry with QSettings: keep it out of $HOME
@@ -109,25 +127,79 @@ class test_flowgraphs(unittest.TestCase):
                 self.assertIsNotNone(py)
                 compile(read_bytes(py), py, "exec")
 
+    def simulated(self, name, *args):
+        """The scenario.yml of `gr-bistatic simulate ARGS` in tmp/NAME (simulated once)."""
+        sim = os.path.join(self.tmp, name)
+        scenario = os.path.join(sim, "scenario.yml")
+        if not os.path.exists(scenario):
+            p = run(CLI + ["simulate", *args, "--out", sim], 300, env=self.env)
+            self.assertEqual(p.returncode, 0, p.stderr)
+        return scenario
+
+    def two_receivers(self):
+        return self.simulated("sim", "--preset", "triangle", "--duration", "4", "--elements", "2")
+
+    def three_receivers(self):
+        scene = os.path.join(self.tmp, "scene3.yml")
+        with open(scene, "w") as f:
+            f.write(SCENE3)
+        return self.simulated("sim3", "--scene", scene, "--duration", "3")
+
+    def replay(self, scenario, method, csv):
+        return run([PYTHON, self.script("bistatic_replay"), "-s", scenario, "-m", method,
+                    "-o", csv], 180, env=self.env, cwd=self.tmp)
+
     # (b)
     def test_replay_equals_cli_track(self):
-        replay = self.script("bistatic_replay")
-        sim = os.path.join(self.tmp, "sim")
-        cli = [PYTHON, "-m", "gnuradio.bistatic.cli"]
-        p = run(cli + ["simulate", "--preset", "triangle", "--duration", "4", "--elements", "2",
-                       "--out", sim], 300, env=self.env)
-        self.assertEqual(p.returncode, 0, p.stderr)
-        scenario = os.path.join(sim, "scenario.yml")
+        scenario = self.two_receivers()
         cli_csv, grc_csv = os.path.join(self.tmp, "cli.csv"), os.path.join(self.tmp, "grc.csv")
-        p = run(cli + ["track", scenario, "--out", cli_csv], 300, env=self.env)
+        p = run(CLI + ["track", scenario, "--out", cli_csv], 300, env=self.env)
         self.assertEqual(p.returncode, 0, p.stderr)
-        p = run([PYTHON, replay, "-s", scenario, "-o", grc_csv], 300, env=self.env, cwd=self.tmp)
+        p = run([PYTHON, self.script("bistatic_replay"), "-s", scenario, "-o", grc_csv], 300,
+                env=self.env, cwd=self.tmp)
         self.assertEqual(p.returncode, 0, p.stderr)
         self.assertNotIn("Traceback", p.stderr)
         cli_bytes, grc_bytes = read_bytes(cli_csv), read_bytes(grc_csv)
         rows = cli_bytes.count(b"\n") - 1
         self.assertGreater(rows, 50, "the CLI track is nearly empty")   # 4 s at 0.05 s hops
         self.assertEqual(grc_bytes, cli_bytes)
+
+    def test_replay_any_receivers_and_its_method(self):
+        """2 and 3 receivers: -m paper and -m fusion both follow the truth, differently (the
+        Method parameter reaches the tracker); -m nonsense is refused naming the methods."""
+        for name, scenario in (("2 rx", self.two_receivers()), ("3 rx", self.three_receivers())):
+            n_rx = 2 if name == "2 rx" else 3
+            truth = os.path.join(os.path.dirname(scenario), "truth.csv")
+            tracks = {}
+            for method in ("paper", "fusion"):
+                with self.subTest(receivers=name, method=method):
+                    csv = os.path.join(self.tmp, f"{n_rx}rx_{method}.csv")
+                    p = self.replay(scenario, method, csv)      # hangs before the fix: timeout
+                    self.assertEqual(p.returncode, 0, p.stderr[-3000:])
+                    with open(csv) as f:
+                        header = f.readline().strip().split(",")
+                    self.assertEqual([c for c in header if c.startswith("doppler_")],
+                                     [f"doppler_rx{k + 1}_hz" for k in range(n_rx)])
+                    p = run(CLI + ["evaluate", "--track", csv, "--truth", truth], 60,
+                            env=self.env)
+                    self.assertEqual(p.returncode, 0, p.stderr)
+                    stats = dict(re.findall(r"(\w+)=([\d.]+)", p.stdout))
+                    self.assertGreater(int(stats["rows"]), 40, p.stdout)      # 3 s, 0.05 s hops
+                    self.assertLess(float(stats["p90"]), 0.5, p.stdout)
+                    tracks[method] = read_bytes(csv)
+            self.assertNotEqual(tracks["paper"], tracks["fusion"], name)
+        p = self.replay(scenario, "nonsense", os.path.join(self.tmp, "nonsense.csv"))
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("method must be one of", p.stderr)
+        self.assertIn("'nonsense'", p.stderr)
+
+    def test_replay_graph_has_no_hop_literal(self):
+        """The tracker's grid step comes from the detectors (no '0.05' to keep in agreement)."""
+        with open(os.path.join(GRC_DIR, "bistatic_replay.grc")) as f:
+            grc = f.read()
+        self.assertNotIn("0.05", grc)
+        with open(self.script("bistatic_replay")) as f:
+            self.assertIn("bistatic.detector_hop_s(scenario)", f.read())
 
     # (c)
     def test_simulation_gui_runs_offscreen(self):

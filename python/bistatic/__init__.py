@@ -16,5 +16,5 @@ from .track_sink import track_sink, TrackRow  # noqa: E402,F401
 from .sigmf_io import sigmf_source, sigmf_sink, SigmfRecording, SigmfWriter, RecordingError  # noqa: E402,F401
 from .scene_source import scene_source  # noqa: E402,F401
 from .scenario import ScenarioError, read_scenario, write_scenario  # noqa: E402,F401
-from .receiver_chain import receiver_chain  # noqa: E402,F401
+from .receiver_chain import receiver_chain, receiver_chains, detector_hop_s  # noqa: E402,F401
 from .track_plot import track_plot  # noqa: E402,F401

@@ -92,3 +92,44 @@ class receiver_chain(gr.hier_block2):
     def processed_s(self):
         """Seconds of the recording the detector has finished."""
         return self.detector.nitems_written(0) * self.hop_s
+
+
+class receiver_chains(gr.hier_block2):
+    """Every receiver of a scenario: one receiver_chain each, all their detections out of one
+    message port ``detections`` (connect it to the tracker's). The block GRC's replay graph and
+    `gr-bistatic track` both use, so that a scenario of any number of receivers replays.
+
+    scenario: path of the scenario YAML (or a read Scenario); raster_dir: as receiver_chain's.
+    hop_s: the detectors' hop (s), the tracker's grid step.
+    """
+
+    def __init__(self, scenario, raster_dir=""):
+        from .scenario import read_scenario
+
+        scn = read_scenario(scenario) if isinstance(scenario, (str, os.PathLike)) else scenario
+        gr.hier_block2.__init__(self, "receiver_chains", gr.io_signature(0, 0, 0),
+                                gr.io_signature(0, 0, 0))
+        self.message_port_register_hier_out("detections")
+        self.chains = [receiver_chain(scn, rx["name"], raster_dir or "") for rx in scn.receivers]
+        for chain in self.chains:
+            self.msg_connect(chain, "detections", self, "detections")
+        self.hop_s = self.chains[0].hop_s
+        self.duration_s = max(c.duration_s for c in self.chains)
+
+    def processed_s(self):
+        """Seconds of recording processed by the slowest receiver."""
+        return min(c.processed_s() for c in self.chains)
+
+
+def detector_hop_s(scenario=None):
+    """The hop (s) of a scenario's CAF detectors: its processing.caf_detector.hop_s, else the
+    detector's own default (asked of the C++ block, where the default is defined). With a
+    receiver list or None (no scenario), the default. The tracker's grid step in GRC graphs."""
+    from . import bistatic_python as cpp
+    from .scenario import read_scenario
+
+    if isinstance(scenario, (str, os.PathLike)):
+        scn = read_scenario(scenario)
+        overrides = block_overrides(scn, "caf_detector", DETECTOR_PARAMETERS)
+        return cpp.caf_detector(scn.sample_rate_hz, 1, **overrides).hop_s()
+    return cpp.caf_detector(1e6, 1).hop_s()

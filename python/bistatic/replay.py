@@ -2,9 +2,9 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The replay flowgraph: a scenario's recordings in, track CSV(s) out.
 
-The graph of grc/bistatic_replay.grc, built here for any number of receivers from the same
-blocks with the same parameters: one receiver_chain per receiver (SigMF source -> canceller ->
-CAF detector), every receiver's detections into a tracker, the tracker into a track sink.
+The graph of grc/bistatic_replay.grc, built here from the same blocks with the same parameters:
+receiver_chains (one SigMF source -> canceller -> CAF detector per receiver of the scenario),
+their detections into a tracker, the tracker into a track sink.
 Several (method, start) outputs may share one run: the detections are computed once and fanned
 out to one tracker each (the demo uses that).
 """
@@ -13,7 +13,7 @@ import threading
 
 from gnuradio import gr
 
-from .receiver_chain import receiver_chain
+from .receiver_chain import receiver_chains
 from .scenario import read_scenario
 from .tracker import tracker
 from .track_sink import track_sink
@@ -24,22 +24,21 @@ class replay_flowgraph(gr.top_block):
         """outputs: list of (method, start, csv_path), start "scenario" or "aoa"."""
         gr.top_block.__init__(self, "bistatic_replay", catch_exceptions=False)
         scn = read_scenario(scenario_path)
-        self.chains = [receiver_chain(scn, rx["name"], raster_dir or "") for rx in scn.receivers]
-        self.duration_s = max(c.duration_s for c in self.chains)
+        self.chains = receiver_chains(scn, raster_dir or "")
+        self.duration_s = self.chains.duration_s
         self.trackers, self.sinks = [], []
         for method, start, csv_path in outputs:
             trk = tracker(scenario_path, method, "scenario" if start == "scenario" else None,
-                          self.chains[0].hop_s, True)
+                          self.chains.hop_s, True)
             snk = track_sink(csv_path, scenario_path)
-            for chain in self.chains:
-                self.msg_connect(chain, "detections", trk, "detections")
+            self.msg_connect(self.chains, "detections", trk, "detections")
             self.msg_connect(trk, "track", snk, "track")
             self.trackers.append(trk)
             self.sinks.append(snk)
 
     def progress_s(self):
         """Seconds of recording processed by the slowest receiver."""
-        return min(c.processed_s() for c in self.chains)
+        return self.chains.processed_s()
 
 
 def run(scenario_path, outputs, raster_dir=None, progress=None):
