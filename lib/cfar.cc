@@ -70,10 +70,12 @@ void cfar::set_min_doppler_hz(double min_doppler_hz)
     d_min_doppler_hz = min_doppler_hz;
 }
 
-bool cfar::in_notch(int k) const
+bool cfar::in_notch_hz(double doppler_hz) const
 {
-    return std::abs(bin_doppler_hz(k)) < d_min_doppler_hz - 1e-9;
+    return std::abs(doppler_hz) < d_min_doppler_hz - 1e-9;
 }
+
+bool cfar::in_notch(int k) const { return in_notch_hz(bin_doppler_hz(k)); }
 
 double cfar::threshold(const float* coarse, int k) const
 {
@@ -150,15 +152,15 @@ bool cfar::detect(const float* coarse,
     const int nb = num_bins();
     std::vector<float> pw;
     pw.reserve(nb);
-    int best = -1;
+    std::vector<int> outside; // bins outside the notch, the baseline's candidates
+    outside.reserve(nb);
     for (int k = 0; k < nb; k++) {
         if (in_notch(k))
             continue;
         pw.push_back(coarse[k] * coarse[k]);
-        if (best < 0 || coarse[k] > coarse[best])
-            best = k;
+        outside.push_back(k);
     }
-    if (best < 0)
+    if (outside.empty())
         return false;
     std::nth_element(pw.begin(), pw.begin() + pw.size() / 2, pw.end());
     const double median_pw = std::max((double)pw[pw.size() / 2], 1e-300);
@@ -167,6 +169,9 @@ bool cfar::detect(const float* coarse,
     };
     const auto snr = [&](double mag) { return 10 * std::log10(mag * mag / median_pw); };
 
+    // A bin next to the notch holds the skirt of whatever lies inside it (the canceller's
+    // residue, an echo slower than min_doppler_hz): its refined peak then falls inside the
+    // notch, and it is that lobe, not an echo outside, so it is not reported.
     for (int k = 1; k < nb - 1; k++) {
         if (in_notch(k))
             continue;
@@ -180,15 +185,26 @@ bool cfar::detect(const float* coarse,
         d.bin = k;
         d.threshold = beta;
         refine(coarse, fine_of(k), k, d);
+        if (in_notch_hz(d.doppler_hz))
+            continue;
         d.snr_db = snr(d.magnitude);
         detections.push_back(d);
     }
-    baseline = cfar_detection();
-    baseline.bin = best;
-    baseline.threshold = threshold(coarse, best);
-    refine(coarse, fine_of(best), best, baseline);
-    baseline.snr_db = snr(baseline.magnitude);
-    return true;
+    // the baseline: the highest bin whose refined peak is outside the notch
+    std::stable_sort(outside.begin(), outside.end(), [&](int a, int b) {
+        return coarse[a] > coarse[b];
+    });
+    for (int k : outside) {
+        baseline = cfar_detection();
+        baseline.bin = k;
+        refine(coarse, fine_of(k), k, baseline);
+        if (in_notch_hz(baseline.doppler_hz))
+            continue;
+        baseline.threshold = threshold(coarse, k);
+        baseline.snr_db = snr(baseline.magnitude);
+        return true;
+    }
+    return false;
 }
 
 } // namespace bistatic

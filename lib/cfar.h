@@ -37,7 +37,9 @@ struct cfar_detection {
  * itself is in the sum, so a detection needs gamma < N_k and, for a lone cell,
  * |R_k| >= gamma/(N_k - gamma) * (sum of the others).
  * Bins with |f| < min_doppler_hz (the canceller's notch) are neither detected
- * nor used in sums. censor > 0 (beyond the paper): the `censor` largest
+ * nor used in sums, and a detection whose refined frequency falls inside the
+ * notch (the skirt of a lobe inside it) is dropped: no reported frequency, the
+ * baseline's included, has |f| < min_doppler_hz. censor > 0 (beyond the paper): the `censor` largest
  * neighbour cells are left out of the sum and of N_k, so that a stronger echo
  * (a walker, a car) a few bins away does not lift beta over the drone's echo.
  *
@@ -68,6 +70,7 @@ public:
     int num_bins() const { return 2 * d_half_bins + 1; }
     double bin_doppler_hz(int k) const { return (k - d_half_bins) * d_bin_hz; }
     bool in_notch(int k) const;
+    bool in_notch_hz(double doppler_hz) const;
 
     //! beta_k for coarse bin k
     double threshold(const float* coarse, int k) const;
@@ -76,8 +79,8 @@ public:
      * coarse: 2K+1 magnitudes. fine: per coarse bin, the fine spectrum
      * (2*oversample*K + 1 magnitudes) its refinement uses (e.g. that of its
      * best delay); nullptr entries or an empty vector: refine on the coarse grid.
-     * Fills the detection set and the baseline (highest bin outside the notch);
-     * returns false if no bin is outside the notch.
+     * Fills the detection set and the baseline (highest bin outside the notch
+     * whose refined peak is outside it too); returns false if there is none.
      */
     bool detect(const float* coarse,
                 const std::vector<const float*>& fine,

@@ -335,6 +335,38 @@ BOOST_AUTO_TEST_CASE(two_echoes_6hz_apart)
     }
 }
 
+// The notch (default min_doppler_hz = 2 Hz on the 2 Hz grid): an echo at 1 Hz, stronger than
+// one at 10 Hz, fills the 2 Hz bin with its skirt. Only the 10 Hz echo is detected, and no
+// refined frequency (detections, baseline) lies inside the notch.
+BOOST_AUTO_TEST_CASE(echo_inside_the_notch_not_detected)
+{
+    const size_t n = 2500000; // 1 s: 11 full windows
+    auto ref = white(n, 11);
+    auto surv = white(n, 12, 0.1f);
+    add_echo(surv, ref, 1.0, 1.0, 1, 0.0);
+    add_echo(surv, ref, 0.5, 10.0, 2, 0.7);
+    caf_kernel k(fs, 1, 0.5, 0.05, 200.0, 4);
+    cfar c(k.half_bins(), k.bin_hz(), 2, 2.6, 8, 2, 2.0, 2);
+    const auto hops = run(k, c, ref, { surv });
+    int checked = 0;
+    for (const auto& h : hops) {
+        if (h.flags || h.coarse.empty())
+            continue;
+        checked++;
+        BOOST_CHECK_MESSAGE(has_detection_near(h, 10.0, 0.25), "hop " << h.hop << ": 10 Hz");
+        for (const auto& d : h.dets) {
+            BOOST_CHECK_MESSAGE(std::abs(d.doppler_hz) >= 2.0,
+                                "hop " << h.hop << ": detection at " << d.doppler_hz << " Hz");
+            BOOST_CHECK_MESSAGE(std::abs(d.doppler_hz - 10.0) <= 0.25,
+                                "hop " << h.hop << ": spurious " << d.doppler_hz << " Hz");
+        }
+        BOOST_CHECK_MESSAGE(std::abs(h.baseline.doppler_hz) >= 2.0,
+                            "hop " << h.hop << ": baseline at " << h.baseline.doppler_hz);
+        BOOST_CHECK_CLOSE(h.baseline.doppler_hz, 10.0, 2.5); // the highest outside: 10 Hz
+    }
+    BOOST_CHECK_GE(checked, 10);
+}
+
 // A strong rotor line at +-800 Hz: no detection in the span, image below the
 // stated rejection.
 BOOST_AUTO_TEST_CASE(rotor_line_800hz_not_detected)
