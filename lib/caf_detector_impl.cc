@@ -174,9 +174,21 @@ void caf_detector_impl::handle_rx_time(uint64_t offset, const pmt::pmt_t& value)
     d_base_frac = frac;
 }
 
-void caf_detector_impl::on_hop(const caf_kernel& k, float* out_vec)
+void caf_detector_impl::on_hop(const caf_kernel& k, float* out_vec, uint64_t out_item)
 {
-    const double time_s = time_of_sample(k.window_centre_sample());
+    const double centre = k.window_centre_sample();
+    const double time_s = time_of_sample(centre);
+    // the raster row's time, for a time raster or a file sink: rx_time of its window centre,
+    // whole seconds kept apart so that GPS time keeps its sub-microsecond fraction
+    const double since_base = d_base_frac + (centre - (double)d_base_n) / d_kernel.sample_rate_hz();
+    double whole = std::floor(since_base);
+    if ((double)d_base_secs + whole < 0) // a warm-up window before time 0
+        whole = -(double)d_base_secs;
+    add_item_tag(0,
+                 out_item,
+                 d_rx_time,
+                 pmt::make_tuple(pmt::from_uint64((uint64_t)((double)d_base_secs + whole)),
+                                 pmt::from_double(since_base - whole)));
     const bool valid = k.window_valid();
     const int nb = d_nbins, q = caf_kernel::oversample, m = k.num_elements();
 
@@ -292,7 +304,7 @@ int caf_detector_impl::work(int noutput_items,
 
     int produced = 0;
     const auto cb = [&](const caf_kernel& k) {
-        on_hop(k, out + (size_t)produced * d_nbins);
+        on_hop(k, out + (size_t)produced * d_nbins, nitems_written(0) + produced);
         produced++;
     };
     size_t pos = 0;

@@ -37,7 +37,7 @@ private:
     std::vector<const float*> d_fine;
     std::vector<cfar_detection> d_dets;
 
-    void on_hop(const caf_kernel& k, float* out_vec);
+    void on_hop(const caf_kernel& k, float* out_vec, uint64_t out_item);
     double time_of_sample(double sample) const;
     void publish(double time_s,
                  bool valid,

@@ -385,6 +385,61 @@ class qa_caf_detector(gr_unittest.TestCase):
         self.assertAlmostEqual(last.time_s, n / FS, places=9)
         self.assertEqual(len(vecs), 12)
 
+    def test_009_nothing_detected_inside_the_notch(self):
+        """Default notch (min_doppler_hz 2 Hz): an echo at 1 Hz, stronger than one at 10 Hz,
+        is not detected (its skirt in the 2 Hz bin once gave detections at 1.0-1.75 Hz); the
+        10 Hz echo is, and no reported frequency, the baseline's included, is inside."""
+        n = 20 * HOP
+        ref = lte_like(n, FS, self.rng)
+        surv = echo(ref, 0.02, 1.0, 1) + echo(ref, 0.01, 10.0, 2, phase=0.7) + noise(n, self.rng, 1e-2)
+        det, msgs, vecs = self.run_block(ref, [surv])
+        self.assertAlmostEqual(det.min_doppler_hz(), 2.0)
+        hops = [detection.from_pmt(m) for m in msgs]
+        valid = [d for d in hops if d.valid]
+        self.assertGreaterEqual(len(valid), 10)
+        for d in valid:
+            self.assertTrue(np.all(np.abs(d.doppler_hz) >= 2.0), (d.hop_index, d.doppler_hz))
+            self.assertEqual(np.count_nonzero(np.abs(d.doppler_hz - 10.0) < 0.25), 1,
+                             (d.hop_index, d.doppler_hz))
+            self.assertAlmostEqual(d.baseline_doppler_hz, 10.0, delta=0.25)
+
+    def test_010_raster_rows_carry_rx_time(self):
+        """Each |R(f)| vector is tagged rx_time = its window centre (the detections' time_s),
+        in the device's time base when the input has one (GPS seconds here)."""
+        n = 12 * HOP
+        ref = noise(n, self.rng)
+        surv = echo(ref, 0.1, 40.0, 0) + noise(n, self.rng, 0.1)
+        gps_s, frac = 1_400_000_000, 0.25
+        for tags, t0 in (((), 0.0), ((rx_time_tag(0, gps_s, frac),), gps_s + frac)):
+            self.tb = gr.top_block()
+            det = caf_detector(FS)
+            self.tb.connect(blocks.vector_source_c(ref, False, 1, list(tags)), (det, 0))
+            self.tb.connect(blocks.vector_source_c(surv, False), (det, 1))
+            vsink = blocks.vector_sink_f(det.doppler_bins())
+            dbg = blocks.message_debug()
+            self.tb.connect(det, vsink)
+            self.tb.msg_connect(det, "detections", dbg, "store")
+            self.tb.run()
+            rows = len(vsink.data()) // det.doppler_bins()
+            out = sorted((t for t in vsink.tags() if pmt.symbol_to_string(t.key) == "rx_time"),
+                         key=lambda t: t.offset)
+            self.assertEqual([t.offset for t in out], list(range(rows)))
+            for t in out:
+                secs = pmt.to_uint64(pmt.tuple_ref(t.value, 0))
+                fr = pmt.to_double(pmt.tuple_ref(t.value, 1))
+                d = detection.from_pmt(dbg.get_message(t.offset))
+                # relative to t0's whole seconds: GPS seconds + 0.05 s exceed double precision
+                whole = int(t0)
+                rel = (t0 - whole) + self.centre_s(det, t.offset)
+                expected = whole + rel
+                if expected >= 0:
+                    self.assertTrue(0.0 <= fr < 1.0, fr)
+                    self.assertAlmostEqual((secs - whole) + fr, rel, delta=1e-9)
+                else:   # a warm-up window before time 0: no negative seconds
+                    self.assertEqual(secs, 0)
+                    self.assertAlmostEqual(fr, expected, delta=1e-9)
+                self.assertAlmostEqual(d.time_s, expected, delta=1e-6)
+
 
 if __name__ == '__main__':
     gr_unittest.run(qa_caf_detector)

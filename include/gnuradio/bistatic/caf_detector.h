@@ -33,6 +33,8 @@ namespace bistatic {
  * bins 1/window_s apart centred on 0 Hz: 20 log10 of the detection statistic
  * max_tau sqrt(mean_m |R_m(f, tau)|^2), one vector per hop (decimation = hop
  * samples). Invalid windows (warm-up, gap, NaN/Inf, zeros, bursts) carry -150 dB.
+ * Every vector carries an rx_time tag (tuple(uint64 secs, double frac)): the time
+ * of its window centre, the detections' time_s.
  *
  * Message output "detections": one PMT dict per hop with exactly the keys of
  * python/bistatic/detection.py (see grc/bistatic_caf_detector.block.yml).
