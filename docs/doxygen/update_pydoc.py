@@ -78,16 +78,12 @@ class Block2(object):
 
 def utoascii(text):
     """
-    Convert unicode text into ascii and escape quotes and backslashes.
+    Convert unicode text into ascii. The docstrings go into C++ raw strings
+    (R"doc(...)doc"), so quotes and backslashes stay as they are.
     """
     if text is None:
         return ''
-    out = text.encode('ascii', 'replace')
-    # swig will require us to replace blackslash with 4 backslashes
-    # TODO: evaluate what this should be for pybind11
-    out = out.replace(b'\\', b'\\\\\\\\')
-    out = out.replace(b'"', b'\\"').decode('ascii')
-    return str(out)
+    return text.encode('ascii', 'replace').decode('ascii')
 
 
 def combine_descriptions(obj):
@@ -303,12 +299,14 @@ def sub_docstring_in_pydoc_h(pydoc_files, docstrings_dict, output_dir, filter_st
                     # if 'gr' in doc_key:
                     #     doc_key.remove('gr')
                     doc_key = '_'.join(doc_key)
-                    regexp = r'(__doc_{} =\sR\"doc\()[^)]*(\)doc\")'.format(
+                    # the template's docstring may be empty or filled already (the
+                    # committed templates are, for builds without doxygen)
+                    regexp = r'(__doc_{} =\sR\"doc\().*?(\)doc\")'.format(
                         doc_key)
-                    regexp = re.compile(regexp, re.MULTILINE)
+                    regexp = re.compile(regexp, re.DOTALL)
 
                     (file_in, nsubs) = regexp.subn(
-                        r'\1' + value + r'\2', file_in, count=1)
+                        lambda m: m.group(1) + value + m.group(2), file_in, count=1)
                     if nsubs == 1:
                         status_file.write("PASS: " + pydoc_file + "\n")
                 except KeyboardInterrupt:

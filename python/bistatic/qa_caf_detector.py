@@ -440,6 +440,23 @@ class qa_caf_detector(gr_unittest.TestCase):
                     self.assertAlmostEqual(fr, expected, delta=1e-9)
                 self.assertAlmostEqual(d.time_s, expected, delta=1e-6)
 
+    def test_011_help_shows_the_header_doxygen(self):
+        """help() of the C++ blocks: the headers' Doxygen (brief, and every \\param of make)."""
+        from gnuradio import bistatic
+        doc = bistatic.caf_detector.__doc__
+        self.assertIn("CAF + adaptive-threshold (CFAR) bistatic Doppler detector", doc)
+        init = bistatic.caf_detector.__init__.__doc__
+        for text in ("sample_rate_hz : input sample rate, Hz",
+                     "min_doppler_hz : |f| below this is not detected (canceller notch), Hz",
+                     "censor_cells : largest neighbour cells left out of the sum"):
+            self.assertIn(text, init)
+        self.assertIn('Message output "detections"', doc)          # no escaped quotes
+        self.assertIn("2*floor(max_doppler_hz*window_s)+1", bistatic.caf_detector.doppler_bins.__doc__)
+        for block, param in ((bistatic.multicit_canceller, "sample_rate_hz :"),
+                             (bistatic.recording_source, "data_path : the data file")):
+            self.assertGreater(len(block.__doc__ or ""), 200, block)
+            self.assertIn(param, block.__init__.__doc__, block)
+
 
 if __name__ == '__main__':
     gr_unittest.run(qa_caf_detector)

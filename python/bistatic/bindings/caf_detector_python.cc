@@ -12,7 +12,7 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(caf_detector.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(dac0c69e06e82f0cef3aa21d3c257aaf)                     */
+/* BINDTOOL_HEADER_FILE_HASH(1516d114e89514b0f5d27d1202c7fcbf)                     */
 /***********************************************************************************/
 // Hand-written in bindtool's style: bindtool's castxml fails on this platform's
 // libstdc++ headers (clang "non-usual operator delete" errors).

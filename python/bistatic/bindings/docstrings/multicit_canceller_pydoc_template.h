@@ -7,19 +7,64 @@
 #include "pydoc_macros.h"
 #define D(...) DOC(gr, bistatic, __VA_ARGS__)
 /*
-  This file contains placeholders for docstrings for the Python bindings.
-  Do not edit! These were automatically extracted during the binding process
-  and will be overwritten during the build process
+  Docstrings of the Python bindings, filled from the header's Doxygen by
+  docs/doxygen/update_pydoc.py (see README.md): do not edit by hand.
  */
 
 
- static const char *__doc_gr_bistatic_multicit_canceller = R"doc()doc";
+ static const char *__doc_gr_bistatic_multicit_canceller = R"doc(Multi-CIT least-squares canceller of the direct path and static clutter.
+
+Inputs: in0 = reference, in1..inM = surveillance elements (gr_complex). Outputs: out0 = the reference passed through unchanged, out1..outM = cleaned surveillance. Output item n belongs to input item n on every port; tags are copied one-to-one by absolute offset.
+
+
+The stream is cut into sub-CITs of cit_s seconds. For each, the surveillance is projected by regularized least squares onto taps + lead_taps shifted copies of the reference (delays -lead_taps..taps-1 samples: the surveillance may lead the reference by a fraction of a sample or more, and fractional delays spread each path over +-4 samples), optionally also onto copies shifted by +-p/cit_s Hz, p = 1..doppler_taps, and the projection is subtracted. Each filter is estimated on 2*cit_s centred on its sub-CIT and filters are interpolated between sub-CIT centres, so there are no steps at the segment edges. Diagonal loading is regularization * mean(diag(X^H X)) (scale invariant). Correlations are accumulated on every estimation_decimation-th block of ~2000 samples.
+
+
+Latency: the block holds up to 2*cit_s + lead_taps samples of input before an output is final; at end of stream the remaining samples are flushed with the last filters (nothing is lost; the reference after the end is taken as zeros for the last lead_taps items). Windows with NaN/Inf samples are not used for estimation (the previous filter is kept); non-finite surveillance samples stay non-finite at the same items only.
+
+Constructor Specific Documentation:
+
+Defaults (docs/canceller.md): K = 16 (6.4 us, 1.9 km excess path at 2.5 MS/s), T_c = 0.25 s (notch edge 0.34/T_c = 1.4 Hz, inside the detector's 2 Hz exclusion; two sub-CITs per 0.5 s CAF window), loading 1e-6 (bias below -90 dB), d = 8 (same depth as d = 1), A = 4 (a band-limited fractional delay or a lead of a few samples is cancelled).
+
+Args:
+    sample_rate_hz : input sample rate, Hz (> 0)
+    num_surveillance : M surveillance elements (>= 1)
+    taps : K delayed reference copies, delays 0..K-1 samples (>= 1)
+    cit_s : sub-CIT T_c, s (> 0, at least 4*taps samples)
+    doppler_taps : P: extra copies shifted by +-p/T_c, p = 1..P (>= 0)
+    regularization : diagonal loading, fraction of the mean diagonal (>= 0)
+    estimation_decimation : correlations on every d-th block of ~2000 samples (>= 1)
+    lead_taps : A: extra copies advanced by 1..A samples (>= 0); cit_s must span at least 4*(taps+lead_taps) samples
+    input_type : "fc32" (complex float) or "sc16" (complex int16, I and Q interleaved as UHD's sc16 and SigMF ci16_le, read as value / 32768): half the memory for the look-ahead the block keeps; the outputs are complex float either way)doc";
 
 
  static const char *__doc_gr_bistatic_multicit_canceller_multicit_canceller = R"doc()doc";
 
 
- static const char *__doc_gr_bistatic_multicit_canceller_make = R"doc()doc";
+ static const char *__doc_gr_bistatic_multicit_canceller_make = R"doc(Multi-CIT least-squares canceller of the direct path and static clutter.
+
+Inputs: in0 = reference, in1..inM = surveillance elements (gr_complex). Outputs: out0 = the reference passed through unchanged, out1..outM = cleaned surveillance. Output item n belongs to input item n on every port; tags are copied one-to-one by absolute offset.
+
+
+The stream is cut into sub-CITs of cit_s seconds. For each, the surveillance is projected by regularized least squares onto taps + lead_taps shifted copies of the reference (delays -lead_taps..taps-1 samples: the surveillance may lead the reference by a fraction of a sample or more, and fractional delays spread each path over +-4 samples), optionally also onto copies shifted by +-p/cit_s Hz, p = 1..doppler_taps, and the projection is subtracted. Each filter is estimated on 2*cit_s centred on its sub-CIT and filters are interpolated between sub-CIT centres, so there are no steps at the segment edges. Diagonal loading is regularization * mean(diag(X^H X)) (scale invariant). Correlations are accumulated on every estimation_decimation-th block of ~2000 samples.
+
+
+Latency: the block holds up to 2*cit_s + lead_taps samples of input before an output is final; at end of stream the remaining samples are flushed with the last filters (nothing is lost; the reference after the end is taken as zeros for the last lead_taps items). Windows with NaN/Inf samples are not used for estimation (the previous filter is kept); non-finite surveillance samples stay non-finite at the same items only.
+
+Constructor Specific Documentation:
+
+Defaults (docs/canceller.md): K = 16 (6.4 us, 1.9 km excess path at 2.5 MS/s), T_c = 0.25 s (notch edge 0.34/T_c = 1.4 Hz, inside the detector's 2 Hz exclusion; two sub-CITs per 0.5 s CAF window), loading 1e-6 (bias below -90 dB), d = 8 (same depth as d = 1), A = 4 (a band-limited fractional delay or a lead of a few samples is cancelled).
+
+Args:
+    sample_rate_hz : input sample rate, Hz (> 0)
+    num_surveillance : M surveillance elements (>= 1)
+    taps : K delayed reference copies, delays 0..K-1 samples (>= 1)
+    cit_s : sub-CIT T_c, s (> 0, at least 4*taps samples)
+    doppler_taps : P: extra copies shifted by +-p/T_c, p = 1..P (>= 0)
+    regularization : diagonal loading, fraction of the mean diagonal (>= 0)
+    estimation_decimation : correlations on every d-th block of ~2000 samples (>= 1)
+    lead_taps : A: extra copies advanced by 1..A samples (>= 0); cit_s must span at least 4*(taps+lead_taps) samples
+    input_type : "fc32" (complex float) or "sc16" (complex int16, I and Q interleaved as UHD's sc16 and SigMF ci16_le, read as value / 32768): half the memory for the look-ahead the block keeps; the outputs are complex float either way)doc";
 
 
  static const char *__doc_gr_bistatic_multicit_canceller_set_regularization = R"doc()doc";
@@ -49,10 +94,10 @@
  static const char *__doc_gr_bistatic_multicit_canceller_estimation_decimation = R"doc()doc";
 
 
- static const char *__doc_gr_bistatic_multicit_canceller_input_type = R"doc()doc";
+ static const char *__doc_gr_bistatic_multicit_canceller_input_type = R"doc("fc32" or "sc16")doc";
 
 
- static const char *__doc_gr_bistatic_multicit_canceller_segment_samples = R"doc()doc";
+ static const char *__doc_gr_bistatic_multicit_canceller_segment_samples = R"doc(sub-CIT length actually used, samples (even))doc";
 
 
- static const char *__doc_gr_bistatic_multicit_canceller_latency_samples = R"doc()doc";
+ static const char *__doc_gr_bistatic_multicit_canceller_latency_samples = R"doc(worst-case look-ahead before an output item is final, samples)doc";
