@@ -46,15 +46,15 @@ parameters:
     options: [RX2, TX/RX]
 -   id: clock_source
     label: Clock source
-    dtype: enum
-    default: "'internal'"
-    options: ["'internal'", "'external'", "'gpsdo'"]
+    dtype: string
+    default: internal
+    options: [internal, external, gpsdo]
     option_labels: [Internal, External, GPSDO]
 -   id: time_source
     label: Time source
-    dtype: enum
-    default: "'internal'"
-    options: ["'internal'", "'external'", "'gpsdo'"]
+    dtype: string
+    default: internal
+    options: [internal, external, gpsdo]
     option_labels: [Internal, External, GPSDO]
 -   id: start_delay_s
     label: Start delay (s)
@@ -83,6 +83,8 @@ asserts:
 - ${ 0 <= gain_reference_db <= 76 }
 - ${ 0 <= gain_surveillance_db <= 76 }
 - ${ 0.2 <= start_delay_s <= 60 }
+- ${ clock_source in ('internal', 'external', 'gpsdo') }
+- ${ time_source in ('internal', 'external', 'gpsdo') }
 - ${ abs(lo_offset_hz) <= 50e6 }
 
 templates:
@@ -135,7 +137,8 @@ documentation: |-
         band 10 % of it, 70 dB stop band.
       gain_reference_db, gain_surveillance_db: RF gain per channel (dB); adjustable at run time.
       antenna_reference, antenna_surveillance: RX2 or TX/RX port of each channel.
-      clock_source: internal | external (10 MHz input) | gpsdo.
+      clock_source: internal | external (10 MHz input) | gpsdo; a flowgraph parameter or
+        variable passes through (the live graph's -c/--clock-source).
       time_source: internal (device time set to 0) | external (PPS input; the host's UTC
         second is loaded at the next PPS) | gpsdo (GPS second loaded at the next PPS).
       start_delay_s: both channels start on one timed stream command at the first whole

@@ -4,7 +4,8 @@
 """The GRC flowgraphs of grc/: every one compiles with grcc; the compiled replay gives the CLI's
 track byte for byte, replays 3 receivers, passes its Method through (and refuses a bad one);
 the simulation GUI runs offscreen and its track follows the truth; the live
-USRP graph without a device fails fast with a one-line error naming the device args."""
+USRP graph without a device fails fast with a one-line error naming the device args, and takes its
+clock and time source as parameters (default gpsdo)."""
 
 import glob
 import json
@@ -232,6 +233,24 @@ class test_flowgraphs(unittest.TestCase):
         self.assertIn("no USRP answered", p.stderr)
         self.assertNotIn("Traceback", p.stderr)
         self.assertFalse(os.path.exists(os.path.join(self.tmp, "live.csv")))
+
+    def test_live_clock_and_time_source_are_parameters(self):
+        """docs/live.md: gpsdo on both nodes; the graph defaults to it and passes -c/-t on."""
+        live = self.script("bistatic_live_usrp")
+        with open(live) as f:
+            code = f.read()
+        self.assertIn("clock_source='gpsdo', time_source='gpsdo'", code)
+        self.assertEqual(code.count("clock_source=clock_source, time_source=time_source"), 2)
+        args = "type=x300,addr=127.0.0.1"
+        for flag, value, name in (("--clock-source", "nonsense", "clock_source"),
+                                  ("--time-source", "gps", "time_source")):
+            with self.subTest(flag=flag):
+                p = run([PYTHON, live, "--rx1-args", args, "--rx2-args", args, flag, value,
+                         "-o", os.path.join(self.tmp, "live.csv")], 30, env=self.env,
+                        cwd=self.tmp)
+                self.assertNotEqual(p.returncode, 0)
+                self.assertIn(f"{name}={value!r}: must be one of", p.stderr)
+                self.assertNotIn("Traceback", p.stderr)
 
 
 if __name__ == "__main__":
