@@ -17,16 +17,13 @@ Estimators (geometry.steering_vector is the array model):
 Both search a 0.5 deg grid, then a 0.01 deg grid around the peak and a parabola.
 """
 
-import logging
 import math
 
 import numpy as np
 import pmt
 from gnuradio import gr
 
-from . import geometry, gapfill
-
-log = logging.getLogger(__name__)
+from . import geometry, gapfill, grlog
 
 FINE_STEP_DEG = 0.01  # refinement grid around the coarse peak
 
@@ -35,7 +32,8 @@ class AoaEstimator:
     """Angle from the array axis, deg in [0, 180], of a ULA snapshot (M complex values)."""
 
     def __init__(self, num_elements, spacing_m, axis_deg, carrier_hz, method="beamscan",
-                 grid_step_deg=0.5):
+                 grid_step_deg=0.5, log=None):
+        """log: the grlog.BlockLog of the block using this estimator (a named one if None)."""
         if int(num_elements) < 2:
             raise ValueError(f"num_elements must be >= 2 for an angle, got {num_elements}")
         if not (math.isfinite(spacing_m) and spacing_m > 0):
@@ -51,8 +49,9 @@ class AoaEstimator:
         self.axis_deg = float(axis_deg)
         self.wavelength = geometry.wavelength_m(carrier_hz)
         if self.spacing_m > self.wavelength / 2 * 1.05:
-            log.warning("array spacing %.4f m > lambda/2 = %.4f m: grating lobes possible",
-                        self.spacing_m, self.wavelength / 2)
+            (log or grlog.BlockLog("aoa_estimator")).warning(
+                "array spacing %.4f m > lambda/2 = %.4f m: grating lobes possible",
+                self.spacing_m, self.wavelength / 2)
         self.method = method
         self.grid = np.arange(0.0, 180.0 + 1e-9, grid_step_deg)
         self._step_deg = float(self.grid[1] - self.grid[0])
@@ -166,7 +165,9 @@ class aoa_estimator(gr.basic_block):
     def __init__(self, num_elements=8, spacing_m=0.081, axis_deg=0.0, carrier_hz=1.85e9,
                  method="beamscan"):
         gr.basic_block.__init__(self, name="aoa_estimator", in_sig=None, out_sig=None)
-        self.estimator = AoaEstimator(num_elements, spacing_m, axis_deg, carrier_hz, method)
+        self.log = grlog.BlockLog(self)
+        self.estimator = AoaEstimator(num_elements, spacing_m, axis_deg, carrier_hz, method,
+                                      log=self.log)
         self.message_port_register_in(pmt.intern("doppler"))
         self.message_port_register_out(pmt.intern("aoa"))
         self.set_msg_handler(pmt.intern("doppler"), self.handle_doppler)
@@ -175,10 +176,14 @@ class aoa_estimator(gr.basic_block):
         try:
             hop = gapfill.hop_from_pmt(msg)
         except ValueError as e:
-            log.warning("aoa_estimator: %s", e)
+            self.log.warning("%s", e, key="bad doppler message")
             return
         theta = math.nan
         if hop["snapshot"] is not None and len(hop["snapshot"]) == self.estimator.num_elements:
             theta = self.estimator.estimate(hop["snapshot"])
         out = pmt.dict_add(msg, pmt.intern("aoa_deg"), pmt.from_double(theta))
         self.message_port_pub(pmt.intern("aoa"), out)
+
+    def stop(self):
+        self.log.summary()
+        return True

@@ -25,16 +25,13 @@ over the last ``lag_hops`` hops (output delayed by lag_hops).
 """
 
 import importlib.util
-import logging
 import math
 
 import numpy as np
 import pmt
 from gnuradio import gr
 
-from . import gapfill
-
-log = logging.getLogger(__name__)
+from . import gapfill, grlog
 
 
 def _check(sigma_hz, accel):
@@ -186,6 +183,7 @@ class doppler_smoother(gr.basic_block):
 
     def __init__(self, sigma_hz=0.5, accel_sigma_hz_per_s2=100.0, lag_hops=0):
         gr.basic_block.__init__(self, name="doppler_smoother", in_sig=None, out_sig=None)
+        self.log = grlog.BlockLog(self)
         self.smoother = DopplerSmoother(sigma_hz, accel_sigma_hz_per_s2, lag_hops)
         self.message_port_register_in(pmt.intern("doppler"))
         self.message_port_register_out(pmt.intern("doppler"))
@@ -195,10 +193,14 @@ class doppler_smoother(gr.basic_block):
         try:
             hop = gapfill.hop_from_pmt(msg)
         except ValueError as e:
-            log.warning("doppler_smoother: %s", e)
+            self.log.warning("%s", e, key="bad doppler message")
             return
         if not math.isfinite(hop["time_s"]) or not math.isfinite(hop["doppler_hz"]):
-            log.warning("doppler_smoother: non-finite hop ignored")
+            self.log.warning("non-finite hop ignored")
             return
         for h in self.smoother.push(hop):
             self.message_port_pub(pmt.intern("doppler"), gapfill.hop_to_pmt(h))
+
+    def stop(self):
+        self.log.summary()
+        return True

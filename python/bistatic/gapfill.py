@@ -42,16 +42,13 @@ for a miss), magnitude`` (of the chosen detection, 0 for a miss), and
 for a tracker that associates detections itself (not in the PMT message).
 """
 
-import logging
 import math
 
 import numpy as np
 import pmt
 from gnuradio import gr
 
-from . import detection
-
-log = logging.getLogger(__name__)
+from . import detection, grlog
 
 # power share p_m of the strongest detection that makes it stand alone (10 dB over the rest)
 DOMINANT_SHARE = 0.9
@@ -71,7 +68,9 @@ class DopplerGapFiller:
     """
 
     def __init__(self, receiver="rx", alpha=0.5, gate_hz=4.0, max_rate_hz_per_s=40.0,
-                 latency_hops=10, reacquire_hops=10, use_gate=True, start_check=None):
+                 latency_hops=10, reacquire_hops=10, use_gate=True, start_check=None, log=None):
+        # log: the grlog.BlockLog of the block using this filler (its own named one if None)
+        self.log = log or grlog.BlockLog(f"doppler_gapfill {receiver}")
         if not 0.0 <= alpha <= 1.0:
             raise ValueError(f"alpha must be in [0, 1], got {alpha}")
         if not (gate_hz > 0 and math.isfinite(gate_hz)):
@@ -135,8 +134,8 @@ class DopplerGapFiller:
         if not math.isfinite(t) or t <= self._last_time:
             self.num_backwards += 1
             self._backwards_flag = True
-            log.warning("%s: detections at time %.6f s not after %.6f s: ignored",
-                        self.receiver, t, self._last_time)
+            self.log.warning("%s: detections at time %.6f s not after %.6f s: ignored",
+                             self.receiver, t, self._last_time, key="time not increasing")
             return []
         self._last_time = t
         f = np.asarray(det.doppler_hz, float)
@@ -170,8 +169,8 @@ class DopplerGapFiller:
             out.append(self._extrapolate(self._pending.pop(0)))
         if self._prestart:
             self.num_dropped += len(self._prestart)
-            log.warning("%s: no hop with a single or dominant detection: %d hops dropped",
-                        self.receiver, len(self._prestart))
+            self.log.warning("%s: no hop with a single or dominant detection: %d hops dropped",
+                             self.receiver, len(self._prestart))
             self._prestart = []
         return out
 
@@ -379,9 +378,10 @@ class doppler_gapfill(gr.basic_block):
     def __init__(self, receiver="", alpha=0.5, gate_hz=4.0, max_rate_hz_per_s=40.0,
                  latency_hops=10, reacquire_hops=10):
         gr.basic_block.__init__(self, name="doppler_gapfill", in_sig=None, out_sig=None)
+        self.log = grlog.BlockLog(self)
         lat = None if latency_hops is None or int(latency_hops) < 0 else int(latency_hops)
         self.filler = DopplerGapFiller(receiver or "rx", alpha, gate_hz, max_rate_hz_per_s,
-                                       lat, reacquire_hops)
+                                       lat, reacquire_hops, log=self.log)
         self._receiver = receiver
         self.num_ignored = 0
         self.message_port_register_in(pmt.intern("detections"))
@@ -393,12 +393,16 @@ class doppler_gapfill(gr.basic_block):
             det = detection.from_pmt(msg)
         except ValueError as e:
             self.num_ignored += 1
-            log.warning("doppler_gapfill: %s", e)
+            self.log.warning("%s", e, key="bad detections message")
             return
         if self._receiver and det.receiver != self._receiver:
             self.num_ignored += 1
-            log.warning("doppler_gapfill %s: ignoring detections of %r",
-                        self._receiver, det.receiver)
+            self.log.warning("%s: ignoring detections of %r", self._receiver, det.receiver,
+                             key=f"detections of {det.receiver!r} ignored")
             return
         for h in self.filler.push(det):
             self.message_port_pub(pmt.intern("doppler"), hop_to_pmt(h))
+
+    def stop(self):
+        self.log.summary()
+        return True

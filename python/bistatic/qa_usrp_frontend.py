@@ -313,9 +313,10 @@ class FrontendWiringTest(gr_unittest.TestCase):
         src = self.made[0]
         planned = f.start_time_s
         src.device_time_s = planned + 3.0
-        with self.assertLogs("gnuradio.bistatic.usrp_frontend", "WARNING"):
-            f.guard.start()
-            time.sleep(0.5)
+        warned = fe.log.count("late start")
+        f.guard.start()
+        time.sleep(0.5)
+        self.assertEqual(fe.log.count("late start"), warned + 1)   # GR's logger warned
         cmds = [x for x in src.calls if x[0] == "issue_stream_cmd"]
         self.assertEqual(len(cmds), 1)
         self.assertGreaterEqual(cmds[0][1].time_spec.get_real_secs(), planned + 3.5)

@@ -31,7 +31,6 @@ two receivers whose times are set from the same PPS sample on one grid.
 """
 
 from fractions import Fraction
-import logging
 import math
 import threading
 import time
@@ -39,7 +38,10 @@ import time
 from gnuradio import gr
 import pmt
 
-log = logging.getLogger(__name__)
+from . import grlog
+
+# GR's logger "usrp_frontend" (the rate planner and the device setup log before a block exists)
+log = grlog.BlockLog("usrp_frontend")
 
 MASTER_CLOCK_HZ = 200e6          # the 2953R's default master clock (184.32 MHz is the other)
 SOURCES = ("internal", "external", "gpsdo")
@@ -339,9 +341,9 @@ class usrp_frontend(gr.hier_block2):
         time.sleep(0.2)  # let the source's own start() create its streamer first
         now = self.usrp.get_time_now(0).get_real_secs()
         start = whole_second_start(now, 0.5)
-        log.warning("usrp_frontend: flowgraph started at device time %.3f s, after the planned "
+        log.warning("flowgraph started at device time %.3f s, after the planned "
                     "start %.3f s; re-armed the timed start at %.3f s (raise start_delay_s)",
-                    late_now_s, self.start_time_s, start)
+                    late_now_s, self.start_time_s, start, key="late start")
         cmd = uhd.stream_cmd(uhd.STREAM_MODE_START_CONTINUOUS)
         cmd.stream_now = False
         cmd.time_spec = uhd.time_spec(start)
