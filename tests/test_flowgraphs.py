@@ -202,6 +202,31 @@ class test_flowgraphs(unittest.TestCase):
         with open(self.script("bistatic_replay")) as f:
             self.assertIn("bistatic.detector_hop_s(scenario)", f.read())
 
+    def test_own_flowgraph_example(self):
+        """docs/flowgraphs.md's example (examples/own_flowgraph.py: file_source -> deinterleave ->
+        canceller -> detector -> tracker -> track_sink, tb.run()) run as a user runs it, from
+        another folder with relative paths: its track follows the truth."""
+        sim = os.path.dirname(self.simulated("sim_cf32", "--preset", "triangle", "--duration",
+                                             "4", "--elements", "2", "--datatype", "cf32_le"))
+        example = os.path.join(SOURCE, "examples", "own_flowgraph.py")
+        with open(os.path.join(SOURCE, "docs", "flowgraphs.md")) as f:
+            doc = f.read()
+        with open(example) as f:
+            code = f.read()
+        block = doc.split("```python\n", 1)[1].split("```", 1)[0]
+        for line in block.splitlines():           # the page shows the example's code
+            self.assertIn(line.strip(), code)
+        p = run([PYTHON, example, os.path.join("sim_cf32", "scenario.yml"), "own.csv"], 300,
+                env=self.env, cwd=self.tmp)
+        self.assertEqual(p.returncode, 0, p.stderr[-3000:])
+        p = run(CLI + ["evaluate", "--track", "own.csv", "--truth",
+                       os.path.join("sim_cf32", "truth.csv")], 60, env=self.env, cwd=self.tmp)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        stats = dict(re.findall(r"(\w+)=([\d.]+)", p.stdout))
+        self.assertGreater(int(stats["rows"]), 60, p.stdout)        # 4 s at 0.05 s hops
+        self.assertLess(float(stats["p90"]), 0.5, p.stdout)
+        self.assertTrue(os.path.isdir(sim))
+
     # (c)
     def test_simulation_gui_runs_offscreen(self):
         gui = self.script("bistatic_simulation_gui")
