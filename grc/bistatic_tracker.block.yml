@@ -10,16 +10,16 @@ parameters:
   default: '[{"name": "rx1", "position_m": [0.0, 0.0], "illuminator_m": [-140.0, 145.0], "carrier_hz": 1.85e9, "num_elements": 8, "array": {"spacing_m": 0.081, "axis_deg": 0.0}}, {"name": "rx2", "position_m": [40.0, 0.0], "illuminator_m": [230.0, -100.0], "carrier_hz": 1.87e9, "num_elements": 8, "array": {"spacing_m": 0.081, "axis_deg": 10.0}}]'
 - id: method
   label: Method
-  dtype: enum
-  options: ['"fusion"', '"paper"', '"baseline"', '"aoa"']
+  dtype: string
+  options: [fusion, paper, baseline, aoa]
   option_labels: [Fusion EKF+RTS, Paper (gap-fill+Kalman+D^-1 f), Baseline (highest peak), AoA triangulation]
-  default: '"fusion"'
+  default: fusion
 - id: initial_position_m
   label: Initial position (m)
   dtype: raw
   default: None
 - id: hop_s
-  label: Hop (s)
+  label: Hop (s, None = the detectors')
   dtype: raw
   default: None
 - id: offline
@@ -43,6 +43,7 @@ outputs:
 
 asserts:
 - ${ receivers is None or hasattr(receivers, 'receivers') or len(receivers) >= 2 }
+- ${ method in ('fusion', 'paper', 'baseline', 'aoa') }
 - ${ hop_s is None or hop_s > 0 }
 - ${ initial_position_m is None or initial_position_m == 'scenario' or len(initial_position_m) == 2 }
 

@@ -2,12 +2,15 @@
 # Copyright 2026 gr-bistatic authors
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The GRC flowgraphs of grc/: every one compiles with grcc; the compiled replay gives the CLI's
-track byte for byte; the simulation GUI runs offscreen and its track follows the truth; the live
-USRP graph without a device fails fast with a one-line error naming the device args."""
+track byte for byte, replays 3 receivers, passes its Method through (and refuses a bad one);
+the simulation GUI runs offscreen and its track follows the truth; the live
+USRP graph without a device fails fast with a one-line error naming the device args, and takes its
+clock and time source as parameters (default gpsdo)."""
 
 import glob
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -18,6 +21,17 @@ SOURCE = os.environ.get("BISTATIC_SOURCE_DIR",
                         os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 GRC_DIR = os.path.join(SOURCE, "grc")
 PYTHON = "/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable
+CLI = [PYTHON, "-m", "gnuradio.bistatic.cli"]
+
+# three receivers around the drone, two elements each (the replay graph has no fixed count)
+SCENE3 = """receivers:
+  - {name: rx1, position_m: [0.0, 0.0], illuminator_m: [-140.0, 145.0], carrier_hz: 1.85e9,
+     array: {num_elements: 2, spacing_m: 0.081, axis_deg: 0.0}}
+  - {name: rx2, position_m: [40.0, 0.0], illuminator_m: [230.0, -100.0], carrier_hz: 1.87e9,
+     array: {num_elements: 2, spacing_m: 0.081, axis_deg: 10.0}}
+  - {name: rx3, position_m: [20.0, -30.0], illuminator_m: [190.0, 160.0], carrier_hz: 1.86e9,
+     array: {num_elements: 2, spacing_m: 0.081, axis_deg: 5.0}}
+"""
 
 # Runs a compiled Qt flowgraph in this process's Qt event loop: at least MIN_S seconds and until
 # the track plot has rows (at most MAX_S), then stops it as its window close would, and prints
@@ -115,25 +129,109 @@ class test_flowgraphs(unittest.TestCase):
                 self.assertIsNotNone(py)
                 compile(read_bytes(py), py, "exec")
 
+    def simulated(self, name, *args):
+        """The scenario.yml of `gr-bistatic simulate ARGS` in tmp/NAME (simulated once)."""
+        sim = os.path.join(self.tmp, name)
+        scenario = os.path.join(sim, "scenario.yml")
+        if not os.path.exists(scenario):
+            p = run(CLI + ["simulate", *args, "--out", sim], 300, env=self.env)
+            self.assertEqual(p.returncode, 0, p.stderr)
+        return scenario
+
+    def two_receivers(self):
+        return self.simulated("sim", "--preset", "triangle", "--duration", "4", "--elements", "2")
+
+    def three_receivers(self):
+        scene = os.path.join(self.tmp, "scene3.yml")
+        with open(scene, "w") as f:
+            f.write(SCENE3)
+        return self.simulated("sim3", "--scene", scene, "--duration", "3")
+
+    def replay(self, scenario, method, csv):
+        return run([PYTHON, self.script("bistatic_replay"), "-s", scenario, "-m", method,
+                    "-o", csv], 180, env=self.env, cwd=self.tmp)
+
     # (b)
     def test_replay_equals_cli_track(self):
-        replay = self.script("bistatic_replay")
-        sim = os.path.join(self.tmp, "sim")
-        cli = [PYTHON, "-m", "gnuradio.bistatic.cli"]
-        p = run(cli + ["simulate", "--preset", "triangle", "--duration", "4", "--elements", "2",
-                       "--out", sim], 300, env=self.env)
-        self.assertEqual(p.returncode, 0, p.stderr)
-        scenario = os.path.join(sim, "scenario.yml")
+        scenario = self.two_receivers()
         cli_csv, grc_csv = os.path.join(self.tmp, "cli.csv"), os.path.join(self.tmp, "grc.csv")
-        p = run(cli + ["track", scenario, "--out", cli_csv], 300, env=self.env)
+        p = run(CLI + ["track", scenario, "--out", cli_csv], 300, env=self.env)
         self.assertEqual(p.returncode, 0, p.stderr)
-        p = run([PYTHON, replay, "-s", scenario, "-o", grc_csv], 300, env=self.env, cwd=self.tmp)
+        p = run([PYTHON, self.script("bistatic_replay"), "-s", scenario, "-o", grc_csv], 300,
+                env=self.env, cwd=self.tmp)
         self.assertEqual(p.returncode, 0, p.stderr)
         self.assertNotIn("Traceback", p.stderr)
         cli_bytes, grc_bytes = read_bytes(cli_csv), read_bytes(grc_csv)
         rows = cli_bytes.count(b"\n") - 1
         self.assertGreater(rows, 50, "the CLI track is nearly empty")   # 4 s at 0.05 s hops
         self.assertEqual(grc_bytes, cli_bytes)
+
+    def test_replay_any_receivers_and_its_method(self):
+        """2 and 3 receivers: -m paper and -m fusion both follow the truth, differently (the
+        Method parameter reaches the tracker); -m nonsense is refused naming the methods."""
+        for name, scenario in (("2 rx", self.two_receivers()), ("3 rx", self.three_receivers())):
+            n_rx = 2 if name == "2 rx" else 3
+            truth = os.path.join(os.path.dirname(scenario), "truth.csv")
+            tracks = {}
+            for method in ("paper", "fusion"):
+                with self.subTest(receivers=name, method=method):
+                    csv = os.path.join(self.tmp, f"{n_rx}rx_{method}.csv")
+                    p = self.replay(scenario, method, csv)      # hangs before the fix: timeout
+                    self.assertEqual(p.returncode, 0, p.stderr[-3000:])
+                    with open(csv) as f:
+                        header = f.readline().strip().split(",")
+                    self.assertEqual([c for c in header if c.startswith("doppler_")],
+                                     [f"doppler_rx{k + 1}_hz" for k in range(n_rx)])
+                    p = run(CLI + ["evaluate", "--track", csv, "--truth", truth], 60,
+                            env=self.env)
+                    self.assertEqual(p.returncode, 0, p.stderr)
+                    stats = dict(re.findall(r"(\w+)=([\d.]+)", p.stdout))
+                    self.assertGreater(int(stats["rows"]), 40, p.stdout)      # 3 s, 0.05 s hops
+                    self.assertLess(float(stats["p90"]), 0.5, p.stdout)
+                    tracks[method] = read_bytes(csv)
+            self.assertNotEqual(tracks["paper"], tracks["fusion"], name)
+        p = self.replay(scenario, "nonsense", os.path.join(self.tmp, "nonsense.csv"))
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("method must be one of", p.stderr)
+        self.assertIn("'nonsense'", p.stderr)
+
+    def test_replay_graph_has_no_hop_literal(self):
+        """The tracker's grid step comes from the detectors (no '0.05' to keep in agreement): the
+        tracker takes the resolved configuration and hop_s None."""
+        with open(os.path.join(GRC_DIR, "bistatic_replay.grc")) as f:
+            grc = f.read()
+        self.assertNotIn("0.05", grc)
+        with open(self.script("bistatic_replay")) as f:
+            script = f.read()
+        # the tracker and sink take the configuration resolved from the scenario (its hop is
+        # the detectors')
+        self.assertIn("bistatic.resolve_config(scenario", script)
+        self.assertRegex(script, r"bistatic\.tracker\(config, [^\n]*, None, True\)")
+
+    def test_own_flowgraph_example(self):
+        """docs/flowgraphs.md's example (examples/own_flowgraph.py: file_source -> deinterleave ->
+        canceller -> detector -> tracker -> track_sink, tb.run()) run as a user runs it, from
+        another folder with relative paths: its track follows the truth."""
+        sim = os.path.dirname(self.simulated("sim_cf32", "--preset", "triangle", "--duration",
+                                             "4", "--elements", "2", "--datatype", "cf32_le"))
+        example = os.path.join(SOURCE, "examples", "own_flowgraph.py")
+        with open(os.path.join(SOURCE, "docs", "flowgraphs.md")) as f:
+            doc = f.read()
+        with open(example) as f:
+            code = f.read()
+        block = doc.split("```python\n", 1)[1].split("```", 1)[0]
+        for line in block.splitlines():           # the page shows the example's code
+            self.assertIn(line.strip(), code)
+        p = run([PYTHON, example, os.path.join("sim_cf32", "scenario.yml"), "own.csv"], 300,
+                env=self.env, cwd=self.tmp)
+        self.assertEqual(p.returncode, 0, p.stderr[-3000:])
+        p = run(CLI + ["evaluate", "--track", "own.csv", "--truth",
+                       os.path.join("sim_cf32", "truth.csv")], 60, env=self.env, cwd=self.tmp)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        stats = dict(re.findall(r"(\w+)=([\d.]+)", p.stdout))
+        self.assertGreater(int(stats["rows"]), 60, p.stdout)        # 4 s at 0.05 s hops
+        self.assertLess(float(stats["p90"]), 0.5, p.stdout)
+        self.assertTrue(os.path.isdir(sim))
 
     # (c)
     def test_simulation_gui_runs_offscreen(self):
@@ -166,6 +264,24 @@ class test_flowgraphs(unittest.TestCase):
         self.assertIn("no USRP answered", p.stderr)
         self.assertNotIn("Traceback", p.stderr)
         self.assertFalse(os.path.exists(os.path.join(self.tmp, "live.csv")))
+
+    def test_live_clock_and_time_source_are_parameters(self):
+        """docs/live.md: gpsdo on both nodes; the graph defaults to it and passes -c/-t on."""
+        live = self.script("bistatic_live_usrp")
+        with open(live) as f:
+            code = f.read()
+        self.assertIn("clock_source='gpsdo', time_source='gpsdo'", code)
+        self.assertEqual(code.count("clock_source=clock_source, time_source=time_source"), 2)
+        args = "type=x300,addr=127.0.0.1"
+        for flag, value, name in (("--clock-source", "nonsense", "clock_source"),
+                                  ("--time-source", "gps", "time_source")):
+            with self.subTest(flag=flag):
+                p = run([PYTHON, live, "--rx1-args", args, "--rx2-args", args, flag, value,
+                         "-o", os.path.join(self.tmp, "live.csv")], 30, env=self.env,
+                        cwd=self.tmp)
+                self.assertNotEqual(p.returncode, 0)
+                self.assertIn(f"{name}={value!r}: must be one of", p.stderr)
+                self.assertNotIn("Traceback", p.stderr)
 
 
 if __name__ == "__main__":

@@ -78,6 +78,14 @@ class ResolvedConfig:
         return [r.name for r in self.receivers]
 
 
+def default_detector_grid():
+    """The grid of a CAF detector with its defaults (asked of the C++ block, where they are
+    defined): the tracker's without a scenario."""
+    from . import bistatic_python as cpp
+    det = cpp.caf_detector(1e6, 1)
+    return DetectorGrid(det.hop_s(), det.window_s(), det.doppler_bins(), det.max_doppler_hz())
+
+
 def block_overrides(scenario, block_name, allowed, log):
     """A block's entries of the scenario's processing section; unknown keys warned and dropped."""
     overrides = dict((scenario.processing or {}).get(block_name) or {})
@@ -92,7 +100,8 @@ def _tracker_parameters():
     import inspect
     from .tracking.engine import Tracker
     return set(inspect.signature(Tracker.__init__).parameters) - {
-        "self", "receivers", "method", "initial_position_m", "hop_s", "offline"}
+        "self", "receivers", "method", "initial_position_m", "hop_s", "offline", "window_s",
+        "log"}
 
 
 def resolve(scenario, chains=None, missing_ok=False):

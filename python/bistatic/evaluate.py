@@ -3,7 +3,7 @@
 """Position error of a track against the ground truth.
 
 Track CSV (written by the track sink): ``time_s,x_m,y_m,vx_mps,vy_mps,``
-then ``doppler_<receiver>_hz`` per receiver, then ``flags``. Only ``time_s``,
+then ``doppler_<receiver>_hz`` per receiver, then ``abs_time_s`` and ``flags``. Only ``time_s``,
 ``x_m`` and ``y_m`` are required; other known columns are read when present,
 unknown columns are ignored with one warning per file.
 
@@ -30,7 +30,7 @@ import numpy as np
 log = logging.getLogger(__name__)
 
 TRACK_REQUIRED = ("time_s", "x_m", "y_m")
-TRACK_OPTIONAL = ("vx_mps", "vy_mps", "flags")
+TRACK_OPTIONAL = ("vx_mps", "vy_mps", "abs_time_s", "flags")
 TRUTH_REQUIRED = ("time_s", "x_m", "y_m")
 _DOPPLER_COLUMN = re.compile(r"^doppler_(.+)_hz$")
 # Slack on the truth span: the two files are written with different roundings.
@@ -106,7 +106,8 @@ def read_track(path):
     """Read a track CSV.
 
     Returns a dict: ``time_s``, ``x_m``, ``y_m`` (float arrays, finite),
-    ``vx_mps``, ``vy_mps`` (arrays, NaN when the column is absent),
+    ``vx_mps``, ``vy_mps`` (arrays, NaN when the column is absent), ``abs_time_s`` (array;
+    time_s when the column is absent: a file written before it existed),
     ``doppler_hz`` ({receiver: array}, NaN where empty), ``flags`` (list of str).
     """
     header, rows = _read_table(path, "track")
@@ -122,6 +123,8 @@ def read_track(path):
     for name in ("vx_mps", "vy_mps"):
         track[name] = (_float_column(path, header, rows, name, allow_nan=True)
                        if name in header else np.full(n, math.nan))
+    track["abs_time_s"] = (_float_column(path, header, rows, "abs_time_s")
+                           if "abs_time_s" in header else track["time_s"].copy())
     track["doppler_hz"] = {rx: _float_column(path, header, rows, c, allow_nan=True)
                            for c, rx in doppler_cols.items()}
     if "flags" in header:

@@ -3,6 +3,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Track rows: CSV schema (strict writer, liberal reader), PMT round trip, the sink block."""
 
+import dataclasses
 import importlib
 import logging
 import os
@@ -32,14 +33,36 @@ class qa_track_sink(gr_unittest.TestCase):
         TS.write_csv(self.path, [row(0.25)], ["rx1", "rx2"])
         with open(self.path) as f:
             self.assertEqual(f.readline().strip(),
-                             "time_s,x_m,y_m,vx_mps,vy_mps,doppler_rx1_hz,doppler_rx2_hz,flags")
+                             "time_s,x_m,y_m,vx_mps,vy_mps,doppler_rx1_hz,doppler_rx2_hz,"
+                             "abs_time_s,flags")
+            # no device time: the absolute time is time_s
             self.assertEqual(f.readline().strip(),
-                             "0.25,1.75,-2.25,3.0,0.125,12.5,-3.75,rx1:interpolated")
+                             "0.25,1.75,-2.25,3.0,0.125,12.5,-3.75,0.25,rx1:interpolated")
 
     def test_csv_round_trip(self):
         rows = [row(0.25), row(0.3, ("singular_D", "rx2:extrapolated")), row(0.35, ())]
         TS.write_csv(self.path, rows, ["rx1", "rx2"])
-        self.assertEqual(TS.read_csv(self.path), rows)
+        self.assertEqual(TS.read_csv(self.path),
+                         [dataclasses.replace(r, abs_time_s=r.time_s) for r in rows])
+
+    def test_absolute_time_column(self):
+        # GPS second 1.4e9 + 0.25 s (exact in binary) and + 0.3 s: written to the microsecond
+        rows = [dataclasses.replace(row(0.25), abs_time_s=1.4e9 + 0.25),
+                dataclasses.replace(row(0.3), abs_time_s=1400000000.3)]
+        TS.write_csv(self.path, rows, ["rx1", "rx2"])
+        with open(self.path) as f:
+            lines = f.read().splitlines()
+        self.assertEqual([l.split(",")[7] for l in lines[1:]], ["1400000000.25", "1400000000.3"])
+        self.assertEqual([r.abs_time_s for r in TS.read_csv(self.path)],
+                         [1400000000.25, 1400000000.3])
+        # through the track message too
+        back = TS.rows_from_pmt(TS.rows_to_pmt(rows))
+        self.assertEqual([r.abs_time_s for r in back], [1400000000.25, 1400000000.3])
+        # a file written before the column existed: absolute time = time_s, no warning
+        with open(self.path, "w") as f:
+            f.write("time_s,x_m,y_m,vx_mps,vy_mps,doppler_rx1_hz,flags\n0.5,1,2,3,4,5,\n")
+        with self.assertNoLogs("gnuradio.bistatic.evaluate", logging.WARNING):
+            self.assertEqual(TS.read_csv(self.path)[0].abs_time_s, 0.5)
 
     def test_writer_strict(self):
         with TS.TrackCsvWriter(self.path, ["rx1", "rx2"]) as w:

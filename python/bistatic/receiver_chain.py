@@ -14,6 +14,7 @@ from gnuradio import blocks, gr
 
 log = logging.getLogger(__name__)
 
+
 class receiver_chain(gr.hier_block2):
     """One receiver of a scenario: its recording in, its detections out (message port).
 
@@ -26,7 +27,7 @@ class receiver_chain(gr.hier_block2):
         from . import bistatic_python as cpp
         from .config import OVERRIDABLE, block_overrides
         from .scenario import read_scenario
-        from .sigmf_io import sigmf_source
+        from .sigmf_io import SigmfRecording, aligned_start_times, sigmf_source
 
         scn = read_scenario(scenario) if isinstance(scenario, (str, os.PathLike)) else scenario
         names = [rx["name"] for rx in scn.receivers]
@@ -48,9 +49,11 @@ class receiver_chain(gr.hier_block2):
         # a whole number of hops, so that the detector sees the "eos" tag and ends its
         # messages; ci16 samples stay int16 into the canceller (half the memory and traffic
         # for the 0.5 s it holds: two 4-element chains 15 % less CPU, docs/canceller.md)
+        # receivers aligned by core:datetime (rx_time tags) only when every recording has one
+        aligned = aligned_start_times([SigmfRecording(p) for p in scn.recordings]) is not None
         self.source = sigmf_source(scn.recordings[index],
                                    length_multiple=int(round(self.hop_s * fs)),
-                                   output_type="native")
+                                   output_type="native", rx_time=aligned)
         self.canceller = cpp.multicit_canceller(
             fs, m, **block_overrides(scn, "multicit_canceller", OVERRIDABLE["multicit_canceller"], log),
             input_type=self.source.output_type)
@@ -77,3 +80,37 @@ class receiver_chain(gr.hier_block2):
     def processed_s(self):
         """Seconds of the recording the detector has finished."""
         return self.detector.nitems_written(0) * self.hop_s
+
+
+class receiver_chains(gr.hier_block2):
+    """Every receiver of a scenario: one receiver_chain each, all their detections out of one
+    message port ``detections`` (connect it to the tracker's). The block GRC's replay graph and
+    `gr-bistatic track` both use, so that a scenario of any number of receivers replays.
+
+    scenario: path of the scenario YAML (or a read Scenario); raster_dir: as receiver_chain's.
+    chains: the receiver_chain blocks (config.resolve(scenario, chains) reads their detectors'
+    grid). hop_s: the detectors' hop (s).
+    """
+
+    def __init__(self, scenario, raster_dir=""):
+        from .scenario import read_scenario
+
+        scn = read_scenario(scenario) if isinstance(scenario, (str, os.PathLike)) else scenario
+        gr.hier_block2.__init__(self, "receiver_chains", gr.io_signature(0, 0, 0),
+                                gr.io_signature(0, 0, 0))
+        self.message_port_register_hier_out("detections")
+        self.chains = [receiver_chain(scn, rx["name"], raster_dir or "") for rx in scn.receivers]
+        for chain, rec in zip(self.chains, scn.recordings):
+            window_s = chain.detector.window_s()
+            if chain.duration_s < window_s:
+                raise ValueError(f"{rec}: {chain.duration_s:.3f} s of recording, shorter than one "
+                                 f"CAF window ({window_s:g} s): nothing to track")
+        for chain in self.chains:
+            self.msg_connect(chain, "detections", self, "detections")
+        self.hop_s = self.chains[0].hop_s
+        self.duration_s = max(c.duration_s for c in self.chains)
+
+    def processed_s(self):
+        """Seconds of recording processed by the slowest receiver."""
+        return min(c.processed_s() for c in self.chains)
+

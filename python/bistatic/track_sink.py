@@ -4,24 +4,31 @@
 encodes and decodes them, and writes the CSV (evaluate.read_track reads it).
 
 A track row: ``time_s, x_m, y_m, vx_mps, vy_mps``, the Doppler used for each
-receiver (``doppler_hz``: {receiver name: Hz}) and ``flags`` (tuple of str).
+receiver (``doppler_hz``: {receiver name: Hz}), ``flags`` (tuple of str) and ``abs_time_s``.
+time_s counts from time 0, the first sample of the earliest receiver; abs_time_s is the same
+instant in the streams' device time (rx_time: GPS or Unix seconds, a recording's
+core:datetime), time_s + the tracker's time_origin_s, and equals time_s when the streams carry
+no device time.
 
-CSV: header ``time_s,x_m,y_m,vx_mps,vy_mps,doppler_<name>_hz...,flags``, one
+CSV: header ``time_s,x_m,y_m,vx_mps,vy_mps,doppler_<name>_hz...,abs_time_s,flags``, one
 row per line; flags joined by ``|`` (commas are the field separator). The
 writer is strict (finite numbers, exactly the receivers of its header); the
 reader (evaluate.read_track) is liberal where the contract allows (unknown columns are ignored
-with a warning).
+with a warning; a file without abs_time_s reads it as time_s).
 
 Track message (tracker output, track_sink input and output): a PMT vector of
 row dicts (a batch, in time order); a single row dict is accepted too. Row
 dict keys: time_s, x_m, y_m, vx_mps, vy_mps (double), doppler_hz (dict
-symbol -> double), flags (symbol, ``|`` separated).
+symbol -> double), flags (symbol, ``|`` separated), abs_time_s (double; absent when
+unknown, then time_s).
 """
 
 import csv
 import logging
 import math
 import os
+import threading
+import weakref
 
 import pmt
 from gnuradio import gr
@@ -34,7 +41,13 @@ BASE_COLUMNS = ("time_s", "x_m", "y_m", "vx_mps", "vy_mps")
 
 
 def header(receiver_names):
-    return list(BASE_COLUMNS) + [f"doppler_{n}_hz" for n in receiver_names] + ["flags"]
+    return list(BASE_COLUMNS) + [f"doppler_{n}_hz" for n in receiver_names] + \
+        ["abs_time_s", "flags"]
+
+
+def abs_time_s(row):
+    """A row's absolute time (s): its abs_time_s, or time_s when it has none."""
+    return row.time_s if row.abs_time_s is None else row.abs_time_s
 
 
 # -- PMT ------------------------------------------------------------------------
@@ -47,6 +60,8 @@ def row_to_pmt(row):
         dop = pmt.dict_add(dop, pmt.intern(str(n)), pmt.from_double(float(f)))
     d = pmt.dict_add(d, pmt.intern("doppler_hz"), dop)
     d = pmt.dict_add(d, pmt.intern("flags"), pmt.intern("|".join(row.flags)))
+    if row.abs_time_s is not None:
+        d = pmt.dict_add(d, pmt.intern("abs_time_s"), pmt.from_double(float(row.abs_time_s)))
     return d
 
 
@@ -77,7 +92,9 @@ def row_from_pmt(d):
     fl = get("flags")
     flags = tuple(f for f in pmt.symbol_to_string(fl).split("|") if f) \
         if pmt.is_symbol(fl) and fl != pmt.PMT_NIL else ()
-    return TrackRow(doppler_hz=dop, flags=flags, **vals)
+    at = get("abs_time_s")
+    return TrackRow(doppler_hz=dop, flags=flags,
+                    abs_time_s=pmt.to_double(at) if pmt.is_number(at) else None, **vals)
 
 
 def rows_from_pmt(msg):
@@ -116,6 +133,9 @@ class TrackCsvWriter:
         self.rows_written = 0
 
     def write(self, rows):
+        if self._f.closed:  # closed when a flowgraph stopped; later rows are appended
+            self._f = open(self.path, "a", newline="")
+            self._w = csv.writer(self._f, lineterminator="\n")
         lines = []
         for r in rows:
             if set(r.doppler_hz) != set(self.names):
@@ -126,7 +146,7 @@ class TrackCsvWriter:
                 raise ValueError(f"track row flag {flags!r} contains a separator")
             lines.append([_fmt(getattr(r, k), k) for k in BASE_COLUMNS]
                          + [_fmt(r.doppler_hz[n], f"doppler_{n}_hz") for n in self.names]
-                         + [flags])
+                         + [_fmt(abs_time_s(r), "abs_time_s"), flags])
         self._w.writerows(lines)
         self._f.flush()
         self.rows_written += len(lines)
@@ -158,8 +178,14 @@ def read_csv(path):
     return [TrackRow(float(tr["time_s"][i]), float(tr["x_m"][i]), float(tr["y_m"][i]),
                      float(tr["vx_mps"][i]), float(tr["vy_mps"][i]),
                      {n: float(tr["doppler_hz"][n][i]) for n in names},
-                     tuple(f for f in tr["flags"][i].split("|") if f))
+                     tuple(f for f in tr["flags"][i].split("|") if f),
+                     float(tr["abs_time_s"][i]))
             for i in range(len(tr["time_s"]))]
+
+
+# track sinks whose flowgraph is stopping: a tracker that flushes in its own stop() publishes
+# after the sink's thread may have ended, so it drains these queues itself (drain_stopped_sinks)
+_stopped_sinks = weakref.WeakSet()
 
 
 class track_sink(gr.basic_block):
@@ -168,6 +194,12 @@ class track_sink(gr.basic_block):
 
     receivers: the Doppler columns: the resolved configuration (config.resolve()) or a list of
     receiver names. filename "" : no file, only republish.
+
+
+    The file is complete whenever the flowgraph ends: at the end of the streams and on
+    ``tb.stop()`` the sink handles the rows still queued (a tracker's last rows, published as
+    it finishes) and closes the file; rows that arrive later (a tracker still finishing, a
+    restarted flowgraph) are appended.
     """
 
     def __init__(self, filename="track.csv", receivers=("rx1", "rx2")):
@@ -179,9 +211,13 @@ class track_sink(gr.basic_block):
                              f"(bistatic.resolve_config({receivers!r})), not a path")
         names = receivers.names if hasattr(receivers, "names") else \
             [r["name"] if isinstance(r, dict) else str(r) for r in receivers]
+        if filename:
+            folder = os.path.dirname(os.path.abspath(filename))
+            os.makedirs(folder, exist_ok=True)
         self.writer = TrackCsvWriter(filename, names) if filename else None
         self.rows = 0
         self.num_rejected = 0
+        self._drain_lock = threading.Lock()
         self.message_port_register_in(pmt.intern("track"))
         self.message_port_register_out(pmt.intern("track"))
         self.set_msg_handler(pmt.intern("track"), self.handle_track)
@@ -198,11 +234,36 @@ class track_sink(gr.basic_block):
         self.rows += len(rows)
         self.message_port_pub(pmt.intern("track"), msg)
 
+    def drain(self):
+        """Handle the track messages still queued (the scheduler no longer does once the
+        sink's thread has ended)."""
+        port = pmt.intern("track")
+        with self._drain_lock:
+            while True:
+                msg = self.gateway.delete_head_nowait(port)
+                if msg is None:
+                    break
+                self.handle_track(msg)
+
+    def start(self):
+        _stopped_sinks.discard(self)
+        return True
+
     def stop(self):
+        _stopped_sinks.add(self)  # first: a tracker publishing from now on drains this queue
+        self.drain()
         if self.writer is not None:
-            self.writer._f.flush()
+            self.writer.close()
         return True
 
     def close(self):
+        self.drain()
+        _stopped_sinks.discard(self)
         if self.writer is not None:
             self.writer.close()
+
+
+def drain_stopped_sinks():
+    """Write the rows published to sinks whose flowgraph has already stopped."""
+    for snk in list(_stopped_sinks):
+        snk.drain()

@@ -284,10 +284,11 @@ def replay_subsets(runs, outputs_of):
     import threading
     from gnuradio import gr
     from gnuradio.bistatic import replay
+    from gnuradio.bistatic.config import resolve
     from gnuradio.bistatic.receiver_chain import receiver_chain
     from gnuradio.bistatic.scenario import read_scenario
-    from gnuradio.bistatic.tracker import tracker
     from gnuradio.bistatic.track_sink import track_sink
+    from gnuradio.bistatic.tracking.blocks import tracker
     if len(runs) == 1:
         return replay.run(runs[0][1], outputs_of(runs[0][0]))
     tb = gr.top_block("campaign_replay", catch_exceptions=False)
@@ -295,11 +296,12 @@ def replay_subsets(runs, outputs_of):
     chains = {rx["name"]: receiver_chain(full, rx["name"]) for rx in read_scenario(full).receivers}
     keep = []
     for subset, path in runs:
-        names = [rx["name"] for rx in read_scenario(path).receivers]
+        scn = read_scenario(path)
+        names = [rx["name"] for rx in scn.receivers]
+        config = resolve(scn, [chains[n] for n in names])
         for method, start, csv_path in outputs_of(subset):
-            hop = chains[names[0]].hop_s
-            trk = tracker(path, method, "scenario" if start == "scenario" else None, hop, True)
-            snk = track_sink(csv_path, path)
+            trk = tracker(config, method, "scenario" if start == "scenario" else None)
+            snk = track_sink(csv_path, config)
             for n in names:
                 tb.msg_connect(chains[n], "detections", trk, "detections")
             tb.msg_connect(trk, "track", snk, "track")

@@ -3,11 +3,13 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Compare two folders of track CSVs row by row (a refactor must not change a track).
 
-    python3 tests/bench/compare_tracks.py BEFORE_DIR AFTER_DIR [--tol-m 1e-9]
+    python3 tests/bench/compare_tracks.py BEFORE_DIR AFTER_DIR [--tol-m 1e-9] [--ignore COLUMN]
 
 Every CSV of BEFORE_DIR must exist in AFTER_DIR with the same header, the same number of rows,
 the same flags, and numbers within --tol-m (positions in m; velocities and Doppler compared
-with the same tolerance). Prints one line per file and exits non-zero on any difference.
+with the same tolerance). --ignore COLUMN (repeatable) leaves a column out of both files first
+(e.g. abs_time_s, which files written before it existed lack). Prints one line per file and
+exits non-zero on any difference.
 """
 
 import argparse
@@ -17,15 +19,17 @@ import os
 import sys
 
 
-def _read(path):
+def _read(path, ignore=()):
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
+    keep = [i for i, name in enumerate(rows[0]) if name not in ignore]
+    rows = [[r[i] for i in keep if i < len(r)] for r in rows]
     return rows[0], rows[1:]
 
 
-def compare(a_path, b_path, tol):
-    ha, ra = _read(a_path)
-    hb, rb = _read(b_path)
+def compare(a_path, b_path, tol, ignore=()):
+    ha, ra = _read(a_path, ignore)
+    hb, rb = _read(b_path, ignore)
     if ha != hb:
         return f"header differs: {ha} vs {hb}"
     if len(ra) != len(rb):
@@ -52,6 +56,7 @@ def main():
     p.add_argument("before")
     p.add_argument("after")
     p.add_argument("--tol-m", type=float, default=1e-9)
+    p.add_argument("--ignore", action="append", default=[], metavar="COLUMN")
     a = p.parse_args()
     names = sorted(n for n in os.listdir(a.before) if n.endswith(".csv"))
     if not names:
@@ -63,7 +68,7 @@ def main():
             print(f"{n}: missing in {a.after}")
             bad += 1
             continue
-        msg = compare(os.path.join(a.before, n), other, a.tol_m)
+        msg = compare(os.path.join(a.before, n), other, a.tol_m, set(a.ignore))
         if msg is None:
             print(f"{n}: identical")
         elif msg.startswith("ok"):

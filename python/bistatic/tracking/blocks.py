@@ -3,16 +3,15 @@
 """The tracker GR block (the gap filler, Doppler smoother and AoA blocks live beside their
 classes in gapfill.py, doppler_kalman.py and aoa.py)."""
 
-import logging
+import dataclasses
+import threading
 
 import pmt
 from gnuradio import gr
 
-from .. import detection
-from ..track_sink import rows_to_pmt
+from .. import detection, grlog
+from ..track_sink import drain_stopped_sinks, rows_to_pmt
 from .engine import Tracker
-
-log = logging.getLogger(__name__)
 
 
 class tracker(gr.basic_block):
@@ -25,11 +24,20 @@ class tracker(gr.basic_block):
     list (records of config.Receiver or dicts, see links.py) with hop_s given.
     initial_position_m: a known start [x, y] m, "scenario" for the configuration's, or None
     (start from AoA). Other keyword arguments: engine.Tracker's.
+
+    The track ends with the streams, however they end: an ``eos`` flag from every receiver,
+    every upstream block done (a file or device source that simply stops), or ``tb.stop()``.
+    Stopped before every receiver ended, the rows of the time already processed are
+    published, each flagged ``interrupted``.
+    hops / detected_hops: per receiver, the hops received and those with a detection.
+    Warnings (unknown receiver, time going backwards, bad message, no track) go to GNU
+    Radio's logger under the block's alias, repeated ones rate-limited (grlog.py).
     """
 
     def __init__(self, config, method="fusion", initial_position_m=None, hop_s=None,
                  offline=True, **kwargs):
         gr.basic_block.__init__(self, name="tracker", in_sig=None, out_sig=None)
+        self.log = grlog.BlockLog(self)
         if config is None:
             raise ValueError("tracker: no configuration (was the scenario file found?)")
         if hasattr(config, "receivers"):
@@ -37,12 +45,19 @@ class tracker(gr.basic_block):
             if isinstance(initial_position_m, str) and initial_position_m == "scenario":
                 initial_position_m = config.initial_position_m
             kwargs = {**config.overrides.get("tracker", {}), **kwargs}
-            hop_s = config.detector.hop_s if hop_s is None else hop_s
+            grid = config.detector
         else:
-            receivers = config
-            hop_s = 0.05 if hop_s is None else hop_s
-        self.engine = Tracker(receivers, method, initial_position_m, hop_s, offline, **kwargs)
+            from ..config import default_detector_grid
+            receivers, grid = config, default_detector_grid()
+        hop_s = grid.hop_s if hop_s is None else hop_s
+        kwargs.setdefault("window_s", grid.window_s)
+        self.engine = Tracker(receivers, method, initial_position_m, hop_s, offline,
+                              log=self.log, **kwargs)
         self.num_bad = 0
+        self.hops = {n: 0 for n in self.engine.names}
+        self.detected_hops = {n: 0 for n in self.engine.names}
+        self.interrupted = False
+        self.stopped = threading.Event()  # set when stop() has published the last rows
         self.message_port_register_in(pmt.intern("detections"))
         self.message_port_register_out(pmt.intern("track"))
         self.set_msg_handler(pmt.intern("detections"), self.handle_detections)
@@ -61,8 +76,12 @@ class tracker(gr.basic_block):
             det = detection.from_pmt(msg)
         except ValueError as e:
             self.num_bad += 1
-            log.warning("tracker: %s", e)
+            self.log.warning("%s", e, key="bad detections message")
             return
+        if det.receiver in self.hops and "warmup" not in det.flags and \
+                not ("eos" in det.flags and not det.valid):
+            self.hops[det.receiver] += 1
+            self.detected_hops[det.receiver] += bool(det.valid and det.count)
         self._publish(self.engine.push(det))
 
     def handle_system(self, msg):
@@ -70,12 +89,37 @@ class tracker(gr.basic_block):
             self._upstream_done += 1
             if self._upstream_done < len(self.engine.names):
                 return
+            # the streams ended, with or without an eos tag; the scheduler may hand this
+            # "done" over before the detections still queued (the receivers' last hops)
+            port = pmt.intern("detections")
+            while (queued := self.gateway.delete_head_nowait(port)) is not None:
+                self.handle_detections(queued)
+            self.finish()
         self.system_handler(msg)
+
+    def start(self):
+        self._upstream_done = 0
+        self.stopped.clear()
+        return True
+
+    def stop(self):
+        """Called by the scheduler as this block's thread ends: at the end of the streams
+        (then finished already) and on tb.stop() (then the rows so far, flagged)."""
+        if not self.engine.finished:
+            self.interrupted = True
+            self.finish(flag="interrupted")
+        self.log.summary()
+        self.stopped.set()
+        return True
 
     def _publish(self, rows):
         if rows:
             self.message_port_pub(pmt.intern("track"), rows_to_pmt(rows))
 
-    def finish(self):
-        """Force the end (e.g. a flowgraph stopped without eos): publish what remains."""
-        self._publish(self.engine.finish())
+    def finish(self, flag=None):
+        """End the track now: publish what remains (each row flagged `flag` if given)."""
+        rows = self.engine.finish()
+        if flag:
+            rows = [dataclasses.replace(r, flags=tuple(r.flags) + (flag,)) for r in rows]
+        self._publish(rows)
+        drain_stopped_sinks()  # a sink whose thread ended before this one still writes them

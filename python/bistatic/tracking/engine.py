@@ -11,12 +11,12 @@ common time grid (one hop apart, from the latest first hop; records.Sample), sta
 """
 
 import bisect
-import logging
 import math
 from dataclasses import replace
 
 import numpy as np
 
+from .. import grlog
 from . import doppler_kalman, gapfill
 from .integration import INTEGRATIONS
 from .links import MAX_COND, make_links, point
@@ -24,7 +24,9 @@ from .methods import METHODS, AoaMethod, FusionMethod, IntegrationMethod
 from .records import Candidates, Hop, Nearby, Sample, TrackRow
 from .start import resolve_mirror, side_of_position, start_check
 
-log = logging.getLogger(__name__)
+# stream times beyond this are device time (rx_time: Unix or GPS seconds), not a count from
+# the stream's first sample: ~11.6 days, longer than any recording, far below any epoch time
+DEVICE_TIME_MIN_S = 1e6
 
 
 class RowEmitter:
@@ -35,6 +37,7 @@ class RowEmitter:
         self.names = names
         self.rows = []
         self.last = None     # the last row taken, for the first row of the next batch
+        self.time_origin_s = 0.0   # device time of time 0: abs_time_s = time_s + this
 
     def emit(self, t, p, v, f, flags):
         """Append a row; returns (its [x, y, vx, vy], whether values were held)."""
@@ -53,7 +56,8 @@ class RowEmitter:
         seen = set()
         fl = tuple(x for x in flags if not (x in seen or seen.add(x)))
         self.rows.append(TrackRow(float(t), *map(float, vals),
-                                  dict(zip(self.names, map(float, fd))), fl))
+                                  dict(zip(self.names, map(float, fd))), fl,
+                                  float(t) + self.time_origin_s))
         return vals, held
 
     def take(self):
@@ -85,6 +89,9 @@ class Tracker:
     position sigma), lag_hops. Integration: max_cond (links.MAX_COND), integration
     ("trapezoid" or the paper's "euler"). aoa_method: "beamscan" or "music". max_speed_mps:
     a faster jump is implausible; start_speed_mps: the speed a start's AoA check allows for.
+    window_s: the detector's CAF window (s), which places a stream's first sample (time 0,
+    see push). log: the grlog.BlockLog to warn through (the tracker block's; a named one if
+    None), also that of the gap fillers and AoA estimators.
     """
 
     def __init__(self, receivers, method="fusion", initial_position_m=None, hop_s=0.05,
@@ -94,7 +101,8 @@ class Tracker:
                  fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=4.0, accel_mps2=3.0,
                  start_sigma_m=1.0, max_cond=MAX_COND, aoa_window_s=3.0, mirror_window_s=8.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
-                 start_speed_mps=6.0):
+                 start_speed_mps=6.0, window_s=0.5, log=None):
+        self.log = log or grlog.BlockLog("tracker")
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
         if not (hop_s > 0 and math.isfinite(hop_s)):
@@ -107,7 +115,7 @@ class Tracker:
             raise ValueError(f"aoa_window_s must be positive, got {aoa_window_s}")
         if int(lag_hops) < 0:
             raise ValueError(f"lag_hops must be >= 0, got {lag_hops}")
-        self.links = make_links(receivers, aoa_method)
+        self.links = make_links(receivers, aoa_method, self.log)
         self.names = [l.name for l in self.links]
         self.index = {n: i for i, n in enumerate(self.names)}
         n_arrays = sum(l.estimator is not None for l in self.links)
@@ -136,7 +144,8 @@ class Tracker:
         lat = None if offline else int(latency_hops)
         self.fillers = [gapfill.DopplerGapFiller(
             n, alpha, gate_hz, max_rate_hz_per_s, lat,
-            start_check=start_check(l, self.p_init, self.t_init, self.start_speed_mps))
+            start_check=start_check(l, self.p_init, self.t_init, self.start_speed_mps),
+            log=self.log)
             for n, l in zip(self.names, self.links)]
         self.smoothers = [doppler_kalman.DopplerSmoother(doppler_sigma_hz, doppler_accel_hz_per_s2,
                                                          self.lag if self.lag is not None else 0)
@@ -163,15 +172,75 @@ class Tracker:
         self.num_backwards = 0
         self._out = RowEmitter(self.names)
         self._method = None      # created at the first step, from the start
+        # time 0 (see push): the device time of the earliest receiver's first sample
+        self.window_s = float(window_s)
+        self.time_origin_s = None
+        self._bad_time_base = set()
+        self._first_seen = set()
+        self._before_origin = []
 
     # ---- input --------------------------------------------------------------
     def push(self, det):
-        """One detections message (records.Detections); returns rows ready now."""
+        """One detections message (records.Detections); returns rows ready now.
+
+        Time 0 is the first sample of the earliest receiver. A stream counted from its first
+        sample (no rx_time) is already in that time base; a stream in device time (rx_time:
+        GPS or Unix seconds, or a recording's core:datetime) is moved to it once every
+        receiver has sent its first message: time_origin_s is then that sample's device time
+        (0.0 for counted streams), and row time + time_origin_s is absolute time."""
+        if self.time_origin_s is not None:
+            return self._push(self._to_track_time(det))
+        if det.receiver in self.index:
+            self._first_seen.add(det.receiver)
+        self._before_origin.append(det)
+        if len(self._first_seen) < len(self.names):
+            return []
+        return self._set_origin()
+
+    def _first_sample_s(self, det):
+        """A message's stream start in its own time base: the window centre of hop k lies
+        (k + 1) hop_s - window_s / 2 after the first sample, less the detector's decimation
+        delay (1.8 ms with its defaults), which this estimate leaves in: device-time rows run
+        that much behind the first sample's time."""
+        return float(det.time_s) - ((int(det.hop_index) + 1) * self.hop_s - 0.5 * self.window_s)
+
+    def _set_origin(self):
+        starts = {}
+        for d in self._before_origin:
+            if d.receiver in self.index and d.receiver not in starts:
+                starts[d.receiver] = self._first_sample_s(d)
+        origin = min(starts.values()) if starts else 0.0
+        # streams counted from their first sample start within a window of 0
+        self.time_origin_s = origin if abs(origin) > DEVICE_TIME_MIN_S else 0.0
+        self._out.time_origin_s = self.time_origin_s
+        self._bad_time_base = set()
+        for name, t in starts.items():
+            if abs(t - self.time_origin_s) > DEVICE_TIME_MIN_S:
+                self._bad_time_base.add(name)
+                self.log.error("%s starts %.0f s from the other receivers: one stream has "
+                               "device time (rx_time) and another not; its detections are "
+                               "ignored", name, t - self.time_origin_s)
+        if self.time_origin_s:
+            self.log.info("time 0 = device time %.6f s (first sample of the earliest "
+                          "receiver)", self.time_origin_s)
+        pending, self._before_origin = self._before_origin, []
+        rows = []
+        for d in pending:
+            rows += self._push(self._to_track_time(d))
+        return rows
+
+    def _to_track_time(self, det):
+        if det.receiver in self._bad_time_base:
+            return replace(det, receiver=det.receiver + " (time base)")
+        if not self.time_origin_s:
+            return det
+        return replace(det, time_s=float(det.time_s) - self.time_origin_s)
+
+    def _push(self, det):
         i = self.index.get(det.receiver)
         if i is None:
-            if det.receiver not in self.unknown:
-                log.warning("tracker: detections of unknown receiver %r ignored "
-                            "(known: %s)", det.receiver, self.names)
+            self.log.warning("detections of unknown receiver %r ignored (known: %s)",
+                             det.receiver, self.names, key=f"unknown receiver {det.receiver!r}")
             self.unknown[det.receiver] = self.unknown.get(det.receiver, 0) + 1
             return []
         if self._eos[i] or self._done:
@@ -205,7 +274,8 @@ class Tracker:
         last = self._hops[i][-1].time_s if self._hops[i] else -math.inf
         if not math.isfinite(t) or t <= last:
             self.num_backwards += 1
-            log.warning("tracker: %s time %.6f s not after %.6f s: ignored", det.receiver, t, last)
+            self.log.warning("%s time %.6f s not after %.6f s: ignored", det.receiver, t, last,
+                             key="time not increasing")
             return []
         f = float(det.baseline_doppler_hz)
         flags = []
@@ -250,10 +320,20 @@ class Tracker:
             hops = [h2 for h in hops for h2 in self.smoothers[i].push(h)] + self.smoothers[i].flush()
         self._add_hops(i, hops)
 
+    @property
+    def finished(self):
+        """Whether finish() has run (every receiver's eos, or forced)."""
+        return self._done
+
     def finish(self):
         """End of all streams (or forced): resolve and return the remaining rows."""
         if self._done:
             return self._out.take()
+        early = []
+        if self.time_origin_s is None:  # a receiver never sent anything
+            early = self._set_origin()
+            if self._done:  # the held messages ended every receiver
+                return early + self._out.take()
         for i in range(len(self.names)):
             if not self._eos[i]:
                 self._end_receiver(i)
@@ -267,7 +347,7 @@ class Tracker:
         if self._method is not None:
             self._method.finish()
         self._done = True
-        return self._out.take()
+        return early + self._out.take()
 
     def run(self, detections):
         """Convenience: push a list of Detections (any order of receivers), then finish."""
@@ -368,12 +448,12 @@ class Tracker:
             sides, start, score, scores = resolve_mirror(self.links, t, th, F, self.max_cond)
         except ValueError as e:
             if force:
-                log.warning("tracker: %s; no track", e)
+                self.log.warning("%s; no track", e, key="no track")
                 self._steps = []
             return False
         self.sides = sides
         self.mirror_scores = scores
-        log.info("tracker: array sides %s (scores %s)", sides, scores)
+        self.log.info("array sides %s (scores %s)", sides, scores)
         self.start_m, self._start_t = start, float(t[0])
         self._start_from_aoa = True
         return True

@@ -56,8 +56,9 @@ def _as_dict(r):
     return r.as_dict() if hasattr(r, "as_dict") else r
 
 
-def make_links(receivers, aoa_method="beamscan"):
-    """Validate the receiver configuration; ValueError with a one-line reason."""
+def make_links(receivers, aoa_method="beamscan", log=None):
+    """Validate the receiver configuration; ValueError with a one-line reason. log: the
+    grlog.BlockLog the AoA estimators warn through."""
     if receivers is None or len(receivers) < 2:
         raise ValueError(f"need at least 2 receivers, got {0 if receivers is None else len(receivers)}")
     links = []
@@ -78,7 +79,7 @@ def make_links(receivers, aoa_method="beamscan"):
         centre = rx
         if m >= 2 and arr:
             axis = float(arr.get("axis_deg", 0.0))
-            est = aoa.AoaEstimator(m, float(arr["spacing_m"]), axis, carrier, aoa_method)
+            est = aoa.AoaEstimator(m, float(arr["spacing_m"]), axis, carrier, aoa_method, log=log)
             centre = geometry.array_centre(rx, m, float(arr["spacing_m"]), axis)
         links.append(Link(name, rx, tx, carrier, geometry.wavelength_m(carrier), est, axis, centre))
     names = [l.name for l in links]

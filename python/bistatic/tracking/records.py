@@ -144,7 +144,9 @@ class DetectionSet:
 @dataclass
 class TrackRow:
     """One track row: time (s), position (m), velocity (m/s), the Doppler used per receiver
-    ({name: Hz}) and flags (``<receiver>:<hop flag>``, start_from_aoa, singular_D, ...)."""
+    ({name: Hz}), flags (``<receiver>:<hop flag>``, start_from_aoa, singular_D, ...) and the
+    absolute time (s: time_s + the tracker's time_origin_s, the streams' device time; None
+    when unknown, then time_s)."""
 
     time_s: float
     x_m: float
@@ -153,3 +155,4 @@ class TrackRow:
     vy_mps: float
     doppler_hz: dict = field(default_factory=dict)
     flags: tuple = ()
+    abs_time_s: float = None
