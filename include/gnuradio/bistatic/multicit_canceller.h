@@ -42,7 +42,7 @@ namespace bistatic {
  * Windows with NaN/Inf samples are not used for estimation (the previous filter is
  * kept); non-finite surveillance samples stay non-finite at the same items only.
  *
- * Message output `direct_path`: for every solved sub-CIT, the direct-path coefficient of
+ * Message output "direct_path": for every solved sub-CIT, the direct-path coefficient of
  * every surveillance element, for array calibration (python/bistatic/calibration.py,
  * docs/calibration.md). The direct path reaches element m with b_m = g_m a_m(theta_eNB) c
  * (g_m the element's complex gain, a_m the steering vector, c common to all elements).

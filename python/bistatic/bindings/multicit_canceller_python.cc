@@ -12,7 +12,7 @@
 /* BINDTOOL_GEN_AUTOMATIC(0)                                                       */
 /* BINDTOOL_USE_PYGCCXML(0)                                                        */
 /* BINDTOOL_HEADER_FILE(multicit_canceller.h)                                        */
-/* BINDTOOL_HEADER_FILE_HASH(fc88164623c0e79ebb3fe01dd0c0eabe)                     */
+/* BINDTOOL_HEADER_FILE_HASH(22a548798cf5b5534288a406b33832ca)                     */
 /***********************************************************************************/
 // Hand-written in bindtool's style: bindtool's castxml fails on this platform's
 // libstdc++ headers (clang "non-usual operator delete" errors).

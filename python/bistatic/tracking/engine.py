@@ -453,7 +453,7 @@ class Tracker:
             return False
         self.sides = sides
         self.mirror_scores = scores
-        self.log.info("array sides %s (scores %s)", sides, scores)
+        self.log.debug("array sides %s (scores %s)", sides, scores)
         self.start_m, self._start_t = start, float(t[0])
         self._start_from_aoa = True
         return True

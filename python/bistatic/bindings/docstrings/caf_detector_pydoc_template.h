@@ -20,10 +20,10 @@ Inputs: in0 = reference, in1..inM = cleaned surveillance elements (gr_complex, a
 Output 0: float vector of doppler_bins() = 2*floor(max_doppler_hz*window_s)+1, bins 1/window_s apart centred on 0 Hz: 20 log10 of the detection statistic max_tau sqrt(mean_m |R_m(f, tau)|^2), one vector per hop (decimation = hop samples). Invalid windows (warm-up, gap, NaN/Inf, zeros, bursts) carry -150 dB. Every vector carries an rx_time tag (tuple(uint64 secs, double frac)): the time of its window centre, the detections' time_s.
 
 
-Message output "detections": one PMT dict per hop with exactly the keys of python/bistatic/detection.py (see grc/bistatic_caf_detector.block.yml).
+Message output "detections": one PMT dict per hop with exactly the keys of python/bistatic/detection.py (its one codec, which lists them).
 
 
-Time: rx_time tags (tuple(uint64 secs, double frac)) when present, else sample count / sample_rate_hz from the stream start; a tag disagreeing with the extrapolated time by more than one sample marks a gap.
+Time: rx_time tags (tuple(uint64 secs, double frac)) when present, else sample count / sample_rate_hz from the stream start; a tag disagreeing with the extrapolated time by more than one sample marks a gap. Bad input: a hop with NaN/Inf ("nonfinite"), an all-zero reference or element ("zero"), or a power more than 40 dB above the running median of the last 16 hop powers ("burst") is excluded; the windows holding it or a gap are invalid (no detections). A stream tag "eos" on the last item of a hop makes the block send one more message flagged "eos" (valid False) after that hop's.
 
 Constructor Specific Documentation:
 
@@ -55,10 +55,10 @@ Inputs: in0 = reference, in1..inM = cleaned surveillance elements (gr_complex, a
 Output 0: float vector of doppler_bins() = 2*floor(max_doppler_hz*window_s)+1, bins 1/window_s apart centred on 0 Hz: 20 log10 of the detection statistic max_tau sqrt(mean_m |R_m(f, tau)|^2), one vector per hop (decimation = hop samples). Invalid windows (warm-up, gap, NaN/Inf, zeros, bursts) carry -150 dB. Every vector carries an rx_time tag (tuple(uint64 secs, double frac)): the time of its window centre, the detections' time_s.
 
 
-Message output "detections": one PMT dict per hop with exactly the keys of python/bistatic/detection.py (see grc/bistatic_caf_detector.block.yml).
+Message output "detections": one PMT dict per hop with exactly the keys of python/bistatic/detection.py (its one codec, which lists them).
 
 
-Time: rx_time tags (tuple(uint64 secs, double frac)) when present, else sample count / sample_rate_hz from the stream start; a tag disagreeing with the extrapolated time by more than one sample marks a gap.
+Time: rx_time tags (tuple(uint64 secs, double frac)) when present, else sample count / sample_rate_hz from the stream start; a tag disagreeing with the extrapolated time by more than one sample marks a gap. Bad input: a hop with NaN/Inf ("nonfinite"), an all-zero reference or element ("zero"), or a power more than 40 dB above the running median of the last 16 hop powers ("burst") is excluded; the windows holding it or a gap are invalid (no detections). A stream tag "eos" on the last item of a hop makes the block send one more message flagged "eos" (valid False) after that hop's.
 
 Constructor Specific Documentation:
 

@@ -16,6 +16,7 @@ static const char* __doc_gr_bistatic_recording_source = R"doc(Streams an interle
 
 The file holds num_samples frames of num_channels complex samples, each cf32_le (ci16 = false) or ci16_le (ci16 = true, scaled by 1/32768). Output c is channel c, complex float, or for a ci16 file with output_type "sc16" the complex int16 samples as they are (half the bytes: for the multi-CIT canceller's sc16 input). Without repeat the last item of every output carries the tag "eos" (PMT_T) and the block then finishes; with repeat the file loops forever. The metadata is read and checked by the Python sigmf_source, which wraps this block.
 
+
 The file is read as it streams (a small slice at a time: nothing is mapped or read up front). cf32 samples that are NaN or Inf are counted as they pass (they are passed through: the CAF detector flags the windows holding them); the first one is reported once through the block's logger with its time, and nonfinite_samples() / first_nonfinite_sample() tell it after the run. With set_start_time() the first item of every output carries an rx_time tag (tuple(uint64 secs, double frac), the device time format), so that the detector timestamps the recording in that time base (e.g. SigMF core:datetime).
 
 Constructor Specific Documentation:
@@ -38,6 +39,7 @@ static const char* __doc_gr_bistatic_recording_source_recording_source = R"doc()
 static const char* __doc_gr_bistatic_recording_source_make = R"doc(Streams an interleaved multi-channel recording (the data file of a SigMF recording) as num_channels complex outputs.
 
 The file holds num_samples frames of num_channels complex samples, each cf32_le (ci16 = false) or ci16_le (ci16 = true, scaled by 1/32768). Output c is channel c, complex float, or for a ci16 file with output_type "sc16" the complex int16 samples as they are (half the bytes: for the multi-CIT canceller's sc16 input). Without repeat the last item of every output carries the tag "eos" (PMT_T) and the block then finishes; with repeat the file loops forever. The metadata is read and checked by the Python sigmf_source, which wraps this block.
+
 
 The file is read as it streams (a small slice at a time: nothing is mapped or read up front). cf32 samples that are NaN or Inf are counted as they pass (they are passed through: the CAF detector flags the windows holding them); the first one is reported once through the block's logger with its time, and nonfinite_samples() / first_nonfinite_sample() tell it after the run. With set_start_time() the first item of every output carries an rx_time tag (tuple(uint64 secs, double frac), the device time format), so that the detector timestamps the recording in that time base (e.g. SigMF core:datetime).
 
