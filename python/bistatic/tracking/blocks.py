@@ -21,7 +21,8 @@ class tracker(gr.basic_block):
     config: the resolved configuration (config.resolve(), e.g. a GRC variable holding
     ``bistatic.resolve_config(scenario_path)``): its receivers, the detector's hop, the
     scenario's start and its processing.tracker overrides. Or, without a scenario, a receiver
-    list (records of config.Receiver or dicts, see links.py) with hop_s given.
+    list (records of config.Receiver or dicts, see links.py): hop and window then those of a
+    CAF detector with its defaults (hop_s None), or hop_s given.
     initial_position_m: a known start [x, y] m, "scenario" for the configuration's, or None
     (start from AoA). Other keyword arguments: engine.Tracker's.
 
