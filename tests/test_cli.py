@@ -360,7 +360,9 @@ class test_interrupt(CliCase):
         self.assertGreater(written_s, 0.6)
         # what was written is a complete, trackable recording
         p = self.run_cli("track", "cut/scenario.yml", "--out", "cut/t.csv")
-        self.assertIn(f"{written_s:.1f} s of recording", p.stdout)
+        # the receivers' recordings end within a simulation block of each other
+        tracked_s = float(p.stdout.split(" s of recording")[0].split()[-1])
+        self.assertAlmostEqual(tracked_s, written_s, delta=0.15)
         truth = np.genfromtxt(os.path.join(self.cwd, "cut", "truth.csv"), delimiter=",",
                               names=True)
         self.assertAlmostEqual(truth["time_s"][-1], written_s, delta=0.06)
