@@ -12,6 +12,7 @@ import os
 from dataclasses import dataclass, field
 
 from . import geometry
+from .scenario import DEFAULT_INITIAL_POSITION_SIGMA_M
 
 # blocks whose parameters a scenario's processing section may override
 OVERRIDABLE = {
@@ -63,13 +64,15 @@ class DetectorGrid:
 
 @dataclass
 class ResolvedConfig:
-    """Receivers, sample rate, the target's known start (or None), the detector's grid and
-    the scenario's per-block overrides ({block: {parameter: value}})."""
+    """Receivers, sample rate, the target's known start (or None) and its 1-sigma position
+    uncertainty (m), the detector's grid and the scenario's per-block overrides
+    ({block: {parameter: value}})."""
 
     path: str
     receivers: list
     sample_rate_hz: float = None
     initial_position_m: list = None
+    initial_position_sigma_m: float = DEFAULT_INITIAL_POSITION_SIGMA_M
     detector: DetectorGrid = field(default_factory=DetectorGrid)
     overrides: dict = field(default_factory=dict)
 
@@ -92,7 +95,8 @@ def _tracker_parameters():
     import inspect
     from .tracking.engine import Tracker
     return set(inspect.signature(Tracker.__init__).parameters) - {
-        "self", "receivers", "method", "initial_position_m", "hop_s", "offline"}
+        "self", "receivers", "method", "initial_position_m", "initial_position_sigma_m", "hop_s",
+        "offline"}
 
 
 def resolve(scenario, chains=None, missing_ok=False):
@@ -122,5 +126,5 @@ def resolve(scenario, chains=None, missing_ok=False):
         det = cpp.caf_detector(scn.sample_rate_hz or 2.5e6, receivers[0].num_elements,
                                receiver=receivers[0].name, **overrides["caf_detector"])
     grid = DetectorGrid(det.hop_s(), det.window_s(), det.doppler_bins(), det.max_doppler_hz())
-    return ResolvedConfig(scn.path, receivers, scn.sample_rate_hz, scn.initial_position_m, grid,
-                          overrides)
+    return ResolvedConfig(scn.path, receivers, scn.sample_rate_hz, scn.initial_position_m,
+                          scn.initial_position_sigma_m, grid, overrides)

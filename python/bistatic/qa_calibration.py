@@ -19,13 +19,8 @@ import unittest
 import numpy as np
 from gnuradio import blocks, gr
 
-try:
-    from gnuradio.bistatic import aoa, calibration, lte, lte_capture
-    from gnuradio.bistatic import multicit_canceller
-except ImportError:
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    import aoa, calibration, lte, lte_capture  # noqa: E401
-    from gnuradio.bistatic import multicit_canceller
+from gnuradio.bistatic import calibration, lte, lte_capture, multicit_canceller
+from gnuradio.bistatic.tracking import aoa
 
 FS = 1.92e6
 CARRIER_HZ = 1.86e9

@@ -103,6 +103,23 @@ class qa_scenario(gr_unittest.TestCase):
         snk = track_sink("", cfg)
         self.assertIsNone(snk.writer)
 
+    def test_initial_position_sigma(self):
+        """target.initial_position_sigma_m: a few cm by default, read into the resolved
+        configuration and the tracker's known start; a non-positive one is refused."""
+        from gnuradio.bistatic.config import resolve
+        from gnuradio.bistatic.tracking.blocks import tracker
+        p = self.yml(self.RX + "target: {initial_position_m: [-5.0, 44.0]}\n")
+        self.assertEqual(read_scenario(p).initial_position_sigma_m, 0.05)
+        p = self.yml(self.RX + "target: {initial_position_m: [-5.0, 44.0], "
+                               "initial_position_sigma_m: 0.3}\n")
+        cfg = resolve(p)
+        self.assertEqual(cfg.initial_position_sigma_m, 0.3)
+        self.assertEqual(tracker(cfg, "fusion", "scenario").engine.initial_position_sigma_m, 0.3)
+        p = self.yml(self.RX + "target: {initial_position_m: [-5.0, 44.0], "
+                               "initial_position_sigma_m: -1}\n")
+        with self.assertRaisesRegex(ScenarioError, "initial_position_sigma_m"):
+            read_scenario(p)
+
     def test_liberal_read(self):
         p = self.yml(self.RX.replace("    array: {spacing_m: 0.081, axis_deg: 0.0}\n",
                                      "    array: {spacing_m: 0.081, axis_deg: 0.0}\n    colour: red\n")

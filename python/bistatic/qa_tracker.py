@@ -84,12 +84,13 @@ class qa_tracker(gr_unittest.TestCase):
             self.assertLess(np.percentile(a, 90), 4.0, name)
 
     def test_fusion_converges_from_start_2m_off(self):
-        """Start 2 m off: fusion's final error < 0.3 m (and p90 < 0.3 m over the
+        """Start 2 m off (its sigma given as 2 m): fusion's final error < 0.3 m (and p90 < 0.3 m over the
         second half); the paper's integration keeps about the offset (> 1 m)."""
         for name in TRAJ:
             d = dets(name, True, seed=3)
             off = start(name) + np.array([1.2, -1.6])          # 2.0 m
-            rows = Tracker(REC, "fusion", off).run(d)
+            # the scenario says how well it knows the start: here to 2 m
+            rows = Tracker(REC, "fusion", off, initial_position_sigma_m=2.0).run(d)
             e = errors(rows, name)
             self.assertLess(e[-1], 0.3, name)
             self.assertLess(np.percentile(e[len(e) // 2:], 90), 0.3, name)

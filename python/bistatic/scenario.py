@@ -10,6 +10,7 @@
         array: {spacing_m: 0.081, axis_deg: 0.0}   # optional num_elements checked
     target:
       initial_position_m: [-12.0, 22.0]    # optional
+      initial_position_sigma_m: 0.05       # optional: how well that start is known (1 sigma)
     processing: {}                         # optional block parameter overrides
 
 Read liberally (optional sections may be absent, unknown keys are warned
@@ -31,7 +32,9 @@ from .sigmf_io import RecordingError, SigmfRecording
 _TOP_KEYS = {"receivers", "target", "processing"}
 _RX_KEYS = {"name", "recording", "position_m", "illuminator_m", "array"}
 _ARRAY_KEYS = {"spacing_m", "axis_deg", "num_elements"}
-_TARGET_KEYS = {"initial_position_m"}
+_TARGET_KEYS = {"initial_position_m", "initial_position_sigma_m"}
+# a surveyed take-off point: a few cm
+DEFAULT_INITIAL_POSITION_SIGMA_M = 0.05
 
 
 class ScenarioError(ValueError):
@@ -44,8 +47,20 @@ class Scenario:
     receivers: list                    # receiver configuration dicts (the trackers' format)
     recordings: list                   # absolute recording paths, one per receiver
     initial_position_m: list = None
+    initial_position_sigma_m: float = DEFAULT_INITIAL_POSITION_SIGMA_M
     processing: dict = field(default_factory=dict)
     sample_rate_hz: float = None
+
+
+def _sigma(path, v):
+    try:
+        sigma = float(v)
+    except (TypeError, ValueError):
+        sigma = float("nan")
+    if not (sigma > 0 and np.isfinite(sigma)):
+        raise ScenarioError(f"{path}: target initial_position_sigma_m must be a positive number "
+                            f"of metres, got {v!r}")
+    return sigma
 
 
 def _point(path, where, v):
@@ -155,18 +170,23 @@ def read_scenario(path, open_recordings=True):
     init = target.get("initial_position_m")
     if init is not None:
         init = _point(path, "target initial_position_m", init)
+    sigma = target.get("initial_position_sigma_m", DEFAULT_INITIAL_POSITION_SIGMA_M)
+    sigma = _sigma(path, sigma)
     proc = doc.get("processing") or {}
     if not isinstance(proc, dict):
         raise ScenarioError(f"{path}: 'processing' must be a mapping")
     return Scenario(path=path, receivers=receivers, recordings=recordings,
-                    initial_position_m=init, processing=dict(proc),
+                    initial_position_m=init, initial_position_sigma_m=sigma,
+                    processing=dict(proc),
                     sample_rate_hz=rates[0][0] if rates else None)
 
 
-def write_scenario(path, receivers, initial_position_m=None, processing=None):
+def write_scenario(path, receivers, initial_position_m=None, processing=None,
+                   initial_position_sigma_m=None):
     """Write a scenario file. receivers: dicts with name, recording (path,
     written relative to the YAML's folder when inside it), position_m,
-    illuminator_m and array ({spacing_m, axis_deg} or None)."""
+    illuminator_m and array ({spacing_m, axis_deg} or None); initial_position_sigma_m is
+    written when given (else readers take the default)."""
     path = os.fspath(path)
     if len(receivers) < 2:
         raise ValueError(f"a scenario needs at least two receivers, got {len(receivers)}")
@@ -188,6 +208,8 @@ def write_scenario(path, receivers, initial_position_m=None, processing=None):
     doc = {"receivers": out}
     if initial_position_m is not None:
         doc["target"] = {"initial_position_m": _point(path, "initial_position_m", initial_position_m)}
+        if initial_position_sigma_m is not None:
+            doc["target"]["initial_position_sigma_m"] = _sigma(path, initial_position_sigma_m)
     doc["processing"] = dict(processing or {})
     text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
     os.makedirs(base, exist_ok=True)

@@ -6,6 +6,7 @@ seeds (not hand-picked flights), per class and method.
 
     /usr/bin/python3 tests/bench/campaign.py [--quick] [--jobs 2] [--out DIR]
         [--methods fusion,paper,baseline,aoa] [--classes NAME,...] [--report-only] [--keep]
+        [--reuse]
 
 Each scene: random receiver and eNB placement (each receiver its own eNB; the median cond(D)
 over the flight between 1.5 and 20, reported per scene), a random smooth flight (random
@@ -24,7 +25,8 @@ rows, the fraction of rows within 1 m, the worst scene's p90, and the p90 of the
 Printed, written to OUT/results.md (for docs/results.md) and OUT/results.json, with plots in
 OUT/plots (error CDFs per class; truth vs tracks of the worst scenes). Scenes already scored in
 OUT are not run again (delete OUT/scenes/ID to redo one); --report-only rebuilds the table from
-what is there. Every scene runs in its own niced process (--jobs at a time).
+what is there; --keep keeps the recordings and --reuse replays them instead of simulating
+again (to compare tracker versions on the same signals). Every scene runs in its own niced process (--jobs at a time).
 """
 
 import argparse
@@ -284,22 +286,24 @@ def replay_subsets(runs, outputs_of):
     import threading
     from gnuradio import gr
     from gnuradio.bistatic import replay
+    from gnuradio.bistatic.config import resolve
     from gnuradio.bistatic.receiver_chain import receiver_chain
     from gnuradio.bistatic.scenario import read_scenario
-    from gnuradio.bistatic.tracker import tracker
     from gnuradio.bistatic.track_sink import track_sink
+    from gnuradio.bistatic.tracking.blocks import tracker
     if len(runs) == 1:
         return replay.run(runs[0][1], outputs_of(runs[0][0]))
     tb = gr.top_block("campaign_replay", catch_exceptions=False)
-    full = runs[0][1]
-    chains = {rx["name"]: receiver_chain(full, rx["name"]) for rx in read_scenario(full).receivers}
+    full = read_scenario(runs[0][1])
+    chains = {rx["name"]: receiver_chain(full, rx["name"]) for rx in full.receivers}
     keep = []
     for subset, path in runs:
-        names = [rx["name"] for rx in read_scenario(path).receivers]
+        scn = read_scenario(path)
+        names = [rx["name"] for rx in scn.receivers]
+        cfg = resolve(scn, [chains[n] for n in names])
         for method, start, csv_path in outputs_of(subset):
-            hop = chains[names[0]].hop_s
-            trk = tracker(path, method, "scenario" if start == "scenario" else None, hop, True)
-            snk = track_sink(csv_path, path)
+            trk = tracker(cfg, method, "scenario" if start == "scenario" else None, offline=True)
+            snk = track_sink(csv_path, cfg)
             for n in names:
                 tb.msg_connect(chains[n], "detections", trk, "detections")
             tb.msg_connect(trk, "track", snk, "track")
@@ -309,7 +313,7 @@ def replay_subsets(runs, outputs_of):
         b.close()
 
 
-def run_scene(spec, out_dir, methods, keep):
+def run_scene(spec, out_dir, methods, keep, reuse=False):
     import logging
     from gnuradio.bistatic import evaluate, scenario, simulate
     logging.getLogger("gnuradio.bistatic.evaluate").setLevel(logging.ERROR)
@@ -317,7 +321,10 @@ def run_scene(spec, out_dir, methods, keep):
     os.makedirs(folder, exist_ok=True)
     t0 = time.monotonic()
     sc, info, sim_kw = build_scene(spec)
-    yml = simulate.simulate(scene=sc, out_dir=folder, **sim_kw)
+    yml = os.path.join(folder, "scenario.yml")
+    kept = os.path.exists(yml) and any(f.endswith(".sigmf-data") for f in os.listdir(folder))
+    if not (reuse and kept):
+        yml = simulate.simulate(scene=sc, out_dir=folder, **sim_kw)
     info["simulate_s"] = round(time.monotonic() - t0, 1)
     n_arrays = sum(r.num_elements > 1 for r in sc.receivers)
     # every scenario to replay: the scene's, and with 3 receivers each 2-receiver subset
@@ -522,6 +529,9 @@ def main(argv):
     ap.add_argument("--methods", default=",".join(METHODS))
     ap.add_argument("--classes", default="", help="comma-separated class names (default all)")
     ap.add_argument("--keep", action="store_true", help="keep the recordings")
+    ap.add_argument("--reuse", action="store_true",
+                    help="replay the recordings kept (--keep) by an earlier run instead of "
+                         "simulating again (scenes with a result.json are still skipped)")
     ap.add_argument("--report-only", action="store_true")
     ap.add_argument("--one-scene", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
@@ -537,7 +547,7 @@ def main(argv):
     out = os.path.abspath(a.out)
     if a.one_scene:
         spec = next(s for s in scene_specs(False) + scene_specs(True) if s["id"] == a.one_scene)
-        run_scene(spec, out, methods, a.keep)
+        run_scene(spec, out, methods, a.keep, a.reuse)
         return 0
     os.makedirs(out, exist_ok=True)
     t_start = time.monotonic()
@@ -555,8 +565,8 @@ def main(argv):
                     log = open(os.path.join(out, "logs", s["id"] + ".log"), "w")
                     cmd = [sys.executable, os.path.abspath(__file__),
                            "--out", out, "--methods", ",".join(methods), "--one-scene", s["id"]]
-                    if a.keep:
-                        cmd.append("--keep")
+                    cmd += ["--keep"] if a.keep else []
+                    cmd += ["--reuse"] if a.reuse else []
                     # niceness 10 (not 10 more than a niced parent): others share the CPU
                     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
                                             preexec_fn=lambda: os.nice(max(0, 10 - os.nice(0))))

@@ -23,8 +23,8 @@ class tracker(gr.basic_block):
     ``bistatic.resolve_config(scenario_path)``): its receivers, the detector's hop, the
     scenario's start and its processing.tracker overrides. Or, without a scenario, a receiver
     list (records of config.Receiver or dicts, see links.py) with hop_s given.
-    initial_position_m: a known start [x, y] m, "scenario" for the configuration's, or None
-    (start from AoA). Other keyword arguments: engine.Tracker's.
+    initial_position_m: a known start [x, y] m, "scenario" for the configuration's (with its
+    initial_position_sigma_m), or None (start from AoA). Other keyword arguments: engine.Tracker's.
     """
 
     def __init__(self, config, method="fusion", initial_position_m=None, hop_s=None,
@@ -36,6 +36,7 @@ class tracker(gr.basic_block):
             receivers = config.receivers
             if isinstance(initial_position_m, str) and initial_position_m == "scenario":
                 initial_position_m = config.initial_position_m
+                kwargs.setdefault("initial_position_sigma_m", config.initial_position_sigma_m)
             kwargs = {**config.overrides.get("tracker", {}), **kwargs}
             hop_s = config.detector.hop_s if hop_s is None else hop_s
         else:

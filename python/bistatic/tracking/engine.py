@@ -22,6 +22,7 @@ from .integration import INTEGRATIONS
 from .links import MAX_COND, make_links, point
 from .methods import METHODS, AoaMethod, FusionMethod, IntegrationMethod
 from .records import Candidates, Hop, Nearby, Sample, TrackRow
+from ..scenario import DEFAULT_INITIAL_POSITION_SIGMA_M
 from .start import resolve_mirror, side_of_position, start_check
 
 log = logging.getLogger(__name__)
@@ -67,8 +68,10 @@ class Tracker:
     """Plain tracker: ``push(Detections) -> [TrackRow]``, ``finish() -> [TrackRow]``.
 
     receivers: config.Receiver records (or dicts, links.py); method: one of METHODS;
-    initial_position_m: the known start (None: from AoA) at initial_time_s; hop_s: the
-    detector's hop (the grid step).
+    initial_position_m: the known start (None: from AoA) at initial_time_s;
+    initial_position_sigma_m: its 1-sigma uncertainty (m; the fusion EKF starts with it, so the
+    smoother cannot move a known start further than that); hop_s: the detector's hop (the grid
+    step).
 
     offline=True: nothing comes out until every receiver sent "eos" (or finish()
     is called); then all rows, whole-record smoothing. The steps themselves run as
@@ -81,10 +84,11 @@ class Tracker:
 
     Gap filler: alpha, gate_hz, max_rate_hz_per_s, latency_hops (gapfill.DopplerGapFiller).
     Doppler smoother (paper): doppler_sigma_hz, doppler_accel_hz_per_s2.
-    Fusion EKF: fusion_doppler_sigma_hz, aoa_sigma_deg, accel_mps2, start_sigma_m (the start's
-    position sigma), lag_hops. Integration: max_cond (links.MAX_COND), integration
+    Fusion EKF: fusion_doppler_sigma_hz, aoa_sigma_deg, accel_mps2, start_sigma_m (the position
+    sigma of a start from AoA), lag_hops. Integration: max_cond (links.MAX_COND), integration
     ("trapezoid" or the paper's "euler"). aoa_method: "beamscan" or "music". max_speed_mps:
-    a faster jump is implausible; start_speed_mps: the speed a start's AoA check allows for.
+    a faster jump is implausible; start_speed_mps: the speed a start's AoA check allows for (and the fusion EKF's sigma of
+    its first velocity).
     """
 
     def __init__(self, receivers, method="fusion", initial_position_m=None, hop_s=0.05,
@@ -94,7 +98,7 @@ class Tracker:
                  fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=4.0, accel_mps2=3.0,
                  start_sigma_m=1.0, max_cond=MAX_COND, aoa_window_s=3.0, mirror_window_s=8.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
-                 start_speed_mps=6.0):
+                 start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M):
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
         if not (hop_s > 0 and math.isfinite(hop_s)):
@@ -132,6 +136,10 @@ class Tracker:
         self.max_speed_mps = float(max_speed_mps)
         self.start_speed_mps = float(start_speed_mps)
         self.start_sigma_m = float(start_sigma_m)
+        if not (initial_position_sigma_m > 0 and math.isfinite(initial_position_sigma_m)):
+            raise ValueError(f"initial_position_sigma_m must be positive, got "
+                             f"{initial_position_sigma_m}")
+        self.initial_position_sigma_m = float(initial_position_sigma_m)
         self.lag = None if offline else int(lag_hops)
         lat = None if offline else int(latency_hops)
         self.fillers = [gapfill.DopplerGapFiller(
@@ -394,7 +402,8 @@ class Tracker:
             return IntegrationMethod(emit, self.links, p, t, self.max_cond, self.integration)
         if self.method == "aoa":
             return AoaMethod(emit, self.links, p, t, self.sides, self.max_speed_mps)
-        return FusionMethod(emit, self.links, p, t, self.sides, self.ekf_args, self.start_sigma_m,
+        sigma = self.start_sigma_m if self._start_from_aoa else self.initial_position_sigma_m
+        return FusionMethod(emit, self.links, p, t, self.sides, self.ekf_args, sigma,
                             self.max_cond, self.lag, self.max_speed_mps, self.start_speed_mps)
 
     def _run_steps(self):

@@ -132,13 +132,15 @@ class FusionMethod:
     def _start(self, samples, f, associate):
         ekf = FusionEKF(self.links, self.sides, **self.ekf_args)
         if associate:
-            # the detections whose AoA points at the start give the first velocity; if a
-            # receiver has none, the velocity is left open for the first updates to set
-            v0, v_sigma = velocity_from_aoa_match(self.p, samples, self.links, self.max_cond,
-                                                  self.max_speed_mps, self.start_speed_mps)
+            # the detections whose AoA points at the start give the first velocity
+            v0 = velocity_from_aoa_match(self.p, samples, self.links, self.max_cond,
+                                         self.max_speed_mps)
         else:
             v0, _, _ = velocity_from_doppler(self.p, f, self.links, None, self.max_cond)
-            v_sigma = 1.0
+        # one hop's D^-1 f at the start is only a first guess (D may be ill-conditioned, the
+        # drone may be turning): left as open as a start's speed, so that a tight known start
+        # does not lock a wrong first velocity into the smoothed track
+        v_sigma = self.start_speed_mps
         ekf.start(self.t, self.p, self.start_sigma_m, v0, v_sigma)
         self.ekf = ekf
 

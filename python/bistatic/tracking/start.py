@@ -127,20 +127,20 @@ def start_check(link, p_init, t_init, start_speed_mps, tolerance_deg=START_AOA_T
     return check
 
 
-def velocity_from_aoa_match(p, samples, links, max_cond, max_speed_mps, start_speed_mps,
+def velocity_from_aoa_match(p, samples, links, max_cond, max_speed_mps,
                             tolerance_deg=START_AOA_TOLERANCE_DEG):
-    """(v0, sigma) from each receiver's strongest detection whose AoA points at p (the
-    echo's LTE ghosts share its AoA but are 20 dB weaker); (0, start speed) if a
-    receiver has none or the velocity is implausible. samples: records.Sample per link."""
+    """v0 from each receiver's strongest detection whose AoA points at p (the echo's LTE
+    ghosts share its AoA but are 20 dB weaker); 0 if a receiver has none or the velocity is
+    implausible. samples: records.Sample per link."""
     f = []
     for l, s in zip(links, samples):
         near = s.nearby
         err = np.abs(near.aoa_deg - aoa.true_angle_from_axis_deg(p, l.rx, l.axis_deg))
         inside = np.isfinite(err) & (err <= tolerance_deg)
         if not inside.any():
-            return np.zeros(2), start_speed_mps
+            return np.zeros(2)
         f.append(near.doppler_hz[int(np.argmax(np.where(inside, near.magnitude, -np.inf)))])
     v0, _, _ = velocity_from_doppler(p, np.array(f), links, None, max_cond)
     if not (np.all(np.isfinite(v0)) and np.linalg.norm(v0) <= max_speed_mps):
-        return np.zeros(2), start_speed_mps
-    return v0, 1.0
+        return np.zeros(2)
+    return v0
