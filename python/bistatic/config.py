@@ -54,12 +54,14 @@ class Receiver:
 
 @dataclass
 class DetectorGrid:
-    """The CAF detector's actual grid: hop and window (s), Doppler bins and span (Hz)."""
+    """The CAF detector's actual grid: hop and window (s), Doppler bins and span (Hz), and
+    its notch (|f| < min_doppler_hz is never detected)."""
 
     hop_s: float = 0.05
     window_s: float = 0.5
     doppler_bins: int = 201
     max_doppler_hz: float = 200.0
+    min_doppler_hz: float = 2.0
 
 
 @dataclass
@@ -96,7 +98,7 @@ def _tracker_parameters():
     from .tracking.engine import Tracker
     return set(inspect.signature(Tracker.__init__).parameters) - {
         "self", "receivers", "method", "initial_position_m", "initial_position_sigma_m", "hop_s",
-        "offline"}
+        "offline", "notch_hz"}
 
 
 def resolve(scenario, chains=None, missing_ok=False):
@@ -125,6 +127,7 @@ def resolve(scenario, chains=None, missing_ok=False):
         from . import bistatic_python as cpp
         det = cpp.caf_detector(scn.sample_rate_hz or 2.5e6, receivers[0].num_elements,
                                receiver=receivers[0].name, **overrides["caf_detector"])
-    grid = DetectorGrid(det.hop_s(), det.window_s(), det.doppler_bins(), det.max_doppler_hz())
+    grid = DetectorGrid(det.hop_s(), det.window_s(), det.doppler_bins(), det.max_doppler_hz(),
+                        det.min_doppler_hz())
     return ResolvedConfig(scn.path, receivers, scn.sample_rate_hz, scn.initial_position_m,
                           scn.initial_position_sigma_m, grid, overrides)

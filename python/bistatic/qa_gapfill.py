@@ -106,6 +106,28 @@ class qa_gapfill(gr_unittest.TestCase):
                   [([10.0], None), ([10.2], None), ([10.4, 60.0], [1.0, 5.0])])
         self.assertGreater(out[2].doppler_hz, 30.0)
 
+    def test_notch_miss_does_not_take_a_ghost(self):
+        """The echo's Doppler goes -6 -> +3.6 Hz at 4 Hz/s through a 2 Hz notch (absent for
+        1 s: |f| < 2 Hz is never detected) while an LTE ghost sits at -91 Hz (weaker, but
+        alone while the echo is missing): the filler bridges the notch (|f| < 2 Hz there) and
+        stays on the echo when it comes out; with the gate growing at 40 Hz/s it takes the
+        ghost and every estimate after the notch is ~90 Hz off."""
+        t = 0.05 * np.arange(48)
+        truth = -6.0 + 4.0 * t
+        seq = [([] if abs(f) < 2.0 else [f], None) if k < 8 or abs(f) < 2.0
+               else ([f, -91.0], [1.0, 0.05]) for k, f in enumerate(truth)]
+        for k, f in enumerate(truth):
+            if abs(f) < 2.0:
+                seq[k] = ([-91.0], [0.05])
+        errs = {}
+        for notch in (0.0, 2.0):
+            out = run(gapfill.DopplerGapFiller(notch_hz=notch), seq)
+            self.assertEqual(len(out), len(truth))
+            errs[notch] = np.abs(np.array([h.doppler_hz for h in out]) - truth)
+        inside = np.abs(truth) < 2.0
+        self.assertLess(errs[2.0].max(), 1.0, errs[2.0])
+        self.assertGreater(errs[0.0][~inside & (truth > 0)].max(), 50.0)
+
     def test_reacquire_after_jump(self):
         seq = [([10.0], None)] * 3 + [([40.0], None)] * 12
         out = run(gapfill.DopplerGapFiller(gate_hz=4.0, max_rate_hz_per_s=10.0, reacquire_hops=10), seq)

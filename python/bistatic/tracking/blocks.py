@@ -39,6 +39,7 @@ class tracker(gr.basic_block):
                 kwargs.setdefault("initial_position_sigma_m", config.initial_position_sigma_m)
             kwargs = {**config.overrides.get("tracker", {}), **kwargs}
             hop_s = config.detector.hop_s if hop_s is None else hop_s
+            kwargs.setdefault("notch_hz", config.detector.min_doppler_hz)
         else:
             receivers = config
             hop_s = 0.05 if hop_s is None else hop_s

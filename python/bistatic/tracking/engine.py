@@ -82,7 +82,8 @@ class Tracker:
     array sides for the aoa and fusion methods). Offline, the sides and the AoA
     start use the first max(aoa_window_s, mirror_window_s) seconds.
 
-    Gap filler: alpha, gate_hz, max_rate_hz_per_s, latency_hops (gapfill.DopplerGapFiller).
+    Gap filler: alpha, gate_hz, max_rate_hz_per_s, latency_hops, notch_hz (the detector's
+    min_doppler_hz; gapfill.DopplerGapFiller).
     Doppler smoother (paper): doppler_sigma_hz, doppler_accel_hz_per_s2.
     Fusion EKF: fusion_doppler_sigma_hz, aoa_sigma_deg, accel_mps2, start_sigma_m (the position
     sigma of a start from AoA), lag_hops. Integration: max_cond (links.MAX_COND), integration
@@ -98,7 +99,8 @@ class Tracker:
                  fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=4.0, accel_mps2=3.0,
                  start_sigma_m=1.0, max_cond=MAX_COND, aoa_window_s=3.0, mirror_window_s=8.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
-                 start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M):
+                 start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M,
+                 notch_hz=0.0):
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
         if not (hop_s > 0 and math.isfinite(hop_s)):
@@ -140,11 +142,13 @@ class Tracker:
             raise ValueError(f"initial_position_sigma_m must be positive, got "
                              f"{initial_position_sigma_m}")
         self.initial_position_sigma_m = float(initial_position_sigma_m)
+        self.notch_hz = float(notch_hz)
         self.lag = None if offline else int(lag_hops)
         lat = None if offline else int(latency_hops)
         self.fillers = [gapfill.DopplerGapFiller(
             n, alpha, gate_hz, max_rate_hz_per_s, lat,
-            start_check=start_check(l, self.p_init, self.t_init, self.start_speed_mps))
+            start_check=start_check(l, self.p_init, self.t_init, self.start_speed_mps),
+            notch_hz=notch_hz)
             for n, l in zip(self.names, self.links)]
         self.smoothers = [doppler_kalman.DopplerSmoother(doppler_sigma_hz, doppler_accel_hz_per_s2,
                                                          self.lag if self.lag is not None else 0)
@@ -404,7 +408,8 @@ class Tracker:
             return AoaMethod(emit, self.links, p, t, self.sides, self.max_speed_mps)
         sigma = self.start_sigma_m if self._start_from_aoa else self.initial_position_sigma_m
         return FusionMethod(emit, self.links, p, t, self.sides, self.ekf_args, sigma,
-                            self.max_cond, self.lag, self.max_speed_mps, self.start_speed_mps)
+                            self.max_cond, self.lag, self.max_speed_mps, self.start_speed_mps,
+                            self.notch_hz)
 
     def _run_steps(self):
         steps, self._steps = self._steps, []

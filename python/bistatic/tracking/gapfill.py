@@ -66,6 +66,10 @@ class _Waiting:
     count: int
 
 
+# inside the notch a lone detection re-acquires only within 10 dB of the echo's last |R|
+# (the LTE frame's ghosts of the echo and the direct path sit 15-25 dB below it)
+NOTCH_REACQUIRE_RATIO = 10 ** (-10 / 20)
+
 # power share p_m of the strongest detection that makes it stand alone (10 dB over the rest)
 DOMINANT_SHARE = 0.9
 
@@ -78,13 +82,20 @@ class DopplerGapFiller:
     max_rate_hz_per_s: growth of the gate per second without an estimate
     (a drone's 3 m/s^2 gives up to 2a/lambda ~ 37 Hz/s at 1.85 GHz).
     latency_hops: look-ahead bound for interpolation (None: unbounded).
+    notch_hz: the detector's notch (its min_doppler_hz: |f| below it is never detected).
+    Once the estimate comes within gate_hz of the notch, a miss is what the notch does, not
+    a sign that the echo moved: the gate is then centred on 0 Hz and grows only at the rate
+    the Doppler had going in (plus gate_hz per second), so that the echo is picked up again
+    at the notch edge and an LTE ghost tens of Hz away is not; a lone detection far weaker
+    than the echo (NOTCH_REACQUIRE_RATIO) does not re-acquire then (0: no notch).
     start_check: optional ``f(time_s, snapshot) -> bool``; before the start, only
     detections it accepts count (the tracker passes the AoA a known start implies,
     so that a stronger walker or car is not taken for the drone).
     """
 
     def __init__(self, receiver="rx", alpha=0.5, gate_hz=4.0, max_rate_hz_per_s=40.0,
-                 latency_hops=10, reacquire_hops=10, use_gate=True, start_check=None):
+                 latency_hops=10, reacquire_hops=10, use_gate=True, start_check=None,
+                 notch_hz=0.0):
         if not 0.0 <= alpha <= 1.0:
             raise ValueError(f"alpha must be in [0, 1], got {alpha}")
         if not (gate_hz > 0 and math.isfinite(gate_hz)):
@@ -102,11 +113,15 @@ class DopplerGapFiller:
         self.latency_hops = None if latency_hops is None else int(latency_hops)
         self.reacquire_hops = int(reacquire_hops)
         self.use_gate = bool(use_gate)
+        if not (notch_hz >= 0 and math.isfinite(notch_hz)):
+            raise ValueError(f"notch_hz must be >= 0, got {notch_hz}")
+        self.notch_hz = float(notch_hz)
         self.start_check = start_check
         self._history = []      # (time_s, doppler_hz) of the recent estimates
         self._pending = []      # hops waiting for the next single detection
         self._prestart = []     # hops before the first single detection
         self._rejected = []     # lone gated detections in a row: (time, f)
+        self._last_mag = 0.0    # |R| of the last estimate's detection
         self._dominant = None   # (time, f) of the last hop's dominant detection
         self._started = False
         self._last_time = -math.inf
@@ -133,9 +148,15 @@ class DopplerGapFiller:
         idx = list(range(len(freqs)))
         if not self.use_gate or not self._history:
             return idx, False
-        t1 = self._history[-1][0]
-        width = self.gate_hz + self.max_rate * max(0.0, t - t1)
+        t1, f1 = self._history[-1]
+        dt = max(0.0, t - t1)
+        width = self.gate_hz + self.max_rate * dt
         pred = self._predict(t)
+        if self._in_notch():
+            # the echo went into the notch: it comes out at its edge, at the rate it went in
+            pred = 0.0
+            width = min(width, self.notch_hz + self.gate_hz +
+                        (abs(self._slope()) + self.gate_hz) * dt)
         keep = [i for i in idx if abs(freqs[i] - pred) <= width]
         return keep, len(keep) < len(idx)
 
@@ -211,6 +232,7 @@ class DopplerGapFiller:
         mag = 0.0
         if chosen is not None:
             mag = float(hop.mag[chosen])
+            self._last_mag = mag
             if hop.snaps is not None:
                 snap = np.asarray(hop.snaps[chosen])
         if not self._history or hop.time_s > self._history[-1][0]:
@@ -292,6 +314,9 @@ class DopplerGapFiller:
             return []
         keep, gated = self._classify(hop)
         lone = self._lone(hop)
+        if lone is not None and self._in_notch() and \
+                hop.mag[lone] < self._last_mag * NOTCH_REACQUIRE_RATIO:
+            lone = None     # far weaker than the echo that went into the notch: a ghost
         if gated and not keep and lone is not None:
             if self._track_moved(hop, hop.f[lone]):
                 out = []
@@ -316,6 +341,10 @@ class DopplerGapFiller:
             while len(self._pending) > self.latency_hops:
                 out.append(self._extrapolate(self._pending.pop(0)))
         return out
+
+    def _in_notch(self):
+        return self.notch_hz > 0 and bool(self._history) and \
+            abs(self._history[-1][1]) <= self.notch_hz + self.gate_hz
 
     def _track_moved(self, hop, f):
         """Lone gated detections that agree with each other for a while: re-acquire."""

@@ -117,11 +117,13 @@ class FusionMethod:
     offline, the whole record at finish()). With every receiver's nearby detections and an
     array at each, the EKF associates detections itself; else it takes the gap-filled Doppler
     (weight 0 for interpolated or extrapolated ones: its own motion model bridges misses
-    better) and AoA."""
+    better) and AoA; a miss bridged inside the detector's notch (|f| < notch_hz) is the
+    censored measurement |f| < notch_hz, taken with the spread of that interval."""
 
     def __init__(self, emit, links, p, t, sides, ekf_args, start_sigma_m, max_cond, lag,
-                 max_speed_mps, start_speed_mps):
+                 max_speed_mps, start_speed_mps, notch_hz=0.0):
         self.emit, self.links = emit, links
+        self.notch_hz = float(notch_hz)
         self.p, self.t = np.asarray(p, float), t
         self.sides, self.ekf_args = sides, ekf_args
         self.start_sigma_m, self.max_cond, self.lag = start_sigma_m, max_cond, lag
@@ -160,7 +162,12 @@ class FusionMethod:
                                          s.aoa_deg))
                 continue
             filled = "interpolated" in s.flags or "extrapolated" in s.flags
-            meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0 if filled else 1.0, 0.0))
+            weight = 0.0 if filled else 1.0
+            if filled and abs(s.doppler_hz) < self.notch_hz:
+                # missed inside the detector's notch: all that is known is |f| < notch_hz, a
+                # uniform spread of sigma notch_hz / sqrt(3) around the bridged value
+                weight = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / self.notch_hz ** 2
+            meas.append(DopplerMeasurement(i, s.doppler_hz, weight, 0.0))
             if self.links[i].estimator is not None:
                 meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
         flags = flags + self.ekf.step(t, meas)
