@@ -84,8 +84,8 @@ class DopplerGapFiller:
     latency_hops: look-ahead bound for interpolation (None: unbounded).
     notch_hz: the detector's notch (its min_doppler_hz: |f| below it is never detected).
     Once the estimate comes within gate_hz of the notch, a miss is what the notch does, not
-    a sign that the echo moved: the gate is then centred on 0 Hz and grows only at the rate
-    the Doppler had going in (plus gate_hz per second), so that the echo is picked up again
+    a sign that the echo moved: the gate is then also bounded around 0 Hz, growing only at the
+    rate the Doppler had going in (plus gate_hz per second), so that the echo is picked up again
     at the notch edge and an LTE ghost tens of Hz away is not; a lone detection far weaker
     than the echo (NOTCH_REACQUIRE_RATIO) does not re-acquire then (0: no notch).
     start_check: optional ``f(time_s, snapshot) -> bool``; before the start, only
@@ -152,12 +152,11 @@ class DopplerGapFiller:
         dt = max(0.0, t - t1)
         width = self.gate_hz + self.max_rate * dt
         pred = self._predict(t)
+        keep = [i for i in idx if abs(freqs[i] - pred) <= width]
         if self._in_notch():
             # the echo went into the notch: it comes out at its edge, at the rate it went in
-            pred = 0.0
-            width = min(width, self.notch_hz + self.gate_hz +
-                        (abs(self._slope()) + self.gate_hz) * dt)
-        keep = [i for i in idx if abs(freqs[i] - pred) <= width]
+            edge = self.notch_hz + self.gate_hz + (abs(self._slope()) + self.gate_hz) * dt
+            keep = [i for i in keep if abs(freqs[i]) <= edge]
         return keep, len(keep) < len(idx)
 
     # -- input ----------------------------------------------------------------
