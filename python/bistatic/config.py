@@ -12,6 +12,7 @@ import os
 from dataclasses import dataclass, field
 
 from . import geometry
+from .scenario import DEFAULT_INITIAL_POSITION_SIGMA_M
 
 # blocks whose parameters a scenario's processing section may override
 OVERRIDABLE = {
@@ -53,24 +54,28 @@ class Receiver:
 
 @dataclass
 class DetectorGrid:
-    """The CAF detector's actual grid: hop and window (s), Doppler bins and span (Hz)."""
+    """The CAF detector's actual grid: hop and window (s), Doppler bins and span (Hz), and
+    its notch (|f| < min_doppler_hz is never detected)."""
 
-    hop_s: float = 0.05
-    window_s: float = 0.5
-    doppler_bins: int = 201
-    max_doppler_hz: float = 200.0
+    hop_s: float
+    window_s: float
+    doppler_bins: int
+    max_doppler_hz: float
+    min_doppler_hz: float
 
 
 @dataclass
 class ResolvedConfig:
-    """Receivers, sample rate, the target's known start (or None), the detector's grid and
-    the scenario's per-block overrides ({block: {parameter: value}})."""
+    """Receivers, sample rate, the target's known start (or None) and its 1-sigma position
+    uncertainty (m), the detector's grid and the scenario's per-block overrides
+    ({block: {parameter: value}})."""
 
     path: str
     receivers: list
     sample_rate_hz: float = None
     initial_position_m: list = None
-    detector: DetectorGrid = field(default_factory=DetectorGrid)
+    initial_position_sigma_m: float = DEFAULT_INITIAL_POSITION_SIGMA_M
+    detector: DetectorGrid = field(default_factory=lambda: default_detector_grid())
     overrides: dict = field(default_factory=dict)
 
     @property
@@ -78,12 +83,17 @@ class ResolvedConfig:
         return [r.name for r in self.receivers]
 
 
+def detector_grid(det):
+    """The grid of a constructed CAF detector (C++ block)."""
+    return DetectorGrid(det.hop_s(), det.window_s(), det.doppler_bins(), det.max_doppler_hz(),
+                        det.min_doppler_hz())
+
+
 def default_detector_grid():
     """The grid of a CAF detector with its defaults (asked of the C++ block, where they are
     defined): the tracker's without a scenario."""
     from . import bistatic_python as cpp
-    det = cpp.caf_detector(1e6, 1)
-    return DetectorGrid(det.hop_s(), det.window_s(), det.doppler_bins(), det.max_doppler_hz())
+    return detector_grid(cpp.caf_detector(1e6, 1))
 
 
 def block_overrides(scenario, block_name, allowed, log):
@@ -100,8 +110,8 @@ def _tracker_parameters():
     import inspect
     from .tracking.engine import Tracker
     return set(inspect.signature(Tracker.__init__).parameters) - {
-        "self", "receivers", "method", "initial_position_m", "hop_s", "offline", "window_s",
-        "log"}
+        "self", "receivers", "method", "initial_position_m", "initial_position_sigma_m", "hop_s",
+        "offline", "window_s", "notch_hz", "log"}
 
 
 def resolve(scenario, chains=None, missing_ok=False):
@@ -130,6 +140,6 @@ def resolve(scenario, chains=None, missing_ok=False):
         from . import bistatic_python as cpp
         det = cpp.caf_detector(scn.sample_rate_hz or 2.5e6, receivers[0].num_elements,
                                receiver=receivers[0].name, **overrides["caf_detector"])
-    grid = DetectorGrid(det.hop_s(), det.window_s(), det.doppler_bins(), det.max_doppler_hz())
-    return ResolvedConfig(scn.path, receivers, scn.sample_rate_hz, scn.initial_position_m, grid,
-                          overrides)
+    grid = detector_grid(det)
+    return ResolvedConfig(scn.path, receivers, scn.sample_rate_hz, scn.initial_position_m,
+                          scn.initial_position_sigma_m, grid, overrides)

@@ -23,8 +23,8 @@ class tracker(gr.basic_block):
     scenario's start and its processing.tracker overrides. Or, without a scenario, a receiver
     list (records of config.Receiver or dicts, see links.py): hop and window then those of a
     CAF detector with its defaults (hop_s None), or hop_s given.
-    initial_position_m: a known start [x, y] m, "scenario" for the configuration's, or None
-    (start from AoA). Other keyword arguments: engine.Tracker's.
+    initial_position_m: a known start [x, y] m, "scenario" for the configuration's (with its
+    initial_position_sigma_m), or None (start from AoA). Other keyword arguments: engine.Tracker's.
 
     The track ends with the streams, however they end: an ``eos`` flag from every receiver,
     every upstream block done (a file or device source that simply stops), or ``tb.stop()``.
@@ -45,8 +45,10 @@ class tracker(gr.basic_block):
             receivers = config.receivers
             if isinstance(initial_position_m, str) and initial_position_m == "scenario":
                 initial_position_m = config.initial_position_m
+                kwargs.setdefault("initial_position_sigma_m", config.initial_position_sigma_m)
             kwargs = {**config.overrides.get("tracker", {}), **kwargs}
             grid = config.detector
+            kwargs.setdefault("notch_hz", config.detector.min_doppler_hz)
         else:
             from ..config import default_detector_grid
             receivers, grid = config, default_detector_grid()

@@ -22,6 +22,7 @@ from .integration import INTEGRATIONS
 from .links import MAX_COND, make_links, point
 from .methods import METHODS, AoaMethod, FusionMethod, IntegrationMethod
 from .records import Candidates, Hop, Nearby, Sample, TrackRow
+from ..scenario import DEFAULT_INITIAL_POSITION_SIGMA_M
 from .start import resolve_mirror, side_of_position, start_check
 
 # stream times beyond this are device time (rx_time: Unix or GPS seconds), not a count from
@@ -71,8 +72,10 @@ class Tracker:
     """Plain tracker: ``push(Detections) -> [TrackRow]``, ``finish() -> [TrackRow]``.
 
     receivers: config.Receiver records (or dicts, links.py); method: one of METHODS;
-    initial_position_m: the known start (None: from AoA) at initial_time_s; hop_s: the
-    detector's hop (the grid step).
+    initial_position_m: the known start (None: from AoA) at initial_time_s;
+    initial_position_sigma_m: its 1-sigma uncertainty (m; the fusion EKF starts with it, so the
+    smoother cannot move a known start further than that); hop_s: the detector's hop (the grid
+    step).
 
     offline=True: nothing comes out until every receiver sent "eos" (or finish()
     is called); then all rows, whole-record smoothing. The steps themselves run as
@@ -83,12 +86,16 @@ class Tracker:
     array sides for the aoa and fusion methods). Offline, the sides and the AoA
     start use the first max(aoa_window_s, mirror_window_s) seconds.
 
-    Gap filler: alpha, gate_hz, max_rate_hz_per_s, latency_hops (gapfill.DopplerGapFiller).
+    Gap filler: alpha, gate_hz, max_rate_hz_per_s, latency_hops, notch_hz (the detector's
+    min_doppler_hz; gapfill.DopplerGapFiller).
     Doppler smoother (paper): doppler_sigma_hz, doppler_accel_hz_per_s2.
-    Fusion EKF: fusion_doppler_sigma_hz, aoa_sigma_deg, accel_mps2, start_sigma_m (the start's
-    position sigma), lag_hops. Integration: max_cond (links.MAX_COND), integration
+    Fusion EKF: fusion_doppler_sigma_hz, aoa_sigma_deg, accel_mps2, start_sigma_m (the position
+    sigma of a start from AoA), lag_hops. Integration: max_cond (links.MAX_COND), integration
     ("trapezoid" or the paper's "euler"). aoa_method: "beamscan" or "music". max_speed_mps:
-    a faster jump is implausible; start_speed_mps: the speed a start's AoA check allows for.
+    a faster jump is implausible; start_speed_mps: the speed a start's AoA check allows for (and
+    the fusion EKF's sigma of its first velocity). initial_position_sigma_m: the known start's
+    position sigma (scenario target.initial_position_sigma_m). notch_hz: the detector's
+    min_doppler_hz (|f| below it is never detected).
     window_s: the detector's CAF window (s), which places a stream's first sample (time 0,
     see push). log: the grlog.BlockLog to warn through (the tracker block's; a named one if
     None), also that of the gap fillers and AoA estimators.
@@ -101,7 +108,8 @@ class Tracker:
                  fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=4.0, accel_mps2=3.0,
                  start_sigma_m=1.0, max_cond=MAX_COND, aoa_window_s=3.0, mirror_window_s=8.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
-                 start_speed_mps=6.0, window_s=0.5, log=None):
+                 start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M,
+                 notch_hz=0.0, window_s=0.5, log=None):
         self.log = log or grlog.BlockLog("tracker")
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -140,12 +148,17 @@ class Tracker:
         self.max_speed_mps = float(max_speed_mps)
         self.start_speed_mps = float(start_speed_mps)
         self.start_sigma_m = float(start_sigma_m)
+        if not (initial_position_sigma_m > 0 and math.isfinite(initial_position_sigma_m)):
+            raise ValueError(f"initial_position_sigma_m must be positive, got "
+                             f"{initial_position_sigma_m}")
+        self.initial_position_sigma_m = float(initial_position_sigma_m)
+        self.notch_hz = float(notch_hz)
         self.lag = None if offline else int(lag_hops)
         lat = None if offline else int(latency_hops)
         self.fillers = [gapfill.DopplerGapFiller(
             n, alpha, gate_hz, max_rate_hz_per_s, lat,
             start_check=start_check(l, self.p_init, self.t_init, self.start_speed_mps),
-            log=self.log)
+            notch_hz=notch_hz, log=self.log)
             for n, l in zip(self.names, self.links)]
         self.smoothers = [doppler_kalman.DopplerSmoother(doppler_sigma_hz, doppler_accel_hz_per_s2,
                                                          self.lag if self.lag is not None else 0)
@@ -474,8 +487,10 @@ class Tracker:
             return IntegrationMethod(emit, self.links, p, t, self.max_cond, self.integration)
         if self.method == "aoa":
             return AoaMethod(emit, self.links, p, t, self.sides, self.max_speed_mps)
-        return FusionMethod(emit, self.links, p, t, self.sides, self.ekf_args, self.start_sigma_m,
-                            self.max_cond, self.lag, self.max_speed_mps, self.start_speed_mps)
+        sigma = self.start_sigma_m if self._start_from_aoa else self.initial_position_sigma_m
+        return FusionMethod(emit, self.links, p, t, self.sides, self.ekf_args, sigma,
+                            self.max_cond, self.lag, self.max_speed_mps, self.start_speed_mps,
+                            self.notch_hz)
 
     def _run_steps(self):
         steps, self._steps = self._steps, []
