@@ -33,6 +33,29 @@ class qa_geometry(gr_unittest.TestCase):
             rate = (g.bistatic_range_m(p + v * dt, tx, rx) - g.bistatic_range_m(p - v * dt, tx, rx)) / (2 * dt)
             self.assertAlmostEqual(g.bistatic_doppler_hz(p, v, tx, rx, LAM), -rate / LAM, places=5)
 
+    def test_scalar_doppler_and_gradient_against_range_rate(self):
+        # the EKF's scalar form: f = -d(range)/dt / lambda, and its position gradient by
+        # central differences of that independent f, with the hand case of a target moving
+        # straight at a receiver behind it
+        f, row, _ = g.doppler_and_gradient(-50.0, 0.0, 1.0, 0.0, [100.0, 0.0], [0.0, 0.0], LAM)
+        self.assertAlmostEqual(f, 2.0 / LAM, places=9)
+        np.testing.assert_allclose(row, [2.0 / LAM, 0.0], atol=1e-9)
+        self.assertIsNone(g.doppler_and_gradient(0.0, 0.0, 1.0, 0.0, [100.0, 0.0], [0.0, 0.0], LAM))
+        rng = np.random.default_rng(5)
+        tx, rx = np.array([-140.0, 145.0]), np.array([0.0, 0.0])
+
+        def f_of(p, v, dt=1e-6):
+            return -(g.bistatic_range_m(p + v * dt, tx, rx)
+                     - g.bistatic_range_m(p - v * dt, tx, rx)) / (2 * dt) / LAM
+        for _ in range(20):
+            p, v = rng.uniform(-40, 40, 2) + [0, 30], rng.uniform(-5, 5, 2)
+            f, _, grad = g.doppler_and_gradient(p[0], p[1], v[0], v[1], tx, rx, LAM)
+            self.assertAlmostEqual(f, f_of(p, v), places=4)
+            h = 1e-3
+            for k in range(2):
+                e = np.eye(2)[k] * h
+                self.assertAlmostEqual(grad[k], (f_of(p + e, v) - f_of(p - e, v)) / (2 * h), places=3)
+
     def test_doppler_matrix_inverts_to_velocity(self):
         links = [([-140.0, 145.0], [0.0, 0.0], 0.162), ([200.0, 120.0], [40.0, 0.0], 0.160)]
         p, v = np.array([-12.0, 22.0]), np.array([2.0, -1.5])
