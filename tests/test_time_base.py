@@ -139,11 +139,26 @@ class test_time_base(unittest.TestCase):
         ref = os.path.join(self.tmp, "ref.csv")
         cli("track", self.scenario, "--out", ref)
         e_aligned = self.p90(os.path.join(self.tmp, "aligned.csv"))
-        e_naive = self.p90(os.path.join(self.tmp, "naive.csv"))
         e_ref = self.p90(ref)
         # aligned: as good as the uncut recordings (rx2 only misses its first 0.5 s)
         self.assertLess(e_aligned, max(2 * e_ref, e_ref + 0.1))
-        self.assertGreater(e_naive, 2 * e_aligned)
+        # the time base itself, against the simulator's truth Doppler (from its path phases):
+        # rx2's Doppler in the aligned track is at the truth's times; taken as starting
+        # together, it is 0.5 s late (the tracker may still absorb that in the positions)
+        d_aligned = self.rx2_doppler_error_hz(os.path.join(self.tmp, "aligned.csv"))
+        d_naive = self.rx2_doppler_error_hz(os.path.join(self.tmp, "naive.csv"))
+        print(f"rx2 Doppler error p90: aligned {d_aligned:.3f} Hz, naive {d_naive:.3f} Hz; "
+              f"position p90 aligned {e_aligned:.3f} m, uncut {e_ref:.3f} m")
+        self.assertLess(d_aligned, 1.0)
+        self.assertGreater(d_naive, 2 * d_aligned)
+
+    def rx2_doppler_error_hz(self, track_csv):
+        """p90 of |rx2's Doppler in the track - the truth's| over the hops rx2 detected."""
+        rows = evaluate.read_track(track_csv)
+        truth = evaluate.read_truth(self.truth)
+        f = np.interp(rows["time_s"], truth["time_s"], truth["doppler_hz"]["rx2"])
+        err = np.abs(rows["doppler_hz"]["rx2"] - f)
+        return float(np.percentile(err[np.isfinite(err)], 90))
 
     def test_datetime_only_on_one_receiver_says_so(self):
         scenario = self.shifted_copy("half", (DATETIME, None))
