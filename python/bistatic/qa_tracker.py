@@ -21,7 +21,9 @@ from gnuradio.bistatic.track_sink import rows_from_pmt
 from gnuradio.bistatic.qa_fixtures import (position_errors_m, preset_receivers, preset_trajectory,
                                            synthesize_detections)
 from gnuradio.bistatic.tracking.blocks import tracker
+from gnuradio.bistatic.tracking import steps
 from gnuradio.bistatic.tracking.engine import Tracker
+from gnuradio.bistatic.tracking.fusion import FusionEKF
 from gnuradio.bistatic.tracking.links import make_links, velocity_from_doppler
 from gnuradio.bistatic.tracking.methods import METHODS
 from gnuradio.bistatic.tracking.records import Detections
@@ -223,8 +225,9 @@ class qa_tracker(gr_unittest.TestCase):
     def test_block_through_message_ports(self):
         name = "triangle"
         d = dets(name, True, seed=8)
+        whole = Tracker(REC, "fusion", None, 0.05).run(d)
         tb = gr.top_block()
-        blk = tracker(REC, "fusion", None, 0.05, True)
+        blk = tracker(REC, "fusion", None, 0.05, True, batch_rows=100)
         dbg = blocks.message_debug()
         tb.msg_connect((blk, "track"), (dbg, "store"))
         tb.start()
@@ -233,18 +236,105 @@ class qa_tracker(gr_unittest.TestCase):
             blk._post(port, detection.to_pmt(x))
         blk._post(port, pmt.intern("not a dict"))
         deadline = time.time() + 60
-        while dbg.num_messages() < 1 and time.time() < deadline:
+        while not blk.engine.finished and time.time() < deadline:
             time.sleep(0.05)
         time.sleep(0.2)
         tb.stop()
         tb.wait()
-        self.assertEqual(dbg.num_messages(), 1)       # offline: one batch at the end
-        rows = rows_from_pmt(dbg.get_message(0))
+        # offline: the track at the end, in batches of at most 100 rows, in time order
+        batches = [rows_from_pmt(dbg.get_message(i)) for i in range(dbg.num_messages())]
+        self.assertEqual([len(b) for b in batches[:-1]], [100] * (len(batches) - 1))
+        self.assertLessEqual(len(batches[-1]), 100)
+        rows = [r for b in batches for r in b]
         self.assertGreater(len(rows), 250)
+        self.assertEqual(len(batches), -(-len(rows) // 100))
         self.assertTrue(np.all(np.diff([r.time_s for r in rows]) > 0))
         self.assertEqual(set(rows[0].doppler_hz), {"rx1", "rx2"})
         self.assertLess(np.percentile(errors(rows, name), 90), 0.7)
         self.assertEqual(blk.num_bad, 1)
+        # the same rows as the whole track in one piece (PMT keeps doubles exactly)
+        self.assertEqual([row_key(r) for r in rows], [row_key(r) for r in whole])
+
+    def test_rows_independent_of_arrival_order(self):
+        # the receivers' detections reach the tracker interleaved as the scheduler runs the
+        # detectors: by receiver, by time, reversed, or at random (each receiver's own in
+        # order); the track must be the same row for row
+        name = "u-shape"
+        d = [x for x in dets(name, True, seed=3) if x.time_s < 12.0]   # past the AoA start
+        per = {n: [x for x in d if x.receiver == n] for n in ("rx1", "rx2")}
+        rng = np.random.default_rng(11)
+        queues = {n: list(v) for n, v in per.items()}
+        shuffled = []
+        while any(queues.values()):
+            n = rng.choice([k for k in queues if queues[k]])
+            shuffled.append(queues[n].pop(0))
+        orders = {"by receiver": per["rx1"] + per["rx2"], "reversed": per["rx2"] + per["rx1"],
+                  "random": shuffled}
+        p0 = start(name)
+        cases = [("fusion", True, p0), ("fusion", True, None), ("fusion", False, p0),
+                 ("paper", True, p0), ("paper", False, p0), ("baseline", True, p0),
+                 ("aoa", False, None)]
+        for method, offline, p in cases:
+            tracks = {k: [row_key(r) for r in Tracker(REC, method, p, offline=offline).run(o)]
+                      for k, o in orders.items()}
+            ref = tracks.pop("by receiver")
+            self.assertGreater(len(ref), 150, (method, offline))
+            for k, rows in tracks.items():
+                self.assertEqual(rows, ref, (method, offline, p is None, k))
+
+    def test_rts_in_spilled_chunks(self):
+        # the offline RTS pass over a record read back from its temporary file in chunks of
+        # 7 steps, against the textbook RTS on the whole record in memory (written here)
+        rng = np.random.default_rng(2)
+        n = 61
+        hist = []
+        for k in range(n):
+            F = np.eye(4) + np.diag(rng.uniform(0, 0.1, 2), 2)
+            A = rng.normal(size=(4, 4))
+            Pp = A @ A.T + np.eye(4)
+            B = rng.normal(size=(4, 4))
+            Pf = 0.5 * (B @ B.T) + 0.1 * np.eye(4)
+            hist.append(np.concatenate(([0.05 * k], rng.normal(size=4), Pp.ravel(),
+                                        rng.normal(size=4), Pf.ravel(), F.ravel())))
+        H = np.array(hist)
+        xs, Ps = H[:, 21:25].copy(), [H[k, 25:41].reshape(4, 4).copy() for k in range(n)]
+        for k in range(n - 2, -1, -1):
+            F, xp, Pp = H[k + 1, 41:57].reshape(4, 4), H[k + 1, 1:5], H[k + 1, 5:21].reshape(4, 4)
+            C = Ps[k] @ F.T @ np.linalg.inv(Pp)
+            xs[k] = xs[k] + C @ (xs[k + 1] - xp)
+            Ps[k] = Ps[k] + C @ (Ps[k + 1] - Pp) @ C.T
+        rec = steps.SmoothedSteps(chunk_rows=7)
+        for k, h in enumerate(hist):
+            rec.hist.append(h)
+            rec.append(h[0], [float(k), -float(k)], ["rx1:gated"] if k % 5 == 0 else [])
+        self.assertIsNotNone(rec.hist._file)    # spilled: 8 full chunks on disk
+        out = list(rec.rows(FusionEKF.rts_backward))
+        self.assertEqual(len(out), n)
+        np.testing.assert_allclose(np.array([o[3] for o in out]), xs, rtol=0, atol=1e-12)
+        self.assertEqual([o[0] for o in out], list(H[:, 0]))
+        self.assertEqual([list(o[1]) for o in out], [[float(k), -float(k)] for k in range(n)])
+        self.assertEqual([o[2] for o in out], [["rx1:gated"] if k % 5 == 0 else []
+                                               for k in range(n)])
+        np.testing.assert_allclose(FusionEKF.rts(hist), xs, rtol=0, atol=1e-12)
+
+    def test_offline_fusion_same_whatever_the_chunk(self):
+        # the record spilled every 13 steps gives the track of the record held whole
+        d = dets("u-shape", True, seed=4)
+        saved = steps.CHUNK_ROWS
+        try:
+            steps.CHUNK_ROWS = 10 ** 6
+            whole = [row_key(r) for r in Tracker(REC, "fusion", start("u-shape")).run(d)]
+            steps.CHUNK_ROWS = 13
+            spilled = [row_key(r) for r in Tracker(REC, "fusion", start("u-shape")).run(d)]
+        finally:
+            steps.CHUNK_ROWS = saved
+        self.assertGreater(len(whole), 250)
+        self.assertEqual(spilled, whole)
+
+
+def row_key(r):
+    return (r.time_s, r.x_m, r.y_m, r.vx_mps, r.vy_mps, sorted(r.doppler_hz.items()),
+            tuple(r.flags), r.abs_time_s)
 
 
 if __name__ == "__main__":

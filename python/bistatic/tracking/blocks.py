@@ -26,6 +26,8 @@ class tracker(gr.basic_block):
     initial_position_m: a known start [x, y] m, "scenario" for the configuration's (with its
     initial_position_sigma_m), or None (start from AoA). Other keyword arguments: engine.Tracker's.
 
+    Offline, the rows come at the end, in batches of batch_rows rows (time order;
+    engine.Tracker's keyword, default engine.BATCH_ROWS).
     The track ends with the streams, however they end: an ``eos`` flag from every receiver,
     every upstream block done (a file or device source that simply stops), or ``tb.stop()``.
     Stopped before every receiver ended, the rows of the time already processed are
@@ -60,6 +62,8 @@ class tracker(gr.basic_block):
         self.hops = {n: 0 for n in self.engine.names}
         self.detected_hops = {n: 0 for n in self.engine.names}
         self.interrupted = False
+        self._flag = None          # added to every row finish() publishes
+        self.engine.on_batch = self._publish_batch   # a long track goes out in batches
         self.stopped = threading.Event()  # set when stop() has published the last rows
         self.message_port_register_in(pmt.intern("detections"))
         self.message_port_register_out(pmt.intern("track"))
@@ -119,10 +123,14 @@ class tracker(gr.basic_block):
         if rows:
             self.message_port_pub(pmt.intern("track"), rows_to_pmt(rows))
 
-    def finish(self, flag=None):
-        """End the track now: publish what remains (each row flagged `flag` if given)."""
-        rows = self.engine.finish()
-        if flag:
-            rows = [dataclasses.replace(r, flags=tuple(r.flags) + (flag,)) for r in rows]
+    def _publish_batch(self, rows):
+        if self._flag:
+            rows = [dataclasses.replace(r, flags=tuple(r.flags) + (self._flag,)) for r in rows]
         self._publish(rows)
+
+    def finish(self, flag=None):
+        """End the track now: publish what remains (each row flagged `flag` if given), in
+        the engine's batches."""
+        self._flag = flag
+        self.engine.finish()
         drain_stopped_sinks()  # a sink whose thread ended before this one still writes them

@@ -28,17 +28,22 @@ from .start import resolve_mirror, side_of_position, start_check
 # stream times beyond this are device time (rx_time: Unix or GPS seconds), not a count from
 # the stream's first sample: ~11.6 days, longer than any recording, far below any epoch time
 DEVICE_TIME_MIN_S = 1e6
+# rows per batch handed to finish()'s on_batch: a few hundred kB of PMT at a time
+BATCH_ROWS = 500
 
 
 class RowEmitter:
     """Writes the rows of one track; a non-finite value is replaced by the previous row's
-    (flag ``nonfinite_held``, never a NaN in a track)."""
+    (flag ``nonfinite_held``, never a NaN in a track). With on_batch set, every batch_rows
+    rows go to on_batch(rows) as they are written (a long offline track is never held whole)."""
 
     def __init__(self, names):
         self.names = names
         self.rows = []
         self.last = None     # the last row taken, for the first row of the next batch
         self.time_origin_s = 0.0   # device time of time 0: abs_time_s = time_s + this
+        self.on_batch = None
+        self.batch_rows = BATCH_ROWS
 
     def emit(self, t, p, v, f, flags):
         """Append a row; returns (its [x, y, vx, vy], whether values were held)."""
@@ -59,6 +64,8 @@ class RowEmitter:
         self.rows.append(TrackRow(float(t), *map(float, vals),
                                   dict(zip(self.names, map(float, fd))), fl,
                                   float(t) + self.time_origin_s))
+        if self.on_batch is not None and len(self.rows) >= self.batch_rows:
+            self.on_batch(self.take())
         return vals, held
 
     def take(self):
@@ -98,7 +105,8 @@ class Tracker:
     min_doppler_hz (|f| below it is never detected).
     window_s: the detector's CAF window (s), which places a stream's first sample (time 0,
     see push). log: the grlog.BlockLog to warn through (the tracker block's; a named one if
-    None), also that of the gap fillers and AoA estimators.
+    None), also that of the gap fillers and AoA estimators. batch_rows: the rows per batch
+    that finish() hands to on_batch.
     """
 
     def __init__(self, receivers, method="fusion", initial_position_m=None, hop_s=0.05,
@@ -109,7 +117,7 @@ class Tracker:
                  start_sigma_m=1.0, max_cond=MAX_COND, aoa_window_s=3.0, mirror_window_s=8.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
                  start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M,
-                 notch_hz=0.0, window_s=0.5, log=None):
+                 notch_hz=0.0, window_s=0.5, log=None, batch_rows=BATCH_ROWS):
         self.log = log or grlog.BlockLog("tracker")
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -184,6 +192,10 @@ class Tracker:
         self.unknown = {}
         self.num_backwards = 0
         self._out = RowEmitter(self.names)
+        if int(batch_rows) < 1:
+            raise ValueError(f"batch_rows must be >= 1, got {batch_rows}")
+        self._out.batch_rows = int(batch_rows)
+        self.on_batch = None     # see finish()
         self._method = None      # created at the first step, from the start
         # time 0 (see push): the device time of the earliest receiver's first sample
         self.window_s = float(window_s)
@@ -338,8 +350,28 @@ class Tracker:
         """Whether finish() has run (every receiver's eos, or forced)."""
         return self._done
 
-    def finish(self):
-        """End of all streams (or forced): resolve and return the remaining rows."""
+    def finish(self, on_batch=None):
+        """End of all streams (or forced): resolve and return the remaining rows. With
+        on_batch (or the attribute on_batch set), the rows go to on_batch(rows) in batches of
+        batch_rows as they are made, in time order (the offline track of a long record is
+        never held whole), and finish returns []; so do push() calls that end the track."""
+        on_batch = on_batch or self.on_batch
+        if on_batch is None:
+            return self._finish()
+        held = self._out.take()   # rows the steps wrote before the end (offline)
+        for k in range(0, len(held), self._out.batch_rows):
+            on_batch(held[k:k + self._out.batch_rows])
+        del held
+        self._out.on_batch = on_batch
+        try:
+            rest = self._finish()
+        finally:
+            self._out.on_batch = None
+        if rest:
+            on_batch(rest)
+        return []
+
+    def _finish(self):
         if self._done:
             return self._out.take()
         early = []

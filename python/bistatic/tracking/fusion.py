@@ -175,14 +175,30 @@ class FusionEKF:
     @staticmethod
     def rts(hist):
         """RTS over stored steps; returns smoothed states (len(hist) x 4)."""
-        n = len(hist)
-        H = np.array(hist)
-        xp_all, Pp_all = H[:, 1:5], H[:, 5:21].reshape(n, 4, 4)
-        xs, Ps = H[:, 21:25].copy(), H[:, 25:41].reshape(n, 4, 4).copy()
-        F_all = H[:, 41:57].reshape(n, 4, 4)
-        for k in range(n - 2, -1, -1):
-            Fn, xp, Pp = F_all[k + 1], xp_all[k + 1], Pp_all[k + 1]
-            C = Ps[k] @ Fn.T @ np.linalg.inv(Pp)
-            xs[k] = xs[k] + C @ (xs[k + 1] - xp)
-            Ps[k] = Ps[k] + C @ (Ps[k + 1] - Pp) @ C.T
-        return xs
+        return np.concatenate(list(FusionEKF.rts_backward([np.array(hist)]))[::-1])
+
+    @staticmethod
+    def rts_backward(chunks):
+        """RTS over stored steps given in chunks of hist rows, the last chunk first (e.g.
+        steps.StepLog.chunks_backward(), so that a long record is never in memory at once);
+        yields each chunk's smoothed states (its rows x 4), the last chunk first."""
+        after = None   # the first step of the chunk after: x_s, P_s, F, x_pred, P_pred
+        for H in chunks:
+            n = len(H)
+            xp_all, Pp_all = H[:, 1:5], H[:, 5:21].reshape(n, 4, 4)
+            xs, Ps = H[:, 21:25].copy(), H[:, 25:41].reshape(n, 4, 4).copy()
+            F_all = H[:, 41:57].reshape(n, 4, 4)
+            for k in range(n - 1, -1, -1):
+                if k + 1 < n:
+                    xs1, Ps1, Fn, xp, Pp = xs[k + 1], Ps[k + 1], F_all[k + 1], xp_all[k + 1], \
+                        Pp_all[k + 1]
+                elif after is not None:
+                    xs1, Ps1, Fn, xp, Pp = after
+                else:
+                    continue   # the last step: its filtered state is the smoothed one
+                C = Ps[k] @ Fn.T @ np.linalg.inv(Pp)
+                xs[k] = xs[k] + C @ (xs1 - xp)
+                Ps[k] = Ps[k] + C @ (Ps1 - Pp) @ C.T
+            after = (xs[0].copy(), Ps[0].copy(), F_all[0].copy(), xp_all[0].copy(),
+                     Pp_all[0].copy())
+            yield xs

@@ -21,6 +21,7 @@ from . import integration
 from .fusion import FusionEKF
 from .links import velocity_from_doppler
 from .records import AoaMeasurement, DetectionSet, DopplerMeasurement
+from .steps import SmoothedSteps
 from .start import side_of_position, triangulate_sides, velocity_from_aoa_match
 from ..names import METHODS  # noqa: F401 (the methods' names, in the engine's order)
 
@@ -129,7 +130,9 @@ class FusionMethod:
         self.start_sigma_m, self.max_cond, self.lag = start_sigma_m, max_cond, lag
         self.max_speed_mps, self.start_speed_mps = max_speed_mps, start_speed_mps
         self.ekf = None
-        self.pending = []    # (t, doppler, flags) of the steps not smoothed yet
+        self.pending = []    # online: (t, doppler, flags) of the steps not smoothed yet
+        # offline: every step until the RTS pass, spilled to a temporary file (steps.py)
+        self.record = SmoothedSteps() if lag is None else None
 
     def _start(self, samples, f, associate):
         ekf = FusionEKF(self.links, self.sides, **self.ekf_args)
@@ -144,6 +147,8 @@ class FusionMethod:
         # does not lock a wrong first velocity into the smoothed track
         v_sigma = self.start_speed_mps
         ekf.start(self.t, self.p, self.start_sigma_m, v0, v_sigma)
+        if self.record is not None:
+            ekf.hist = self.record.hist
         self.ekf = ekf
 
     def step(self, t, samples, flags):
@@ -171,6 +176,9 @@ class FusionMethod:
             if self.links[i].estimator is not None:
                 meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
         flags = flags + self.ekf.step(t, meas)
+        if self.record is not None:
+            self.record.append(t, f, flags)
+            return
         self.pending.append((t, f, flags))
         if self.lag is not None and len(self.ekf.hist) > self.lag:
             x = FusionEKF.rts(self.ekf.hist)[0]
@@ -179,6 +187,10 @@ class FusionMethod:
             self.emit(t0, x[:2], x[2:], f0, fl0)
 
     def finish(self):
+        if self.record is not None:
+            for t, f, fl, x in self.record.rows(FusionEKF.rts_backward):
+                self.emit(t, x[:2], x[2:], f, fl)
+            return
         if self.ekf is not None and self.pending:
             xs = FusionEKF.rts(self.ekf.hist)
             for (t, f, fl), x in zip(self.pending, xs[-len(self.pending):]):
