@@ -6,6 +6,8 @@ the checkout, relative paths, bad input of every kind, a real SIGINT."""
 
 import json
 import os
+import pty
+import re
 import shutil
 import signal
 import subprocess
@@ -366,6 +368,74 @@ class test_interrupt(CliCase):
         truth = np.genfromtxt(os.path.join(self.cwd, "cut", "truth.csv"), delimiter=",",
                               names=True)
         self.assertAlmostEqual(truth["time_s"][-1], written_s, delta=0.06)
+
+    def test_progress_rate_plausible_from_the_first_print(self):
+        # in a terminal (a pty: tqdm draws only there), as a user watches it; the first rate
+        # once read 155131.79 s/s (counted from a near-zero time span). Two 1-element receivers
+        # at 2.5 MS/s cannot be processed faster than ~100 s/s on any machine: a bar that says
+        # more is counting from the wrong time
+        master, slave = pty.openpty()
+        proc = subprocess.Popen(command("track", "long/scenario.yml", "--out", "p.csv"),
+                                cwd=self.cwd, stdout=subprocess.PIPE, stderr=slave)
+        os.close(slave)
+        chunks = []
+        while True:
+            try:
+                b = os.read(master, 4096)
+            except OSError:   # EIO: the command closed the terminal
+                break
+            if not b:
+                break
+            chunks.append(b)
+        out = proc.communicate(timeout=300)[0].decode()
+        os.close(master)
+        self.assertEqual(proc.returncode, 0, out)
+        bar = b"".join(chunks).decode(errors="replace")
+        # "track:  40%|####      | 9.6/24.0 [00:02<00:03, 4.12s/s]" ("?s/s" before a rate is
+        # known; below 1 s/s tqdm shows 1/rate, also "s/s" and also < 100)
+        rates = [float(x) for x in re.findall(r"[\d.]+/24\.0 \[[^,\]]*, *([\d.]+)s/s\]", bar)]
+        self.assertGreaterEqual(len(rates), 2, bar)
+        self.assertTrue(all(0 < r < 100 for r in rates), rates)
+        # the first rate shown agrees with the command's own overall speed to a factor 5
+        speed = float(re.search(r"\(([\d.]+)x real time\)", out).group(1))
+        self.assertLess(rates[0], 5 * speed + 1, (rates, speed))
+
+
+class test_no_start_from_aoa(CliCase):
+    """`--start aoa` when the arrays' bearings never cross (issue 10 item 2): both receivers'
+    second element a copy of the first, so every AoA is broadside (90 deg) from two arrays on
+    one axis line: parallel rays on every side pairing."""
+
+    @classmethod
+    def setUpClass(cls):
+        super().setUpClass()
+        cli(cls.cwd, "simulate", "--duration", "4", "--elements", "2", "--out", "par")
+        for rx in ("rx1", "rx2"):
+            with open(os.path.join(cls.cwd, "par", rx + ".sigmf-meta")) as f:
+                g = json.load(f)["global"]
+            assert g["core:datatype"] == "ci16_le" and g["core:num_channels"] == 3, g
+            a = np.memmap(os.path.join(cls.cwd, "par", rx + ".sigmf-data"), np.int16,
+                          "r+").reshape(-1, 3, 2)
+            a[:, 2, :] = a[:, 1, :]
+            a.flush()
+            del a
+
+    def test_start_not_found_is_an_error(self):
+        with open(os.path.join(self.cwd, "par", "scenario.yml")) as f:
+            axes = [r["array"]["axis_deg"] for r in yaml.safe_load(f)["receivers"]]
+        self.assertEqual(axes, [0.0, 0.0])   # both arrays along the x axis: parallel broadsides
+        p = self.run_cli("track", "par/scenario.yml", "--start", "aoa", "--out", "aoa/t.csv",
+                         check=False)
+        self.assertOneLine(p, "no track", "start could not be found from AoA",
+                           "initial_position_m", warnings_too=True)
+        with open(os.path.join(self.cwd, "aoa", "t.csv")) as f:
+            self.assertEqual(len(f.read().splitlines()), 1)   # the header: no row to keep
+        # the detections were there: the baseline (no AoA at all) tracks the same files from
+        # the scenario's start (paper and fusion do not: their gap filler checks the first
+        # detection's AoA against the start)
+        p = self.run_cli("track", "par/scenario.yml", "--method", "baseline", "--start",
+                         "scenario", "--out", "k.csv")
+        self.assertGreater(len(read_track(os.path.join(self.cwd, "k.csv"))), 40)
 
 
 if __name__ == "__main__":
