@@ -21,6 +21,9 @@ import tempfile
 import threading
 import time
 
+# as the installed gr-bistatic runs (set before numpy loads): BLAS threads would only compete
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 
 def thread_cpu():
     """{thread name: CPU seconds} of this process's live threads."""

@@ -16,9 +16,10 @@ evaluated), with the same metadata and the length annotation updated. Runs `gr-b
     short: <s> s of recording, peak RSS <MB> MB, <x> x real time
     long:  <s> s of recording, peak RSS <MB> MB, <x> x real time
     rss_ratio=<long / short>
+    peak RSS: <short> MB (<s> s), <long> MB (<s> s), ratio <r> (issue 10: <= 1.10, <= 700 MB): met
 
-Disk: cf32 1-element = 40 MB per receiver per second (10 minutes: 2 x 24 GB); the folder is
-removed at the end unless --keep. The CPU is shared on the development machine: the speed
+Disk: cf32 1-element = 40 MB per receiver per second (10 minutes: 2 x 24 GB), ci16 half that
+(--datatype ci16_le: 2 x 12 GB); the long folder is removed at the end unless --keep. The CPU is shared on the development machine: the speed
 figure is indicative, the RSS one is not affected.
 """
 
@@ -87,6 +88,8 @@ def main():
     a = ap.parse_args()
     env = dict(os.environ)
     env.pop("VOLK_GENERIC", None)
+    # as the installed gr-bistatic runs it: numpy's BLAS threads only compete with the graph's
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
     if a.test_modules:
         env["PYTHONPATH"] = os.path.abspath(a.test_modules) + os.pathsep + env.get("PYTHONPATH", "")
     work = a.dir or tempfile.mkdtemp(prefix="track_memory_")
@@ -106,6 +109,9 @@ def main():
         dur, long_rss, speed = track(os.path.join(long_, "scenario.yml"), env)
         print(f"long:  {dur:g} s of recording, peak RSS {long_rss:.0f} MB, {speed:.1f}x real time")
         print(f"rss_ratio={long_rss / short_rss:.3f}")
+        print(f"peak RSS: {short_rss:.0f} MB ({a.short_s:g} s), {long_rss:.0f} MB ({a.long_s:g} s), "
+              f"ratio {long_rss / short_rss:.3f} (issue 10: <= 1.10, <= 700 MB): "
+              f"{'met' if long_rss / short_rss <= 1.10 and long_rss <= 700 else 'NOT met'}")
     finally:
         if not a.keep:
             shutil.rmtree(long_, ignore_errors=True)
