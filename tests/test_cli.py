@@ -396,9 +396,10 @@ class test_interrupt(CliCase):
         rates = [float(x) for x in re.findall(r"[\d.]+/24\.0 \[[^,\]]*, *([\d.]+)s/s\]", bar)]
         self.assertGreaterEqual(len(rates), 2, bar)
         self.assertTrue(all(0 < r < 100 for r in rates), rates)
-        # the first rate shown agrees with the command's own overall speed to a factor 5
-        speed = float(re.search(r"\(([\d.]+)x real time\)", out).group(1))
-        self.assertLess(rates[0], 5 * speed + 1, (rates, speed))
+        # the first rate shown is of the same order as those after it (the first half second
+        # runs faster while the buffers fill: 4x the median under load; counted from a zero
+        # time span it read 10x, and 155131 s/s once)
+        self.assertLess(rates[0], 7 * float(np.median(rates[1:])), rates)
 
 
 class test_no_start_from_aoa(CliCase):
