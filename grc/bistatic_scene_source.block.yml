@@ -43,6 +43,10 @@ parameters:
   label: Output scale
   dtype: float
   default: '1.0'
+- id: period_s
+  label: Repeat period (s, None = never)
+  dtype: raw
+  default: None
 
 asserts:
 - ${ receiver_index >= 0 and receiver_index <= 1 }
@@ -50,6 +54,7 @@ asserts:
 - ${ elements >= 1 }
 - ${ output_scale > 0 }
 - ${ duration_s is None or duration_s >= 0 }
+- ${ period_s is None or period_s > 0 }
 - ${ illuminator == 'synthetic' or illuminator.startswith('capture:') }
 
 outputs:
@@ -63,7 +68,7 @@ outputs:
 
 templates:
   imports: from gnuradio import bistatic
-  make: bistatic.scene_source(${scene}, ${receiver_index}, ${sample_rate_hz}, ${seed}, duration_s=${duration_s}, elements=${elements}, extra_movers=${extra_movers}, illuminator=${illuminator}, output_scale=${output_scale})
+  make: bistatic.scene_source(${scene}, ${receiver_index}, ${sample_rate_hz}, ${seed}, duration_s=${duration_s}, elements=${elements}, extra_movers=${extra_movers}, illuminator=${illuminator}, output_scale=${output_scale}, period_s=${period_s})
 
 documentation: |-
   Simulated receiver of the paper's scene (one receiver of a two-receiver preset).
@@ -89,6 +94,8 @@ documentation: |-
   (-140,145) m, 1.85 GHz; rx2 at (40,0) with its eNB at (190,160) m, 1.87 GHz; ULA on
   the x axis, spacing lambda/2); Receiver index 0 or 1; Sample rate in Hz (any
   multiple of 100 Hz, default 2.5 MHz); Seed; Duration in s (None = the trajectory,
-  0 = endless); M elements; Extra movers; Illuminator; Output scale (linear).
+  0 = endless); M elements; Extra movers; Illuminator; Output scale (linear); Repeat
+  period (None; or the illuminator, static paths and noise repeat with it, computed once:
+  a third less CPU, the same scene to windows shorter than the period).
 
 file_format: 1

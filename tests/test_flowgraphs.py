@@ -2,10 +2,12 @@
 # Copyright 2026 gr-bistatic authors
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The GRC flowgraphs of grc/: every one compiles with grcc; the compiled replay gives the CLI's
-track byte for byte, replays 3 receivers, passes its Method through (and refuses a bad one);
-the simulation GUI runs offscreen and its track follows the truth; the live
-USRP graph without a device fails fast with a one-line error naming the device args, and takes its
-clock and time source as parameters (default gpsdo)."""
+track byte for byte, replays 3 receivers, passes its Method through; a bad parameter value of a
+generated script (replay, GUI) is one line and exit 1; the simulation GUI runs offscreen with the
+blocks' default settings and its track follows the truth (tests/bench/simulation_gui.py measures
+whether it holds real time); the live USRP graph without a device fails fast with a one-line
+error naming the device args, and takes its clock and time source as parameters (default
+gpsdo)."""
 
 import glob
 import json
@@ -61,6 +63,20 @@ timer.timeout.connect(poll)
 timer.start(200)
 app.exec_()
 snap = tb.track_plot.data.snapshot()
+# the graph's canceller and detector settings against the blocks' own defaults
+from gnuradio import bistatic
+fs, m = tb.samp_rate, tb.elements
+settings = {}
+for name, default, getters in (
+        ("detector", bistatic.caf_detector(fs, m), ("gamma", "min_doppler_hz", "window_s",
+         "hop_s", "max_doppler_hz", "delay_bins", "cfar_cells", "guard_cells", "censor_cells")),
+        ("canceller", bistatic.multicit_canceller(fs, m), ("taps", "cit_s", "lead_taps",
+         "doppler_taps", "estimation_decimation", "regularization"))):
+    for k in (0, 1):
+        block = getattr(tb, f"{name}_{k}")
+        for g in getters:
+            if getattr(block, g)() != getattr(default, g)():
+                settings[f"{name}_{k}.{g}"] = [getattr(block, g)(), getattr(default, g)()]
 t, xy = snap["track_t"], snap["track_xy"]
 truth = scene.preset_trajectory(tb.preset)
 err = float(np.max(np.linalg.norm(xy - truth.position(t), axis=1))) if len(t) else math.nan
@@ -68,7 +84,7 @@ print(json.dumps({"elapsed_s": time.monotonic() - t0, "rows": tb.track_plot.rows
                   "detections": tb.track_plot.detections_received,
                   "redraws": tb.track_plot.redraws, "bad": tb.track_plot.data.num_bad,
                   "track_s": float(t[-1] - t[0]) if len(t) else 0.0, "max_error_m": err,
-                  "receivers": snap["names"]}))
+                  "receivers": snap["names"], "not_default": settings}))
 '''
 
 
@@ -194,6 +210,36 @@ class test_flowgraphs(unittest.TestCase):
         self.assertNotEqual(p.returncode, 0)
         self.assertIn("method must be one of", p.stderr)
         self.assertIn("'nonsense'", p.stderr)
+        self.assertOneLine(p, "bistatic_replay")
+
+    def assertOneLine(self, p, prog):
+        """A failed generated script: exit 1, stderr one line `PROG: error: ...`."""
+        self.assertEqual(p.returncode, 1, p.stderr[-3000:])
+        lines = p.stderr.strip().splitlines()
+        self.assertEqual(len(lines), 1, p.stderr[-3000:])
+        self.assertTrue(lines[0].startswith(f"{prog}: error: "), lines[0])
+
+    def test_bad_parameter_is_one_line(self):
+        """Any bad value of a generated script's parameter (argparse cannot check them: GRC
+        gives it only a type) is one line naming it and exit 1, never the constructor's
+        traceback."""
+        scenario = self.two_receivers()
+        csv = os.path.join(self.tmp, "bad.csv")
+        replay = [PYTHON, self.script("bistatic_replay")]
+        gui = [PYTHON, self.script("bistatic_simulation_gui")]
+        for args, prog, words in (
+                (replay + ["-s", "missing.yml", "-o", csv], "bistatic_replay",
+                 ("missing.yml", "not found")),
+                (replay + ["-s", scenario, "--start-from", "nonsense", "-o", csv],
+                 "bistatic_replay", ("start_from='nonsense'", "scenario or aoa")),
+                (gui + ["-p", "nonsense"], "bistatic_simulation_gui", ("'nonsense'", "u-shape")),
+                (gui + ["-s", "-5"], "bistatic_simulation_gui", ("sample_rate_hz", "-5"))):
+            with self.subTest(args=args[2:]):
+                p = run(args, 120, env=self.env, cwd=self.tmp)
+                self.assertOneLine(p, prog)
+                for w in words:
+                    self.assertIn(w, p.stderr)
+                self.assertFalse(os.path.exists(csv))
 
     def test_replay_graph_has_no_hop_literal(self):
         """The tracker's grid step comes from the detectors (no '0.05' to keep in agreement): the
@@ -246,6 +292,7 @@ class test_flowgraphs(unittest.TestCase):
         stats = json.loads(p.stdout.strip().splitlines()[-1])
         print("simulation GUI:", stats, file=sys.stderr)
         self.assertEqual(stats["receivers"], ["rx1", "rx2"])
+        self.assertEqual(stats["not_default"], {})     # T_c, gamma, notch as docs/ give them
         self.assertGreater(stats["detections"], 40)      # both detectors reached the plot
         self.assertGreater(stats["rows"], 0, stats)      # and the online tracker's rows too
         self.assertGreater(stats["redraws"], 0)

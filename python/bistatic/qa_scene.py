@@ -154,6 +154,36 @@ class qa_scene(gr_unittest.TestCase):
             c = scene.ReceiverSynth(sc, 1, FS, seed=9, fresh_noise=fresh).generate(300000)
             self.assertGreater(np.max(np.abs(ya - c)), 1.0)  # another seed, other noise
 
+    def test_period_repeats_static_paths_and_keeps_the_echo(self):
+        """period_s (the simulation GUI's cheaper source): the first period is the plain
+        synthesis (static paths, echo, rotors; noise off, past the filter's start-up); after it
+        the illuminator, static paths and noise repeat, times the LO phasor, and the echo is
+        the only change."""
+        fs = 1.92e6
+        sc = scene.preset_scene("u-shape", elements=2, noise=False)
+        plain = scene.ReceiverSynth(sc, 1, fs, seed=3)
+        periodic = scene.ReceiverSynth(sc, 1, fs, seed=3, period_s=0.1)
+        chunk = scene.ReceiverSynth.CHUNK
+        P, L = -(-int(0.1 * fs) // chunk) * chunk, plain.num_taps   # 0.1 s in whole chunks
+        ya, yb = plain.generate(P), periodic.generate(P)
+        # float32 rounding of the 55 dB direct path (~560): 1e-3 is -60 dB below the unit noise
+        np.testing.assert_allclose(yb[:, L:], ya[:, L:], atol=2e-3)
+        for rcs, rotors in ((0.0, 0), (sc.target_rcs_m2, sc.rotors)):
+            s2 = scene.Scene(**{**sc.__dict__, "noise": True, "target_rcs_m2": rcs,
+                                "rotors": rotors})
+            syn = scene.ReceiverSynth(s2, 1, fs, seed=3, period_s=0.1)
+            y = syn.generate(2 * P)
+            lo = np.exp(2j * np.pi * syn.cfo_hz * P / fs)
+            change = np.abs(y[:, P:] - y[:, :P] * lo)
+            if rcs == 0:
+                self.assertLess(change.max(), 2e-3)       # everything static repeats
+            else:
+                # the echo moved (-15..-25 dB per sample): surveillance changes, reference not
+                self.assertLess(change[0].max(), 2e-3)
+                self.assertGreater(np.sqrt(np.mean(change[1:] ** 2)), 0.02)
+        with self.assertRaises(ValueError):
+            scene.ReceiverSynth(sc, 0, fs, period_s=0.0)
+
     def test_presets_geometry(self):
         for name in scene.PRESETS:
             tr = scene.preset_trajectory(name)

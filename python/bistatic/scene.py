@@ -497,12 +497,18 @@ class ReceiverSynth:
     generate(n) -> complex64 array (1 + M, n): row 0 the reference, rows 1..M
     the surveillance elements. Memory does not grow with the duration.
     illuminator: "synthetic" (LteDownlink) or "capture:<path>" (lte_capture).
+    period_s: None = every sample new; else the illuminator, the static paths (direct path,
+    multipath, leakage, clutter) and the noise repeat with this period (rounded up to whole
+    chunks) and are computed once; the echoes and the LO offset stay per sample. This costs a
+    third less CPU (the simulation GUI holds real time with it) and is the same scene to a
+    receiver whose canceller and CAF windows are shorter than the period (no window holds a
+    sample twice); memory: (2 + M) x 8 bytes x period x fs.
     """
 
     CHUNK = 1 << 16
 
     def __init__(self, scene, receiver_index=0, sample_rate_hz=2.5e6, seed=1,
-                 illuminator="synthetic", fresh_noise=False):
+                 illuminator="synthetic", fresh_noise=False, period_s=None):
         if not (0 <= receiver_index < len(scene.receivers)):
             raise ValueError(f"receiver_index {receiver_index} out of range "
                              f"(scene has {len(scene.receivers)} receivers)")
@@ -596,6 +602,26 @@ class ReceiverSynth:
         self._rotor_phase = rng.uniform(0, 2 * np.pi, nr)
         self._rotor_amp = _db(scene.rotor_level_db)
         self._rotor_decim = max(1, int(round(fs / 100e3)))
+        self._period = None
+        if period_s is not None:
+            if not (np.isfinite(period_s) and period_s > 0):
+                raise ValueError(f"period_s must be positive, got {period_s}")
+            self._make_period(int(math.ceil(period_s * fs / self.CHUNK)) * self.CHUNK)
+
+    def _make_period(self, P):
+        """One period of the illuminator and of every channel's static paths plus noise,
+        before the LO offset (the static output is the LO phasor times h * x)."""
+        L = self.num_taps
+        x = self.source.generate(P).astype(np.complex64)
+        static = np.ascontiguousarray(self._static / self._rot_taps[:, None])
+        y = np.empty((self.num_channels, P), np.complex64)
+        for a in range(0, P, self.CHUNK):        # circular: the period's end precedes its start
+            seg = x[a - (L - 1):a + self.CHUNK] if a else np.concatenate([x[P - (L - 1):],
+                                                                          x[:self.CHUNK]])
+            y[:, a:a + self.CHUNK] = self._filter(seg, static)
+        if self._noise is not None:
+            self._noise.add_to(y, 0)
+        self._period = (x, y)
 
     # -- geometry helpers ----------------------------------------------------
     def _bistatic_excess_m(self, p, bounce=False):
@@ -697,7 +723,14 @@ class ReceiverSynth:
 
     def _chunk(self, n):
         n0, C = self._n0, self.num_channels
-        x = self.source.generate(n)
+        if self._period is None:
+            x = self.source.generate(n)
+        else:
+            xp, yp = self._period
+            a = n0 % xp.shape[0]
+            if a + n > xp.shape[0]:      # only after calls of other sizes than CHUNK
+                xp, yp, a = np.roll(xp, -a), np.roll(yp, -a, axis=1), 0
+            x = xp[a:a + n]
         rot = self._cfo_step[:n] * np.complex64(np.exp(2j * np.pi * ((self.cfo_hz * n0 / self.fs) % 1.0)))
         x_rot = np.concatenate([self._hist, x * rot])
         sc = self.scene
@@ -705,8 +738,8 @@ class ReceiverSynth:
         if sc.echo_multipath_db is not None:
             scatterers.append((sc.target, sc.target_rcs_m2, True, True))
         scatterers += [(m.trajectory, m.rcs_m2, False, False) for m in sc.movers]
-        cols, spans, delays = [self._static], [], []
-        pos = C
+        cols, spans, delays = ([self._static], [], []) if self._period is None else ([], [], [])
+        pos = C if self._period is None else 0
         for traj, _, fine, bounce in scatterers:
             taps, dc = self._echo_taps(traj, n0, n, fine, bounce)
             cols.append(taps)
@@ -714,10 +747,10 @@ class ReceiverSynth:
             delays.append(dc)
             pos += taps.shape[1]
         y_all = self._filter(x_rot, np.concatenate(cols, axis=1))  # one product for all paths
-        y = y_all[:C]
+        y = y_all[:C] if self._period is None else yp[:, a:a + n] * rot
         for (traj, rcs, fine, bounce), span, dc in zip(scatterers, spans, delays):
             self._echo(y_all[span], traj, rcs, n0, n, dc, fine, y[1:], bounce)
-        if self._noise is not None:
+        if self._noise is not None and self._period is None:
             self._noise.add_to(y, self._n0)
         self._hist = x_rot[len(x_rot) - (self.num_taps - 1):]
         self._n0 += n

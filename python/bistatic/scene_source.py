@@ -34,12 +34,14 @@ class scene_source(gr.sync_block):
 
     scene: preset name ("u-shape", "triangle") or a scene.Scene; receiver_index:
     which receiver of the scene; duration_s: None = the scene's duration, <= 0 or
-    inf = endless (no "eos"); output_scale multiplies every output.
+    inf = endless (no "eos"); output_scale multiplies every output; period_s: None, or the
+    period after which the illuminator, the static paths and the noise repeat (computed once,
+    see scene.ReceiverSynth: a third less CPU; the echoes stay exact).
     """
 
     def __init__(self, scene="u-shape", receiver_index=0, sample_rate_hz=2.5e6, seed=1,
                  duration_s=None, elements=4, extra_movers=False, illuminator="synthetic",
-                 output_scale=1.0):
+                 output_scale=1.0, period_s=None):
         from . import scene as scene_mod
         endless = duration_s is not None and (duration_s <= 0 or math.isinf(duration_s))
         sc = make_scene(scene, elements, None if endless else duration_s, extra_movers)
@@ -47,7 +49,7 @@ class scene_source(gr.sync_block):
             sc = scene_mod.Scene(**{**sc.__dict__, "duration_s": float(duration_s)})
         self.scene = sc
         self.synth = scene_mod.ReceiverSynth(sc, int(receiver_index), sample_rate_hz, seed,
-                                             illuminator)
+                                             illuminator, period_s=period_s)
         if not (np.isfinite(output_scale) and output_scale > 0):
             raise ValueError(f"output_scale must be positive, got {output_scale}")
         self.output_scale = np.float32(output_scale)
