@@ -9,10 +9,12 @@ and prints, as the last line,
 
 sim_s: signal time both detectors have put out (hops * hop_s + window_s); lag_s: wall time
 since start minus sim_s at the end (the throttle paces the sources at real time, so a graph
-that keeps up ends about one CAF window plus the canceller's latency behind, ~1 s, whatever
-the run's length; one that does not keeps falling behind); cpu_per_sim_s: the process's CPU
-seconds per simulated second after start-up (2 cores give at most 2.0). Also the CPU seconds
-per thread (GNU Radio names a block's thread after the block) and the start-up CPU.
+that keeps up stays about one CAF window plus the canceller's latency behind, ~1 s, whatever
+the run's length; one that does not keeps falling behind); steady_ratio: simulated seconds
+per wall second after --warmup-s (1.0 = holds real time); cpu_per_sim_s: the process's CPU
+seconds per simulated second after the warm-up (2 cores give at most 2.0). Also that CPU per
+thread (GNU Radio names a block's thread after the block; "python3" is Qt's main thread) and
+the start-up CPU.
 
     /usr/bin/python3 tests/bench/simulation_gui.py [--wall-s 30] [--grc G.grc] [-- GRAPH ARGS]
 
@@ -69,6 +71,8 @@ def compile_graph(out_dir, grc):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--wall-s", type=float, default=30.0)
+    ap.add_argument("--warmup-s", type=float, default=8.0,
+                    help="the steady-state figures count from here")
     ap.add_argument("--grc", default=GRC, help="another version of the graph, for an A/B run")
     ap.add_argument("graph_args", nargs="*", help="the graph's own options, after --")
     args = ap.parse_args()
@@ -96,9 +100,12 @@ def main():
             return hops * tb.hop_s + tb.window_s if hops else 0.0
 
         def poll():
-            if time.monotonic() - t0 >= args.wall_s:
-                result.update(wall_s=time.monotonic() - t0, sim_s=sim_s(),
-                              cpu_s=time.process_time() - cpu_start, threads=thread_cpu())
+            el = time.monotonic() - t0
+            if "warm" not in result and el >= args.warmup_s:
+                result["warm"] = (el, sim_s(), time.process_time(), thread_cpu())
+            if el >= args.wall_s:
+                result.update(wall_s=el, sim_s=sim_s(), cpu_s=time.process_time() - cpu_start,
+                              threads=thread_cpu(), cpu_end=time.process_time())
                 tb.stop()
                 tb.wait()
                 app.quit()
@@ -107,12 +114,19 @@ def main():
         timer.timeout.connect(poll)
         timer.start(100)
         app.exec_()
-        threads = sorted(result["threads"].items(), key=lambda kv: -kv[1])
-        print("CPU s per thread:", json.dumps({k: round(v, 2) for k, v in threads if v >= 0.05}))
-        print(f"start-up CPU s: {cpu_start:.2f}; load average: {os.getloadavg()[0]:.1f}")
+        w_el, w_sim, w_cpu, w_threads = result["warm"]
         sim, wall = result["sim_s"], result["wall_s"]
+        steady_sim = max(sim - w_sim, 1e-9)
+        threads = sorted(((k, v - w_threads.get(k, 0.0)) for k, v in result["threads"].items()),
+                         key=lambda kv: -kv[1])
+        print(f"after the first {w_el:.0f} s, CPU s per simulated s per thread:",
+              json.dumps({k: round(v / steady_sim, 3) for k, v in threads if v >= 0.05}))
+        print(f"start-up CPU s: {cpu_start:.2f}; load average: {os.getloadavg()[0]:.1f}")
+        # steady state: simulated seconds per wall second and CPU after the warm-up (start-up
+        # work of Qt and matplotlib, the canceller's first windows)
         print(f"simulation_gui sim_s={sim:.2f} wall_s={wall:.2f} realtime_ratio={sim / wall:.3f} "
-              f"lag_s={wall - sim:.2f} cpu_per_sim_s={result['cpu_s'] / max(sim, 1e-9):.2f}")
+              f"lag_s={wall - sim:.2f} steady_ratio={steady_sim / (wall - w_el):.3f} "
+              f"cpu_per_sim_s={(result['cpu_end'] - w_cpu) / steady_sim:.2f}")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
