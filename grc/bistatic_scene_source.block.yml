@@ -96,6 +96,6 @@ documentation: |-
   multiple of 100 Hz, default 2.5 MHz); Seed; Duration in s (None = the trajectory,
   0 = endless); M elements; Extra movers; Illuminator; Output scale (linear); Repeat
   period (None; or the illuminator, static paths and noise repeat with it, computed once:
-  a third less CPU, the same scene to windows shorter than the period).
+  a fifth to a third less CPU, the same scene to windows shorter than the period).
 
 file_format: 1

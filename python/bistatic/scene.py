@@ -500,7 +500,7 @@ class ReceiverSynth:
     period_s: None = every sample new; else the illuminator, the static paths (direct path,
     multipath, leakage, clutter) and the noise repeat with this period (rounded up to whole
     chunks) and are computed once; the echoes and the LO offset stay per sample. This costs a
-    third less CPU (the simulation GUI holds real time with it) and is the same scene to a
+    fifth to a third less CPU (the simulation GUI uses it) and is the same scene to a
     receiver whose canceller and CAF windows are shorter than the period (no window holds a
     sample twice); memory: (2 + M) x 8 bytes x period x fs.
     """

@@ -36,7 +36,7 @@ class scene_source(gr.sync_block):
     which receiver of the scene; duration_s: None = the scene's duration, <= 0 or
     inf = endless (no "eos"); output_scale multiplies every output; period_s: None, or the
     period after which the illuminator, the static paths and the noise repeat (computed once,
-    see scene.ReceiverSynth: a third less CPU; the echoes stay exact).
+    see scene.ReceiverSynth: a fifth to a third less CPU; the echoes stay exact).
     """
 
     def __init__(self, scene="u-shape", receiver_index=0, sample_rate_hz=2.5e6, seed=1,
