@@ -291,6 +291,33 @@ class test_options(CliCase):
                 self.assertNotEqual(p.returncode, 0)
                 self.assertIn("Traceback", p.stderr)   # --debug shows it
 
+    def test_progress_rate_on_a_terminal(self):
+        """The progress bar (drawn only on a terminal: run in a pseudo-terminal) reads the
+        rate of the replay, seconds of recording per second, from the first update on (it once
+        read 155131.79 s/s: a rate over a zero time span); the chain runs ~30x real time per
+        core, so any rate above 1000 s/s is that bug."""
+        import re
+        self.run_cli("simulate", "--duration", "3", "--elements", "1", "--out", "tty")
+        master, slave = os.openpty()
+        p = subprocess.Popen(command("track", "tty/scenario.yml", "--out", "tty/t.csv"),
+                             cwd=self.cwd, stdin=slave, stdout=slave, stderr=slave,
+                             env=dict(os.environ, COLUMNS="120"))
+        os.close(slave)
+        out = b""
+        while True:
+            try:
+                data = os.read(master, 4096)
+            except OSError:         # the child closed the terminal
+                break
+            if not data:
+                break
+            out += data
+        os.close(master)
+        self.assertEqual(p.wait(timeout=300), 0, out[-2000:])
+        rates = [float(r) for r in re.findall(r"([\d.]+)s/s", out.decode(errors="replace"))]
+        self.assertGreater(len(rates), 0, out[-2000:])   # the bar was drawn
+        self.assertLess(max(rates), 1000.0, rates)
+
     def test_one_warning_format(self):
         self.run_cli("simulate", "--duration", "1", "--elements", "1", "--out", "w")
         with open(os.path.join(self.cwd, "w", "scenario.yml"), "a") as f:
