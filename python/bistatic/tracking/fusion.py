@@ -74,6 +74,15 @@ class FusionEKF:
         self.P = 0.5 * (self.P + self.P.T)
         return True
 
+    def _update_censored(self, m):
+        """|f| < c (the echo in the notch): no news while the prediction is inside; beyond it,
+        pulled to the edge with the spread of the interval (sigma c / sqrt 3)."""
+        dm = self._doppler_model(m.receiver, m.offset_s)
+        c = float(m.censored_hz)
+        if dm is None or abs(dm[0]) <= c:
+            return
+        self._update(math.copysign(c, dm[0]), dm[0], dm[1], c * c / 3.0)
+
     def _doppler_model(self, i, off):
         """(predicted Doppler, H) of receiver i, or None at a degenerate position."""
         l = self.links[i]
@@ -158,7 +167,9 @@ class FusionEKF:
                              AoaMeasurement(i, float(m.aoa_deg[k]), m.offset_s)]
         for m in expanded:
             name = self.links[m.receiver].name
-            if isinstance(m, DopplerMeasurement):
+            if isinstance(m, DopplerMeasurement) and m.censored_hz > 0:
+                self._update_censored(m)
+            elif isinstance(m, DopplerMeasurement):
                 f, w = m.doppler_hz, m.weight
                 dm = self._doppler_model(m.receiver, m.offset_s) \
                     if math.isfinite(f) and w > 0 else None

@@ -34,7 +34,8 @@ estimates) and flagged ``extrapolated``. ``latency_hops=None``: unbounded
 flagged ``extrapolated,before_start``.
 
 Output per hop: a records.Hop (flags: single, averaged, interpolated, extrapolated, gated,
-reacquired, before_start, invalid, after_time_backwards; the snapshot of the chosen detection,
+reacquired, before_start, invalid, after_time_backwards, notch (a miss bridged while the
+estimate was at the detector's notch: the echo is most likely inside it); the snapshot of the chosen detection,
 the strongest one kept, None for a miss) whose ``candidates`` hold every detection of the hop,
 for a tracker that associates detections itself (not in the block's PMT message).
 """
@@ -268,7 +269,8 @@ class DopplerGapFiller:
                 continue
             t0, f0 = self._history[-1]
             f = f0 + (f_next - f0) * (hop.time_s - t0) / (t_next - t0)
-            out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if gated else [])))
+            out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if gated else []) +
+                                  (["notch"] if self._in_notch() else [])))
         self._pending = []
         return out
 
@@ -276,8 +278,16 @@ class DopplerGapFiller:
         keep, gated = self._classify(hop)
         if keep:
             return self._resolve(hop, keep, gated)
-        return self._emit(hop, self._predict(hop.time_s),
-                          ["extrapolated"] + (["gated"] if gated else []))
+        return self._emit(hop, self._in_notch_bound(self._predict(hop.time_s)),
+                          ["extrapolated"] + (["gated"] if gated else []) +
+                          (["notch"] if self._in_notch() else []))
+
+    def _in_notch_bound(self, f):
+        """A miss bridged from the notch stays in it: once the estimate is at the notch edge
+        the echo is most likely inside (the notch hides it), not beyond on the last slope."""
+        if self._in_notch():
+            return float(np.clip(f, -self.notch_hz, self.notch_hz))
+        return f
 
     def _start(self, hop, f, chosen):
         self._started = True

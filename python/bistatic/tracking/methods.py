@@ -154,6 +154,19 @@ class FusionMethod:
             self._start(samples, f, associate)
         meas = []
         for i, s in enumerate(samples):
+            filled = "interpolated" in s.flags or "extrapolated" in s.flags
+            if filled and self.notch_hz > 0 and ("notch" in s.flags or
+                                                 abs(s.doppler_hz) <= self.notch_hz):
+                # missed inside the detector's notch: what is known is |f| < notch_hz (a
+                # detection now is a ghost or clutter, not the echo); a value bridged between
+                # the notch's edges is also a guess with that interval's spread
+                meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0, 0.0, self.notch_hz))
+                if "interpolated" in s.flags and abs(s.doppler_hz) <= self.notch_hz:
+                    w = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / self.notch_hz ** 2
+                    meas.append(DopplerMeasurement(i, s.doppler_hz, w, 0.0))
+                if self.links[i].estimator is not None and not associate:
+                    meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
+                continue
             if associate:
                 # all of the hop's detections: the EKF takes the one its prediction explains
                 # (a walker's or a car's echo is often stronger than the drone's)
@@ -161,13 +174,7 @@ class FusionMethod:
                 meas.append(DetectionSet(i, n.doppler_hz, n.aoa_deg, n.offset_s, s.doppler_hz,
                                          s.aoa_deg))
                 continue
-            filled = "interpolated" in s.flags or "extrapolated" in s.flags
-            weight = 0.0 if filled else 1.0
-            if filled and abs(s.doppler_hz) < self.notch_hz:
-                # missed inside the detector's notch: all that is known is |f| < notch_hz, a
-                # uniform spread of sigma notch_hz / sqrt(3) around the bridged value
-                weight = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / self.notch_hz ** 2
-            meas.append(DopplerMeasurement(i, s.doppler_hz, weight, 0.0))
+            meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0 if filled else 1.0, 0.0))
             if self.links[i].estimator is not None:
                 meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
         flags = flags + self.ekf.step(t, meas)

@@ -68,7 +68,7 @@ class Hop:
     """One receiver's Doppler at one hop.
 
     flags: single, averaged, interpolated, extrapolated, gated, reacquired, before_start,
-    invalid, after_time_backwards (gap filler), baseline_held, smoothed.
+    invalid, after_time_backwards, notch (gap filler), baseline_held, smoothed.
     count: detections in the hop; snapshot and magnitude: of the chosen detection (None and
     0 for a miss); aoa_deg: the engine's AoA of the snapshot (NaN without one).
     """
@@ -110,12 +110,15 @@ class Sample:
 @dataclass
 class DopplerMeasurement:
     """A Doppler for the EKF: receiver index, Hz, weight (R / weight), and offset_s (the
-    measurement's time minus the step's; the constant velocity bridges it)."""
+    measurement's time minus the step's; the constant velocity bridges it). censored_hz > 0:
+    the echo was in the detector's notch, all that is known is |f| < censored_hz (doppler_hz
+    and weight are then unused)."""
 
     receiver: int
     doppler_hz: float
     weight: float = 1.0
     offset_s: float = 0.0
+    censored_hz: float = 0.0
 
 
 @dataclass
