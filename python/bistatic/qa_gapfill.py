@@ -128,6 +128,31 @@ class qa_gapfill(gr_unittest.TestCase):
         self.assertLess(errs[2.0].max(), 1.0, errs[2.0])
         self.assertGreater(errs[0.0][~inside & (truth > 0)].max(), 50.0)
 
+    def test_miss_from_the_notch_stays_in_it(self):
+        """The echo slows into a 2 Hz notch (10 -> 2.5 Hz at -15 Hz/s) and stays there until
+        the stream ends (a hover: the truth is |f| < 2 Hz, then 0): every hop bridged after it
+        is within the notch and flagged 'notch'; on the last slope it would reach -10 Hz."""
+        seq = [([10.0 - 0.75 * k], None) for k in range(11)] + [([], None)] * 30
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0), seq)
+        self.assertEqual(len(out), 41)
+        bridged = out[11:]
+        self.assertTrue(all("extrapolated" in h.flags and "notch" in h.flags for h in bridged))
+        self.assertLessEqual(max(abs(h.doppler_hz) for h in bridged), 2.0)
+        far = run(gapfill.DopplerGapFiller(notch_hz=0.0), seq)[11:]
+        self.assertLess(min(h.doppler_hz for h in far), -10.0)
+        self.assertFalse(any("notch" in h.flags for h in far))
+
+    def test_gate_rejects_a_ghost_jump(self):
+        """A lone detection 90 Hz from the echo one hop (0.05 s) later is a jump of 1800 Hz/s,
+        50 times what a drone's 3 m/s^2 gives at 1.85 GHz (2 a / lambda = 37 Hz/s): gated, the
+        echo's line is bridged (interpolated) and kept."""
+        seq = [([20.0 + 0.2 * k], None) for k in range(5)] + [([-70.8], None)] + \
+            [([21.2 + 0.2 * k], None) for k in range(5)]
+        out = run(gapfill.DopplerGapFiller(), seq)
+        self.assertEqual(len(out), 11)
+        self.assertIn("interpolated", out[5].flags)
+        self.assertAlmostEqual(out[5].doppler_hz, 21.0, places=6)
+
     def test_reacquire_after_jump(self):
         seq = [([10.0], None)] * 3 + [([40.0], None)] * 12
         out = run(gapfill.DopplerGapFiller(gate_hz=4.0, max_rate_hz_per_s=10.0, reacquire_hops=10), seq)

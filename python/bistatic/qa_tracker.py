@@ -59,6 +59,39 @@ class qa_tracker(gr_unittest.TestCase):
                 self.assertGreater(len(rows), 250)
                 self.assertLess(e.max(), 0.01, (name, method, e.max()))
 
+    def test_hover_in_the_notch_held(self):
+        """A 1-element pair, known start: 4 s at 3 m/s, a 4 s hover (zero Doppler at both
+        receivers, inside the detector's 2 Hz notch: no detection at all), then on. The truth
+        Doppler is the path length's rate, -(d/dt)(|p - tx| + |p - rx|) / lambda, by central
+        differences of the flight (not the tracker's model). Fusion takes the misses as
+        |f| < 2 Hz: the hover's error stays under 0.5 m; bridged on the slope into the notch
+        (weight 0 beyond it) the EKF coasts on and is metres off."""
+        rec = preset_receivers(1)
+        traj = scene.WaypointTrajectory([(14.0, 30.0), (26.0, 30.0), (26.0, 40.0)], 3.0,
+                                        turn_s=0.3, hold_s=[0.0, 4.0, 0.0])
+        hop, dets_ = 0.05, []
+        for r in rec:
+            tx, rx = np.asarray(r["illuminator_m"], float), np.asarray(r["position_m"], float)
+            lam = 299792458.0 / r["carrier_hz"]
+            for k in range(int(10.5 / hop)):
+                t = 0.3 + k * hop
+                path = [np.linalg.norm(traj.position(u) - tx) + np.linalg.norm(traj.position(u) - rx)
+                        for u in (t - 1e-3, t + 1e-3)]
+                f = -(path[1] - path[0]) / 2e-3 / lam
+                fs = [f] if abs(f) >= 2.0 else []
+                dets_.append(Detections(r["name"], t, k, True, (), np.array(fs), np.ones(len(fs)),
+                                        np.full(len(fs), 0.1), np.full(len(fs), 30.0),
+                                        np.zeros(len(fs), np.int32), fs[0] if fs else np.nan,
+                                        1.0, np.ones((len(fs), 1), np.complex64)))
+        dets_.sort(key=lambda d: d.time_s)
+        p0 = traj.position(0.3)
+        rows = Tracker(rec, "fusion", p0, initial_time_s=0.3, notch_hz=2.0).run(dets_)
+        t = np.array([r.time_s for r in rows])
+        e = position_errors_m(rows, traj)
+        hover = (t > 4.6) & (t < 8.0)
+        self.assertGreater(hover.sum(), 50)
+        self.assertLess(e[hover].max(), 0.5, e[hover].max())
+
     def test_noisy_known_start_and_baseline_fails(self):
         for name in TRAJ:
             d = dets(name, True, seed=1)

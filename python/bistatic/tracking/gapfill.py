@@ -35,7 +35,9 @@ flagged ``extrapolated,before_start``.
 
 Output per hop: a records.Hop (flags: single, averaged, interpolated, extrapolated, gated,
 reacquired, before_start, invalid, after_time_backwards, notch (a miss bridged while the
-estimate was at the detector's notch: the echo is most likely inside it); the snapshot of the chosen detection,
+estimate was at the detector's notch: the echo is most likely inside it), notch_crossing (such
+a miss between the two edges at about the rate the echo went in: the straight line is an
+estimate); the snapshot of the chosen detection,
 the strongest one kept, None for a miss) whose ``candidates`` hold every detection of the hop,
 for a tracker that associates detections itself (not in the block's PMT message).
 """
@@ -262,6 +264,7 @@ class DopplerGapFiller:
     def _interpolate_to(self, t_next, f_next):
         """Resolve the pending hops toward the single detection f_next at t_next."""
         out = []
+        crossing = self._crossing(t_next, f_next)
         for hop in self._pending:
             keep, gated = self._classify(hop)
             if keep:
@@ -269,8 +272,10 @@ class DopplerGapFiller:
                 continue
             t0, f0 = self._history[-1]
             f = f0 + (f_next - f0) * (hop.time_s - t0) / (t_next - t0)
+            notch = (["notch"] + (["notch_crossing"] if crossing else [])) \
+                if self._in_notch() else []
             out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if gated else []) +
-                                  (["notch"] if self._in_notch() else [])))
+                                  notch))
         self._pending = []
         return out
 
@@ -349,6 +354,17 @@ class DopplerGapFiller:
             while len(self._pending) > self.latency_hops:
                 out.append(self._extrapolate(self._pending.pop(0)))
         return out
+
+    def _crossing(self, t_next, f_next):
+        """Whether a gap from the notch edge to f_next is the echo crossing zero: it comes out
+        on the other side at about the rate it went in (a hover or a leg along the iso-Doppler
+        line stays in the notch far longer, and the straight line between the edges is then
+        no estimate of its Doppler)."""
+        if not self._in_notch():
+            return False
+        t0, f0 = self._history[-1]
+        rate = abs(f_next - f0) / (t_next - t0) if t_next > t0 else math.inf
+        return f0 * f_next < 0 and rate >= 0.5 * abs(self._slope())
 
     def _in_notch(self):
         return self.notch_hz > 0 and bool(self._history) and \

@@ -157,13 +157,18 @@ class FusionMethod:
             filled = "interpolated" in s.flags or "extrapolated" in s.flags
             if filled and self.notch_hz > 0 and ("notch" in s.flags or
                                                  abs(s.doppler_hz) <= self.notch_hz):
-                # missed inside the detector's notch: what is known is |f| < notch_hz (a
-                # detection now is a ghost or clutter, not the echo); a value bridged between
-                # the notch's edges is also a guess with that interval's spread
-                meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0, 0.0, self.notch_hz))
-                if "interpolated" in s.flags and abs(s.doppler_hz) <= self.notch_hz:
-                    w = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / self.notch_hz ** 2
+                # missed inside the detector's notch: what is known is |f| < notch_hz, a
+                # uniform spread of sigma notch_hz / sqrt(3) (a detection now is a ghost or
+                # clutter, not the echo)
+                w = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / self.notch_hz ** 2
+                if "notch_crossing" in s.flags and abs(s.doppler_hz) <= self.notch_hz:
+                    # crossing zero: the line between the edges, held to the notch
+                    meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0, 0.0, self.notch_hz))
                     meas.append(DopplerMeasurement(i, s.doppler_hz, w, 0.0))
+                else:
+                    # staying in it (a hover, a leg along the iso-Doppler line): the
+                    # interval's mean and spread
+                    meas.append(DopplerMeasurement(i, 0.0, w, 0.0))
                 if self.links[i].estimator is not None and not associate:
                     meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
                 continue
