@@ -142,6 +142,19 @@ class qa_gapfill(gr_unittest.TestCase):
         self.assertLess(min(h.doppler_hz for h in far), -10.0)
         self.assertFalse(any("notch" in h.flags for h in far))
 
+    def test_notch_gap_on_one_side_is_half_the_notch(self):
+        """The echo slows from -6 Hz into a 2 Hz notch and comes out at -3 Hz on the same side
+        (in between it was somewhere in (-2, 0) Hz, the notch hides where): the bridged hops
+        are -1 Hz, the middle of that side, not the line between the edges (about -2.5 Hz)."""
+        seq = [([-6.0 + 0.5 * k], None) for k in range(8)] + [([], None)] * 20 + \
+            [([-3.0 - 0.5 * k], None) for k in range(4)]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), 32)
+        gap = out[8:28]
+        self.assertTrue(all("notch" in h.flags and "notch_crossing" not in h.flags for h in gap))
+        for h in gap:
+            self.assertAlmostEqual(h.doppler_hz, -1.0, places=9)
+
     def test_gate_rejects_a_ghost_jump(self):
         """A lone detection 90 Hz from the echo one hop (0.05 s) later is a jump of 1800 Hz/s,
         50 times what a drone's 3 m/s^2 gives at 1.85 GHz (2 a / lambda = 37 Hz/s): gated, the

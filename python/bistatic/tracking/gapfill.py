@@ -35,9 +35,9 @@ flagged ``extrapolated,before_start``.
 
 Output per hop: a records.Hop (flags: single, averaged, interpolated, extrapolated, gated,
 reacquired, before_start, invalid, after_time_backwards, notch (a miss bridged while the
-estimate was at the detector's notch: the echo is most likely inside it), notch_crossing (such
-a miss between the two edges at about the rate the echo went in: the straight line is an
-estimate); the snapshot of the chosen detection,
+estimate was at the detector's notch: the echo is most likely inside it; between two edges on
+the same side it is half the notch, the mean of that side), notch_crossing (such a miss
+between the two edges at about the rate the echo went in: the straight line is an estimate); the snapshot of the chosen detection,
 the strongest one kept, None for a miss) whose ``candidates`` hold every detection of the hop,
 for a tracker that associates detections itself (not in the block's PMT message).
 """
@@ -265,6 +265,10 @@ class DopplerGapFiller:
         """Resolve the pending hops toward the single detection f_next at t_next."""
         out = []
         crossing = self._crossing(t_next, f_next)
+        # in and out of the notch on the same side: the echo stayed within (0, notch) there,
+        # whose mean is half the notch (the straight line between the edges is biased to them)
+        one_sided = self._in_notch() and not crossing and f_next * self._history[-1][1] > 0 \
+            and abs(f_next) <= self.notch_hz + self.gate_hz
         for hop in self._pending:
             keep, gated = self._classify(hop)
             if keep:
@@ -272,6 +276,8 @@ class DopplerGapFiller:
                 continue
             t0, f0 = self._history[-1]
             f = f0 + (f_next - f0) * (hop.time_s - t0) / (t_next - t0)
+            if one_sided:
+                f = math.copysign(0.5 * self.notch_hz, f_next)
             notch = (["notch"] + (["notch_crossing"] if crossing else [])) \
                 if self._in_notch() else []
             out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if gated else []) +

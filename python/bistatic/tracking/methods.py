@@ -166,8 +166,8 @@ class FusionMethod:
                     meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0, 0.0, self.notch_hz))
                     meas.append(DopplerMeasurement(i, s.doppler_hz, w, 0.0))
                 else:
-                    # staying in it (a hover, a leg along the iso-Doppler line): the
-                    # interval's mean and spread
+                    # staying in it (a hover, a leg along the iso-Doppler line), side unknown:
+                    # the interval's mean and spread
                     meas.append(DopplerMeasurement(i, 0.0, w, 0.0))
                 if self.links[i].estimator is not None and not associate:
                     meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
