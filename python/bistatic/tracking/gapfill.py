@@ -70,6 +70,10 @@ class _Waiting:
 # (the LTE frame's ghosts of the echo and the direct path sit 15-25 dB below it)
 NOTCH_REACQUIRE_RATIO = 10 ** (-10 / 20)
 
+# time (s) an echo leaving the notch may stay undetected beyond its edge (faded by the
+# canceller's slow-echo loss): bounds how far out of the notch it can first be seen
+NOTCH_FADE_S = 0.5
+
 # power share p_m of the strongest detection that makes it stand alone (10 dB over the rest)
 DOMINANT_SHARE = 0.9
 
@@ -156,8 +160,12 @@ class DopplerGapFiller:
         pred = self._predict(t)
         keep = [i for i in idx if abs(freqs[i] - pred) <= width]
         if self._in_notch():
-            # the echo went into the notch: it comes out at its edge, at the rate it went in
-            edge = self.notch_hz + self.gate_hz + (abs(self._slope()) + self.gate_hz) * dt
+            # the echo went into the notch: it comes out at its edge, at the rate it went in,
+            # and is detected again within NOTCH_FADE_S of the edge (the canceller fades a slow
+            # echo) at most max_rate_hz_per_s beyond it, however long it stayed inside (the
+            # LTE frame's ghost lines at +-91, +-98, +-167 Hz are never within reach)
+            edge = self.notch_hz + self.gate_hz + min((abs(self._slope()) + self.gate_hz) * dt,
+                                                      self.max_rate * NOTCH_FADE_S)
             keep = [i for i in keep if abs(freqs[i]) <= edge]
         return keep, len(keep) < len(idx)
 
