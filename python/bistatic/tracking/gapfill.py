@@ -37,8 +37,8 @@ Output per hop: a records.Hop (flags: single, averaged, interpolated, extrapolat
 reacquired, before_start, invalid, after_time_backwards, notch (a miss bridged while the
 estimate was at the detector's notch: the echo is most likely inside it; between two edges on
 the same side it is half the notch, the mean of that side), notch_crossing (such a miss
-between the two edges at about the rate the echo went in: the straight line is an estimate); the snapshot of the chosen detection,
-the strongest one kept, None for a miss) whose ``candidates`` hold every detection of the hop,
+between the two edges at about the rate the echo went in: the straight line is an estimate);
+the snapshot of the chosen detection, the strongest one kept, None for a miss) whose ``candidates`` hold every detection of the hop,
 for a tracker that associates detections itself (not in the block's PMT message).
 """
 

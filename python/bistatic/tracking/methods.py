@@ -117,8 +117,9 @@ class FusionMethod:
     offline, the whole record at finish()). With every receiver's nearby detections and an
     array at each, the EKF associates detections itself; else it takes the gap-filled Doppler
     (weight 0 for interpolated or extrapolated ones: its own motion model bridges misses
-    better) and AoA; a miss bridged inside the detector's notch (|f| < notch_hz) is the
-    censored measurement |f| < notch_hz, taken with the spread of that interval."""
+    better) and AoA; a miss bridged in the detector's notch (hop flag ``notch``) is what the
+    notch tells, |f| < notch_hz: the interval's mean and spread (0 Hz, notch_hz / sqrt 3), or for
+    a crossing (``notch_crossing``) the line between the edges, held inside the notch."""
 
     def __init__(self, emit, links, p, t, sides, ekf_args, start_sigma_m, max_cond, lag,
                  max_speed_mps, start_speed_mps, notch_hz=0.0):
