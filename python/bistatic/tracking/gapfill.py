@@ -34,8 +34,11 @@ estimates) and flagged ``extrapolated``. ``latency_hops=None``: unbounded
 flagged ``extrapolated,before_start``.
 
 Output per hop: a records.Hop (flags: single, averaged, interpolated, extrapolated, gated,
-reacquired, before_start, invalid, after_time_backwards; the snapshot of the chosen detection,
-the strongest one kept, None for a miss) whose ``candidates`` hold every detection of the hop,
+reacquired, before_start, invalid, after_time_backwards, notch (a miss bridged while the
+estimate was at the detector's notch: the echo is most likely inside it; between two edges on
+the same side it is half the notch, the mean of that side), notch_crossing (such a miss
+between the two edges at about the rate the echo went in: the straight line is an estimate);
+the snapshot of the chosen detection, the strongest one kept, None for a miss) whose ``candidates`` hold every detection of the hop,
 for a tracker that associates detections itself (not in the block's PMT message).
 """
 
@@ -66,6 +69,10 @@ class _Waiting:
 # inside the notch a lone detection re-acquires only within 10 dB of the echo's last |R|
 # (the LTE frame's ghosts of the echo and the direct path sit 15-25 dB below it)
 NOTCH_REACQUIRE_RATIO = 10 ** (-10 / 20)
+
+# time (s) an echo leaving the notch may stay undetected beyond its edge (faded by the
+# canceller's slow-echo loss): bounds how far out of the notch it can first be seen
+NOTCH_FADE_S = 0.5
 
 # power share p_m of the strongest detection that makes it stand alone (10 dB over the rest)
 DOMINANT_SHARE = 0.9
@@ -153,8 +160,12 @@ class DopplerGapFiller:
         pred = self._predict(t)
         keep = [i for i in idx if abs(freqs[i] - pred) <= width]
         if self._in_notch():
-            # the echo went into the notch: it comes out at its edge, at the rate it went in
-            edge = self.notch_hz + self.gate_hz + (abs(self._slope()) + self.gate_hz) * dt
+            # the echo went into the notch: it comes out at its edge, at the rate it went in,
+            # and is detected again within NOTCH_FADE_S of the edge (the canceller fades a slow
+            # echo) at most max_rate_hz_per_s beyond it, however long it stayed inside (the
+            # LTE frame's ghost lines at +-91, +-98, +-167 Hz are never within reach)
+            edge = self.notch_hz + self.gate_hz + min((abs(self._slope()) + self.gate_hz) * dt,
+                                                      self.max_rate * NOTCH_FADE_S)
             keep = [i for i in keep if abs(freqs[i]) <= edge]
         return keep, len(keep) < len(idx)
 
@@ -261,6 +272,11 @@ class DopplerGapFiller:
     def _interpolate_to(self, t_next, f_next):
         """Resolve the pending hops toward the single detection f_next at t_next."""
         out = []
+        crossing = self._crossing(t_next, f_next)
+        # in and out of the notch on the same side: the echo stayed within (0, notch) there,
+        # whose mean is half the notch (the straight line between the edges is biased to them)
+        one_sided = self._in_notch() and not crossing and f_next * self._history[-1][1] > 0 \
+            and abs(f_next) <= self.notch_hz + self.gate_hz
         for hop in self._pending:
             keep, gated = self._classify(hop)
             if keep:
@@ -268,7 +284,12 @@ class DopplerGapFiller:
                 continue
             t0, f0 = self._history[-1]
             f = f0 + (f_next - f0) * (hop.time_s - t0) / (t_next - t0)
-            out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if gated else [])))
+            if one_sided:
+                f = math.copysign(0.5 * self.notch_hz, f_next)
+            notch = (["notch"] + (["notch_crossing"] if crossing else [])) \
+                if self._in_notch() else []
+            out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if gated else []) +
+                                  notch))
         self._pending = []
         return out
 
@@ -276,8 +297,16 @@ class DopplerGapFiller:
         keep, gated = self._classify(hop)
         if keep:
             return self._resolve(hop, keep, gated)
-        return self._emit(hop, self._predict(hop.time_s),
-                          ["extrapolated"] + (["gated"] if gated else []))
+        return self._emit(hop, self._in_notch_bound(self._predict(hop.time_s)),
+                          ["extrapolated"] + (["gated"] if gated else []) +
+                          (["notch"] if self._in_notch() else []))
+
+    def _in_notch_bound(self, f):
+        """A miss bridged from the notch stays in it: once the estimate is at the notch edge
+        the echo is most likely inside (the notch hides it), not beyond on the last slope."""
+        if self._in_notch():
+            return float(np.clip(f, -self.notch_hz, self.notch_hz))
+        return f
 
     def _start(self, hop, f, chosen):
         self._started = True
@@ -339,6 +368,17 @@ class DopplerGapFiller:
             while len(self._pending) > self.latency_hops:
                 out.append(self._extrapolate(self._pending.pop(0)))
         return out
+
+    def _crossing(self, t_next, f_next):
+        """Whether a gap from the notch edge to f_next is the echo crossing zero: it comes out
+        on the other side at about the rate it went in (a hover or a leg along the iso-Doppler
+        line stays in the notch far longer, and the straight line between the edges is then
+        no estimate of its Doppler)."""
+        if not self._in_notch():
+            return False
+        t0, f0 = self._history[-1]
+        rate = abs(f_next - f0) / (t_next - t0) if t_next > t0 else math.inf
+        return f0 * f_next < 0 and rate >= 0.5 * abs(self._slope())
 
     def _in_notch(self):
         return self.notch_hz > 0 and bool(self._history) and \

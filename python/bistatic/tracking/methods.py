@@ -118,8 +118,9 @@ class FusionMethod:
     offline, the whole record at finish()). With every receiver's nearby detections and an
     array at each, the EKF associates detections itself; else it takes the gap-filled Doppler
     (weight 0 for interpolated or extrapolated ones: its own motion model bridges misses
-    better) and AoA; a miss bridged inside the detector's notch (|f| < notch_hz) is the
-    censored measurement |f| < notch_hz, taken with the spread of that interval."""
+    better) and AoA; a miss bridged in the detector's notch (hop flag ``notch``) is what the
+    notch tells, |f| < notch_hz: the interval's mean and spread (0 Hz, notch_hz / sqrt 3), or for
+    a crossing (``notch_crossing``) the line between the edges, held inside the notch."""
 
     def __init__(self, emit, links, p, t, sides, ekf_args, start_sigma_m, max_cond, lag,
                  max_speed_mps, start_speed_mps, notch_hz=0.0):
@@ -159,6 +160,24 @@ class FusionMethod:
             self._start(samples, f, associate)
         meas = []
         for i, s in enumerate(samples):
+            filled = "interpolated" in s.flags or "extrapolated" in s.flags
+            if filled and self.notch_hz > 0 and ("notch" in s.flags or
+                                                 abs(s.doppler_hz) <= self.notch_hz):
+                # missed inside the detector's notch: what is known is |f| < notch_hz, a
+                # uniform spread of sigma notch_hz / sqrt(3) (a detection now is a ghost or
+                # clutter, not the echo)
+                w = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / self.notch_hz ** 2
+                if "notch_crossing" in s.flags and abs(s.doppler_hz) <= self.notch_hz:
+                    # crossing zero: the line between the edges, held to the notch
+                    meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0, 0.0, self.notch_hz))
+                    meas.append(DopplerMeasurement(i, s.doppler_hz, w, 0.0))
+                else:
+                    # staying in it (a hover, a leg along the iso-Doppler line), side unknown:
+                    # the interval's mean and spread
+                    meas.append(DopplerMeasurement(i, 0.0, w, 0.0))
+                if self.links[i].estimator is not None and not associate:
+                    meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
+                continue
             if associate:
                 # all of the hop's detections: the EKF takes the one its prediction explains
                 # (a walker's or a car's echo is often stronger than the drone's)
@@ -166,13 +185,7 @@ class FusionMethod:
                 meas.append(DetectionSet(i, n.doppler_hz, n.aoa_deg, n.offset_s, s.doppler_hz,
                                          s.aoa_deg))
                 continue
-            filled = "interpolated" in s.flags or "extrapolated" in s.flags
-            weight = 0.0 if filled else 1.0
-            if filled and abs(s.doppler_hz) < self.notch_hz:
-                # missed inside the detector's notch: all that is known is |f| < notch_hz, a
-                # uniform spread of sigma notch_hz / sqrt(3) around the bridged value
-                weight = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / self.notch_hz ** 2
-            meas.append(DopplerMeasurement(i, s.doppler_hz, weight, 0.0))
+            meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0 if filled else 1.0, 0.0))
             if self.links[i].estimator is not None:
                 meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
         flags = flags + self.ekf.step(t, meas)
