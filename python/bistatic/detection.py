@@ -30,6 +30,11 @@ baseline_magnitude   double      its |R|
 num_elements         uint64      M, surveillance elements
 snapshots            c32vector   per detection, the complex CAF of every element
                                  at the detection cell: row-major [detection][M]
+array_calibrated     bool        optional, added by calibration.direct_path_calibrator:
+                                 True: snapshots divided by the element gains of a
+                                 valid calibration; False: not calibrated (snapshots
+                                 as measured, bearings to be down-weighted); absent:
+                                 no calibrator
 ==================== =========== ==================================================
 """
 
@@ -46,7 +51,7 @@ log = logging.getLogger(__name__)
 _KNOWN_KEYS = {
     "receiver", "time_s", "hop_index", "valid", "flags", "doppler_hz", "magnitude",
     "threshold", "snr_db", "delay_samples", "baseline_doppler_hz",
-    "baseline_magnitude", "num_elements", "snapshots",
+    "baseline_magnitude", "num_elements", "snapshots", "array_calibrated",
 }
 _warned_keys = set()
 
@@ -86,6 +91,7 @@ def from_pmt(msg):
     if snaps.size != n * m:
         snaps = np.full((n, m), np.nan, dtype=np.complex64) if n else np.zeros((0, m), np.complex64)
     flags = ref("flags", "")
+    cal = items.get("array_calibrated")
     return Detections(
         receiver=str(ref("receiver", "")),
         time_s=float(ref("time_s", math.nan)),
@@ -100,6 +106,7 @@ def from_pmt(msg):
         baseline_doppler_hz=float(ref("baseline_doppler_hz", math.nan)),
         baseline_magnitude=float(ref("baseline_magnitude", 0.0)),
         snapshots=snaps.reshape(n, m),
+        array_calibrated=None if cal is None else bool(pmt.to_bool(cal)),
     )
 
 
@@ -129,4 +136,6 @@ def to_pmt(det):
     d = put("baseline_magnitude", pmt.from_double(float(det.baseline_magnitude)))
     d = put("num_elements", pmt.from_uint64(snaps.shape[1]))
     d = put("snapshots", pmt.init_c32vector(snaps.size, [complex(x) for x in snaps.ravel()]))
+    if det.array_calibrated is not None:
+        d = put("array_calibrated", pmt.from_bool(bool(det.array_calibrated)))
     return d

@@ -90,8 +90,11 @@ class Tracker:
     min_doppler_hz; gapfill.DopplerGapFiller).
     Doppler smoother (paper): doppler_sigma_hz, doppler_accel_hz_per_s2.
     Fusion EKF: fusion_doppler_sigma_hz, aoa_sigma_deg, accel_mps2, start_sigma_m (the position
-    sigma of a start from AoA), lag_hops. Integration: max_cond (links.MAX_COND), integration
-    ("trapezoid" or the paper's "euler"). aoa_method: "beamscan" or "music". max_speed_mps:
+    sigma of a start from AoA), lag_hops; uncalibrated_aoa_sigma_deg: the AoA sigma of the hops
+    a receiver's direct-path calibrator marks not calibrated (Detections.array_calibrated
+    False: endfire, settling, weak direct path; element phase errors of up to 20 deg bias a
+    4-element bearing by degrees, not noise that averages out). Integration: max_cond
+    (links.MAX_COND), integration ("trapezoid" or the paper's "euler"). aoa_method: "beamscan" or "music". max_speed_mps:
     a faster jump is implausible; start_speed_mps: the speed a start's AoA check allows for (and
     the fusion EKF's sigma of its first velocity). initial_position_sigma_m: the known start's
     position sigma (scenario target.initial_position_sigma_m). notch_hz: the detector's
@@ -109,7 +112,7 @@ class Tracker:
                  start_sigma_m=1.0, max_cond=MAX_COND, aoa_window_s=3.0, mirror_window_s=8.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
                  start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M,
-                 notch_hz=0.0, window_s=0.5, log=None):
+                 notch_hz=0.0, window_s=0.5, uncalibrated_aoa_sigma_deg=10.0, log=None):
         self.log = log or grlog.BlockLog("tracker")
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -167,6 +170,11 @@ class Tracker:
         self.need_aoa = method in ("aoa", "fusion") or self.p_init is None
         self.ekf_args = dict(accel_mps2=accel_mps2, doppler_sigma_hz=fusion_doppler_sigma_hz,
                              aoa_sigma_deg=aoa_sigma_deg)
+        self.uncalibrated_aoa_sigma_deg = float(uncalibrated_aoa_sigma_deg)
+        # per receiver, the times its calibration state changed and the states (bisected by
+        # the hops' times: the gap filler hands hops over later than their detections)
+        self._cal_times = [[] for _ in self.names]
+        self._cal_states = [[] for _ in self.names]
         self._hops = [[] for _ in self.names]     # finalized per-receiver Hops (time order)
         self._times = [[] for _ in self.names]    # their time_s, for bisection
         self._eos = [False] * len(self.names)
@@ -260,6 +268,10 @@ class Tracker:
             return []
         if "warmup" in det.flags:  # the CAF window is still filling: not a measurement at all
             return []
+        if det.array_calibrated is not None and (
+                not self._cal_states[i] or self._cal_states[i][-1] != det.array_calibrated):
+            self._cal_times[i].append(float(det.time_s))
+            self._cal_states[i].append(bool(det.array_calibrated))
         if self.method == "baseline":
             hops = self._baseline_hop(i, det)
         else:
@@ -304,9 +316,19 @@ class Tracker:
             snap = det.snapshots[int(np.argmax(mag))] if len(mag) == det.count else None
         return [Hop(det.receiver, t, det.hop_index, f, tuple(flags), det.count, snap, 0.0)]
 
+    def _aoa_sigma_deg(self, i, t):
+        """NaN (the EKF's aoa_sigma_deg), or uncalibrated_aoa_sigma_deg when receiver i's
+        calibration was not valid at time t."""
+        times = self._cal_times[i]
+        if not times:
+            return math.nan
+        j = max(bisect.bisect_right(times, t + 1e-9) - 1, 0)
+        return math.nan if self._cal_states[i][j] else self.uncalibrated_aoa_sigma_deg
+
     def _add_hops(self, i, hops):
         l = self.links[i]
         for h in hops:
+            h.aoa_sigma_deg = self._aoa_sigma_deg(i, h.time_s)
             th = math.nan
             if self.need_aoa and l.estimator is not None and h.snapshot is not None \
                     and len(h.snapshot) == l.estimator.num_elements:
@@ -390,7 +412,8 @@ class Tracker:
         j = bisect.bisect_left(times, t - 1e-9)
         if times[j] <= t + 1e-9:
             h = hops[j]
-            return Sample(h.doppler_hz, set(h.flags), h.aoa_deg, self._nearby(h, t))
+            return Sample(h.doppler_hz, set(h.flags), h.aoa_deg, self._nearby(h, t),
+                          h.aoa_sigma_deg)
         a, b = hops[j - 1], hops[j]
         w = (t - a.time_s) / (b.time_s - a.time_s)
         f = (1 - w) * a.doppler_hz + w * b.doppler_hz
@@ -402,7 +425,9 @@ class Tracker:
             th = (1 - w) * ta + w * tb
         else:
             th = near.aoa_deg if close else math.nan
-        return Sample(f, flags, th, self._nearby(near, t) if close else None)
+        sig = [x for x in (a.aoa_sigma_deg, b.aoa_sigma_deg) if math.isfinite(x)]
+        return Sample(f, flags, th, self._nearby(near, t) if close else None,
+                      max(sig) if sig else math.nan)
 
     @staticmethod
     def _nearby(h, t):

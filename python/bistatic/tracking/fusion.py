@@ -16,7 +16,7 @@ class FusionEKF:
     """EKF on [x, y, vx, vy], measurements: bistatic Doppler and AoA bearings.
 
     accel_mps2: white acceleration (process noise); doppler_sigma_hz, aoa_sigma_deg:
-    measurement sigmas (the AoA's grows as 1/sin(theta) toward endfire); huber_k: innovations
+    measurement sigmas (a measurement's own sigma_deg replaces aoa_sigma_deg; the AoA's grows as 1/sin(theta) toward endfire); huber_k: innovations
     beyond huber_k sigma are down-weighted; gate_sigma: beyond it they are rejected;
     associate_chi2: the joint (Doppler, AoA) distance within which a detection is associated
     (chi-square, 2 degrees of freedom, 99 %).
@@ -85,8 +85,9 @@ class FusionEKF:
         f, (rowx, rowy), (hpx, hpy) = m
         return f, np.array([hpx, hpy, rowx + hpx * off, rowy + hpy * off])
 
-    def _aoa_model(self, i, theta, off):
-        """(measured bearing, predicted bearing, H, R) of receiver i, or None."""
+    def _aoa_model(self, i, theta, off, sigma_deg=math.nan):
+        """(measured bearing, predicted bearing, H, R) of receiver i, or None; sigma_deg: the
+        measurement's sigma (NaN: aoa_sigma_deg)."""
         l = self.links[i]
         x, y, vx, vy = self.x.tolist()
         dx, dy = x + vx * off - float(l.rx[0]), y + vy * off - float(l.rx[1])
@@ -98,7 +99,8 @@ class FusionEKF:
         z = math.radians(l.axis_deg + geometry.side_of_axis(bearing, l.axis_deg) * theta)
         hx, hy = -dy / r2, dx / r2
         # a ULA's angle error grows as 1/sin(theta) toward endfire
-        R = self.r_aoa / max(math.sin(math.radians(theta)), 0.25) ** 2
+        r = self.r_aoa if not math.isfinite(sigma_deg) else math.radians(sigma_deg) ** 2
+        R = r / max(math.sin(math.radians(theta)), 0.25) ** 2
         return z, bearing, np.array([hx, hy, hx * off, hy * off]), R
 
     def _distance2(self, z, h, H, R, angle=False):
@@ -107,7 +109,7 @@ class FusionEKF:
             nu = (nu + math.pi) % (2 * math.pi) - math.pi
         return nu * nu / float(H @ self.P @ H + R)
 
-    def _associate(self, i, freqs, thetas, off):
+    def _associate(self, i, freqs, thetas, off, sigma_deg=math.nan):
         """Index of the detection nearest the prediction (Doppler and AoA, normalized), or
         None when none is inside the gate."""
         dm = self._doppler_model(i, off)
@@ -118,7 +120,7 @@ class FusionEKF:
             if not math.isfinite(f):
                 continue
             d2 = self._distance2(f, dm[0], dm[1], self.r_dop)
-            am = self._aoa_model(i, th, off)
+            am = self._aoa_model(i, th, off, sigma_deg)
             if am is not None:
                 d2 += self._distance2(*am, angle=True)
             if d2 < best_d2:
@@ -142,7 +144,7 @@ class FusionEKF:
                 expanded.append(m)
                 continue
             i = m.receiver
-            k = self._associate(i, m.doppler_hz, m.aoa_deg, m.offset_s)
+            k = self._associate(i, m.doppler_hz, m.aoa_deg, m.offset_s, m.aoa_sigma_deg)
             if k is None:
                 if len(m.doppler_hz):
                     flags.append(f"{self.links[i].name}:unassociated")
@@ -152,10 +154,11 @@ class FusionEKF:
                 # the gap filler followed the same echo: its value interpolated to t is the
                 # better measurement (no offset to bridge with a constant velocity)
                 expanded += [DopplerMeasurement(i, float(m.doppler_at_t_hz), 1.0, 0.0),
-                             AoaMeasurement(i, float(m.aoa_at_t_deg), 0.0)]
+                             AoaMeasurement(i, float(m.aoa_at_t_deg), 0.0, m.aoa_sigma_deg)]
             else:
                 expanded += [DopplerMeasurement(i, float(m.doppler_hz[k]), 1.0, m.offset_s),
-                             AoaMeasurement(i, float(m.aoa_deg[k]), m.offset_s)]
+                             AoaMeasurement(i, float(m.aoa_deg[k]), m.offset_s,
+                                            m.aoa_sigma_deg)]
         for m in expanded:
             name = self.links[m.receiver].name
             if isinstance(m, DopplerMeasurement):
@@ -165,7 +168,7 @@ class FusionEKF:
                 if dm is not None and not self._update(f, dm[0], dm[1], self.r_dop / w):
                     flags.append(f"{name}:doppler_outlier")
             else:
-                am = self._aoa_model(m.receiver, m.aoa_deg, m.offset_s)
+                am = self._aoa_model(m.receiver, m.aoa_deg, m.offset_s, m.sigma_deg)
                 if am is not None and not self._update(*am, angle=True):
                     flags.append(f"{name}:aoa_outlier")
         # one flat array per step (half the memory of six objects: offline keeps every step)

@@ -159,7 +159,7 @@ class FusionMethod:
                 # (a walker's or a car's echo is often stronger than the drone's)
                 n = s.nearby
                 meas.append(DetectionSet(i, n.doppler_hz, n.aoa_deg, n.offset_s, s.doppler_hz,
-                                         s.aoa_deg))
+                                         s.aoa_deg, s.aoa_sigma_deg))
                 continue
             filled = "interpolated" in s.flags or "extrapolated" in s.flags
             weight = 0.0 if filled else 1.0
@@ -169,7 +169,7 @@ class FusionMethod:
                 weight = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / self.notch_hz ** 2
             meas.append(DopplerMeasurement(i, s.doppler_hz, weight, 0.0))
             if self.links[i].estimator is not None:
-                meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
+                meas.append(AoaMeasurement(i, s.aoa_deg, 0.0, s.aoa_sigma_deg))
         flags = flags + self.ekf.step(t, meas)
         self.pending.append((t, f, flags))
         if self.lag is not None and len(self.ekf.hist) > self.lag:

@@ -41,6 +41,9 @@ class Detections:
     baseline_doppler_hz: float = math.nan
     baseline_magnitude: float = 0.0
     snapshots: np.ndarray = field(default_factory=lambda: np.zeros((0, 1), dtype=np.complex64))
+    # the receiver's array calibration (calibration.direct_path_calibrator): True calibrated,
+    # False not (its bearings are down-weighted), None no calibrator
+    array_calibrated: Optional[bool] = None
 
     @property
     def count(self):
@@ -70,7 +73,9 @@ class Hop:
     flags: single, averaged, interpolated, extrapolated, gated, reacquired, before_start,
     invalid, after_time_backwards (gap filler), baseline_held, smoothed.
     count: detections in the hop; snapshot and magnitude: of the chosen detection (None and
-    0 for a miss); aoa_deg: the engine's AoA of the snapshot (NaN without one).
+    0 for a miss); aoa_deg: the engine's AoA of the snapshot (NaN without one);
+    aoa_sigma_deg: its sigma when it differs from the tracker's aoa_sigma_deg (an
+    uncalibrated array's), else NaN.
     """
 
     receiver: str
@@ -83,6 +88,7 @@ class Hop:
     magnitude: float = 0.0
     candidates: Optional[Candidates] = None
     aoa_deg: float = math.nan
+    aoa_sigma_deg: float = math.nan
 
 
 @dataclass
@@ -99,12 +105,14 @@ class Nearby:
 @dataclass
 class Sample:
     """One receiver at one grid time: Doppler and AoA interpolated between its hops, the
-    union of the two hops' flags, and the nearby detections (None if none or not kept)."""
+    union of the two hops' flags, and the nearby detections (None if none or not kept);
+    aoa_sigma_deg: the larger of the two hops' (NaN: the tracker's aoa_sigma_deg)."""
 
     doppler_hz: float
     flags: set
     aoa_deg: float
     nearby: Optional[Nearby] = None
+    aoa_sigma_deg: float = math.nan
 
 
 @dataclass
@@ -120,18 +128,20 @@ class DopplerMeasurement:
 
 @dataclass
 class AoaMeasurement:
-    """An AoA for the EKF: receiver index, angle from the array axis (deg), offset_s."""
+    """An AoA for the EKF: receiver index, angle from the array axis (deg), offset_s, and
+    sigma_deg (NaN: the EKF's aoa_sigma_deg; an uncalibrated array's is larger)."""
 
     receiver: int
     aoa_deg: float
     offset_s: float = 0.0
+    sigma_deg: float = math.nan
 
 
 @dataclass
 class DetectionSet:
     """All of one receiver's nearby detections: the EKF updates with the one its prediction
     explains; doppler_at_t_hz / aoa_at_t_deg are the gap filler's values at the step time,
-    used instead when they follow the same echo."""
+    used instead when they follow the same echo; aoa_sigma_deg as AoaMeasurement's sigma_deg."""
 
     receiver: int
     doppler_hz: np.ndarray
@@ -139,6 +149,7 @@ class DetectionSet:
     offset_s: float
     doppler_at_t_hz: float
     aoa_at_t_deg: float
+    aoa_sigma_deg: float = math.nan
 
 
 @dataclass
