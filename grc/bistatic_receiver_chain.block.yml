@@ -16,6 +16,12 @@ parameters:
   label: Raster folder (optional)
   dtype: string
   default: ''
+- id: calibrate
+  label: Array calibration
+  dtype: bool
+  default: 'True'
+  options: ['True', 'False']
+  option_labels: ['On (from the direct path)', 'Off']
 
 outputs:
 - label: detections
@@ -27,7 +33,7 @@ asserts:
 
 templates:
   imports: from gnuradio import bistatic
-  make: bistatic.receiver_chain(${scenario}, ${receiver}, ${raster_dir})
+  make: bistatic.receiver_chain(${scenario}, ${receiver}, ${raster_dir}, ${calibrate})
 
 documentation: |-
   One receiver of a scenario, as `gr-bistatic track` runs it: its SigMF recording ->
@@ -49,6 +55,10 @@ documentation: |-
   - Raster folder: if set, |R(f)| in dB is written to <folder>/<receiver>_caf_db.f32 as
     float32 vectors of
     2*floor(max_doppler_hz*window_s)+1 bins (spaced 1/window_s, centred on 0 Hz), one per hop.
+  - Array calibration: with 2 or more elements, a Direct-Path Calibrator between the
+    canceller and the detections divides every snapshot by the element gains estimated from
+    the direct path (the eNB's position is in the scenario) and marks each hop
+    array_calibrated (docs/calibration.md). Off: the snapshots as recorded.
 
   Output
   - detections (message): the CAF detector's per-hop dict (see the CAF Detector block).

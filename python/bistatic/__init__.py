@@ -18,5 +18,6 @@ from .sigmf_io import sigmf_source, sigmf_sink, SigmfRecording, SigmfWriter, Rec
 from .scene_source import scene_source  # noqa: E402,F401
 from .scenario import ScenarioError, read_scenario, write_scenario  # noqa: E402,F401
 from .receiver_chain import receiver_chain, receiver_chains  # noqa: E402,F401
+from .calibration import direct_path_calibrator, DirectPathCalibrator  # noqa: E402,F401
 from .config import resolve as resolve_config, ResolvedConfig  # noqa: E402,F401
 from .track_plot import track_plot  # noqa: E402,F401

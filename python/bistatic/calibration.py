@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pmt
+from gnuradio import gr
 
 from . import geometry
 
@@ -71,6 +72,7 @@ class ArrayCalibration:
     reason: str = ""           # "" or endfire / weak direct path / model misfit / settling
     enb_angle_from_axis_deg: float = math.nan
     coefficient_snr_db: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    since_s: float = math.nan  # centre of the oldest sub-CIT since the last restart (the tune)
 
 
 class DirectPathCalibrator:
@@ -159,6 +161,7 @@ class DirectPathCalibrator:
         self._history = deque(maxlen=self.window_sub_cits)  # (rel, sigma_rel, misfit)
         self._pending = None
         self._weak = False  # the newest sub-CIT was below min_coefficient_snr_db
+        self._since_s = math.nan
         self._calibration = self._make(math.nan)
 
     @classmethod
@@ -176,6 +179,7 @@ class DirectPathCalibrator:
         """Forget the estimate (e.g. on a tune command or an rx_freq tag)."""
         self._history.clear()
         self._pending = None
+        self._since_s = math.nan
         self.restarts += 1
         self._calibration = self._make(self._calibration.time_s)
 
@@ -203,7 +207,7 @@ class DirectPathCalibrator:
         er = sd / np.abs(b)
         sigma_rel = np.sqrt(er ** 2 + er[0] ** 2)
         sigma_rel[0] = 0.0
-        sample = (rel, sigma_rel, np.asarray(e.misfit, float))
+        sample = (rel, sigma_rel, np.asarray(e.misfit, float), float(e.time_s))
         if self._history:
             g = self._mean()
             scatter = self._scatter(g)
@@ -214,6 +218,7 @@ class DirectPathCalibrator:
                         np.abs(rel - self._pending[0]) / np.abs(self._pending[0]) <= thr):
                     first = self._pending
                     self.restart()
+                    self._since_s = first[3]
                     self._history.append(first)
                     self._history.append(sample)
                 else:
@@ -221,6 +226,8 @@ class DirectPathCalibrator:
                 self._calibration = self._make(e.time_s, snr)
                 return self._calibration
         self._pending = None
+        if not self._history:
+            self._since_s = sample[3]
         self._history.append(sample)
         self._calibration = self._make(e.time_s, snr)
         return self._calibration
@@ -277,4 +284,185 @@ class DirectPathCalibrator:
             reason = MISFIT
         return ArrayCalibration(time_s, g, scatter, expected, phase_std, misfit, n,
                                 self.restarts, reason == "", reason,
-                                self.enb_angle_from_axis_deg, snr_db)
+                                self.enb_angle_from_axis_deg, snr_db, self._since_s)
+
+
+class direct_path_calibrator(gr.basic_block):
+    """GR block: one receiver's array calibration from its canceller's direct path, applied
+    to its detector's snapshots (docs/calibration.md).
+
+    Message inputs: ``direct_path`` (the multicit_canceller's port), ``detections`` (the
+    caf_detector's). Message output ``detections``: the same dicts with every snapshot
+    divided by the element gains, and ``array_calibrated`` added (detection.py): True when
+    the snapshots are calibrated, False when the calibration is not valid (endfire, weak
+    direct path, model misfit, settling): the snapshots then pass unchanged and the tracker
+    down-weights their bearings.
+
+    A hop centred at t takes the calibration after the newest sub-CIT centred at or before t:
+    causal, and the same in every run whatever order the two ports' messages are handled in.
+    A hop waits until a sub-CIT after it has been taken (the canceller runs ~0.5 s ahead of
+    the detector, so it rarely waits), or until the streams end; at most MAX_HELD hops wait.
+
+    num_elements, spacing_m, carrier_hz: the ULA; receiver_m, axis_deg, illuminator_m: the
+    scenario's receiver (element 0), array axis (deg) and eNB position (m). hop_s, window_s:
+    the detector's (caf_detector.hop_s(), window_s()): a hop's time on the canceller's clock
+    (seconds from its first input item, the direct_path messages' time_s) is then its window
+    centre (hop_index + 1) hop_s - window_s / 2, also when the detector's time_s is device
+    time (rx_time); 0: the detections' time_s is taken as is (streams without rx_time).
+    enabled: False
+    (or fewer than 2 elements) passes the detections through unchanged, without
+    ``array_calibrated`` (the bearings are then trusted as the tracker is configured). Other
+    keyword arguments: DirectPathCalibrator's. Logs the endfire geometry once at start, once
+    when the calibration becomes valid (gains and residual per element) or stops being valid
+    (the reason), every retune, and the final gains and residuals at stop().
+    """
+
+    MAX_HELD = 64
+
+    def __init__(self, num_elements=4, spacing_m=0.081, carrier_hz=1.85e9,
+                 receiver_m=(0.0, 0.0), axis_deg=0.0, illuminator_m=(100.0, 100.0), enabled=True,
+                 hop_s=0.0, window_s=0.0, **kw):
+        gr.basic_block.__init__(self, name="direct_path_calibrator", in_sig=None, out_sig=None)
+        from . import grlog
+        self.log = grlog.BlockLog(self)
+        self.calibrator = None
+        if enabled and int(num_elements) >= 2:
+            self.calibrator = DirectPathCalibrator.from_geometry(
+                receiver_m, axis_deg, illuminator_m, num_elements, spacing_m, carrier_hz, **kw)
+        # (sub-CIT centre, calibration after it) of the newest direct_path messages
+        self._history = deque(maxlen=256)
+        self.hop_s, self.window_s = float(hop_s), float(window_s)
+        self._held = deque()   # (time_s, detections message) waiting for a later sub-CIT
+        self._valid = None     # validity last logged
+        self._endfire_said = False
+        self.calibrated_hops = 0
+        self.uncalibrated_hops = 0
+        self.message_port_register_in(pmt.intern("direct_path"))
+        self.message_port_register_in(pmt.intern("detections"))
+        self.message_port_register_out(pmt.intern("detections"))
+        self.set_msg_handler(pmt.intern("direct_path"), self.handle_direct_path)
+        self.set_msg_handler(pmt.intern("detections"), self.handle_detections)
+        # GNU Radio ends a message-only block at its FIRST upstream "done": the canceller
+        # ends before the detector, whose last hops (and "eos") must still pass
+        self._upstream_done = 0
+        self.set_msg_handler(pmt.intern("system"), self.handle_system)
+
+    def handle_system(self, msg):
+        if pmt.is_pair(msg) and pmt.eqv(pmt.car(msg), pmt.intern("done")):
+            self._upstream_done += 1
+            if self._upstream_done < 2:
+                return
+            for name, handler in (("direct_path", self.handle_direct_path),
+                                  ("detections", self.handle_detections)):
+                port = pmt.intern(name)
+                while (queued := self.gateway.delete_head_nowait(port)) is not None:
+                    handler(queued)
+            self._release(everything=True)
+        self.system_handler(msg)
+
+    def start(self):
+        self._upstream_done = 0
+        c = self.calibrator
+        if c is not None and c.endfire and not self._endfire_said:
+            self._endfire_said = True
+            self.log.warning("eNB %.1f deg from the array axis (within %.0f deg of endfire): "
+                             "no calibration from the direct path; this receiver's bearings "
+                             "are down-weighted", c.enb_angle_from_axis_deg,
+                             c.min_angle_from_axis_deg)
+        return True
+
+    def handle_direct_path(self, msg):
+        if self.calibrator is None:
+            return
+        before = self.calibrator.restarts
+        try:
+            e = msg if isinstance(msg, DirectPathEstimate) else DirectPathEstimate.from_pmt(msg)
+            cal = self.calibrator.update(e)
+        except (ValueError, RuntimeError, TypeError) as err:
+            self.log.warning("%s", err, key="bad direct_path message")
+            return
+        self._history.append((float(e.time_s), cal))
+        if self.calibrator.restarts != before:
+            self.log.info("element gains stepped at %.2f s (a retune): calibration restarted",
+                          cal.since_s)
+        if cal.valid != self._valid and not self.calibrator.endfire:
+            if cal.valid:
+                self.log.info("calibrated at %.2f s from %d sub-CITs: %s", cal.time_s,
+                              cal.sub_cits, self.describe(cal))
+            elif self._valid:
+                self.log.warning("calibration not valid at %.2f s (%s): bearings down-weighted",
+                                 cal.time_s, cal.reason, key=f"calibration {cal.reason}")
+            self._valid = cal.valid
+        self._release()
+
+    def calibration_at(self, time_s):
+        """The calibration after the newest sub-CIT centred at or before time_s, or None."""
+        for t, cal in reversed(self._history):
+            if t <= time_s + 1e-9:
+                return cal
+        return None
+
+    def handle_detections(self, msg):
+        if self.calibrator is None or not pmt.is_dict(msg):
+            self.message_port_pub(pmt.intern("detections"), msg)
+            return
+        self._held.append((self._stream_time_s(msg), msg))
+        self._release()
+
+    def _stream_time_s(self, msg):
+        """The hop's window centre on the canceller's clock (NaN if the message has none)."""
+        if self.hop_s > 0:
+            k = pmt.dict_ref(msg, pmt.intern("hop_index"), pmt.PMT_NIL)
+            if pmt.is_integer(k) or pmt.is_uint64(k):
+                k = pmt.to_uint64(k) if pmt.is_uint64(k) else pmt.to_long(k)
+                return (k + 1) * self.hop_s - 0.5 * self.window_s
+        t = pmt.dict_ref(msg, pmt.intern("time_s"), pmt.PMT_NIL)
+        return pmt.to_double(t) if pmt.is_real(t) else math.nan
+
+    def _release(self, everything=False):
+        newest = self._history[-1][0] if self._history else -math.inf
+        while self._held:
+            t, msg = self._held[0]
+            # a hop without a time goes out with the one before it
+            if not (everything or len(self._held) > self.MAX_HELD or not math.isfinite(t)
+                    or newest > t):
+                break
+            self._held.popleft()
+            self._publish(msg, self.calibration_at(t) if math.isfinite(t) else None)
+
+    def _publish(self, msg, cal):
+        ok = cal is not None and cal.valid
+        key = pmt.intern("snapshots")
+        snaps = pmt.dict_ref(msg, key, pmt.PMT_NIL)
+        M = self.calibrator.num_elements
+        if ok and pmt.is_c32vector(snaps) and pmt.length(snaps) % M == 0 and pmt.length(snaps):
+            x = np.asarray(pmt.c32vector_elements(snaps), np.complex64).reshape(-1, M)
+            x = (x / cal.gains).astype(np.complex64).ravel()
+            msg = pmt.dict_add(msg, key, pmt.init_c32vector(len(x), x.tolist()))
+        if ok:
+            self.calibrated_hops += 1
+        else:
+            self.uncalibrated_hops += 1
+        msg = pmt.dict_add(msg, pmt.intern("array_calibrated"), pmt.from_bool(bool(ok)))
+        self.message_port_pub(pmt.intern("detections"), msg)
+
+    @staticmethod
+    def describe(cal):
+        """Gains (dB, deg) and residual (deg rms per sub-CIT) per element, one line."""
+        g = cal.gains
+        res = np.degrees(np.nan_to_num(cal.residual))
+        return ", ".join(f"e{m} {20 * math.log10(abs(g[m])):+.2f} dB "
+                         f"{math.degrees(np.angle(g[m])):+.1f} deg (residual {res[m]:.2f} deg)"
+                         for m in range(1, len(g)))
+
+    def stop(self):
+        if self.calibrator is not None:
+            self._release(everything=True)
+            c = self.calibrator.calibration
+            if c.sub_cits:
+                self.log.info("final: %s; %d sub-CITs, %d retune(s), %d hops calibrated, "
+                              "%d not%s", self.describe(c), c.sub_cits, c.restarts,
+                              self.calibrated_hops, self.uncalibrated_hops,
+                              f" ({c.reason})" if c.reason else "")
+        self.log.summary()
+        return True

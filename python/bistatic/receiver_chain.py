@@ -21,9 +21,14 @@ class receiver_chain(gr.hier_block2):
     scenario: path of the scenario YAML; receiver: the receiver's name or index in it.
     raster_dir: if given, the |R(f)| dB raster (float32 vectors of doppler_bins(), one per
     hop) is written to raster_dir/<receiver>_caf_db.f32, for the report's spectrogram.
+    calibrate: with an array (2 or more elements), a calibration.direct_path_calibrator
+    between the canceller's ``direct_path`` and the detector's detections divides every
+    snapshot by the element gains estimated from the direct path (the eNB's direction is
+    known from the scenario) and marks each hop ``array_calibrated`` (docs/calibration.md);
+    False passes the detector's snapshots unchanged. ``calibrator``: that block or None.
     """
 
-    def __init__(self, scenario, receiver=0, raster_dir=""):
+    def __init__(self, scenario, receiver=0, raster_dir="", calibrate=True):
         from . import bistatic_python as cpp
         from .config import OVERRIDABLE, block_overrides
         from .scenario import read_scenario
@@ -70,7 +75,23 @@ class receiver_chain(gr.hier_block2):
         for k in range(m + 1):
             self.connect((self.source, k), (self.canceller, k), (self.detector, k))
         self.connect(self.detector, self.raster)
-        self.msg_connect(self.detector, "detections", self, "detections")
+        self.calibrator = None
+        if calibrate and m >= 2 and rx.get("array"):
+            from .calibration import direct_path_calibrator
+            arr = rx["array"]
+            self.calibrator = direct_path_calibrator(
+                m, float(arr["spacing_m"]), float(rx["carrier_hz"]), rx["position_m"],
+                float(arr.get("axis_deg", 0.0)), rx["illuminator_m"],
+                hop_s=self.hop_s, window_s=self.detector.window_s())
+            try:  # its log lines name the receiver (an alias is unique per process)
+                self.calibrator.set_block_alias(f"calibrator_{self.receiver}")
+            except RuntimeError:
+                pass
+            self.msg_connect(self.canceller, "direct_path", self.calibrator, "direct_path")
+            self.msg_connect(self.detector, "detections", self.calibrator, "detections")
+            self.msg_connect(self.calibrator, "detections", self, "detections")
+        else:
+            self.msg_connect(self.detector, "detections", self, "detections")
         self.sample_rate_hz = fs
         self.duration_s = self.source.num_samples / fs
 
@@ -87,19 +108,20 @@ class receiver_chains(gr.hier_block2):
     message port ``detections`` (connect it to the tracker's). The block GRC's replay graph and
     `gr-bistatic track` both use, so that a scenario of any number of receivers replays.
 
-    scenario: path of the scenario YAML (or a read Scenario); raster_dir: as receiver_chain's.
-    chains: the receiver_chain blocks (config.resolve(scenario, chains) reads their detectors'
-    grid). hop_s: the detectors' hop (s).
+    scenario: path of the scenario YAML (or a read Scenario); raster_dir, calibrate: as
+    receiver_chain's. chains: the receiver_chain blocks (config.resolve(scenario, chains)
+    reads their detectors' grid). hop_s: the detectors' hop (s).
     """
 
-    def __init__(self, scenario, raster_dir=""):
+    def __init__(self, scenario, raster_dir="", calibrate=True):
         from .scenario import read_scenario
 
         scn = read_scenario(scenario) if isinstance(scenario, (str, os.PathLike)) else scenario
         gr.hier_block2.__init__(self, "receiver_chains", gr.io_signature(0, 0, 0),
                                 gr.io_signature(0, 0, 0))
         self.message_port_register_hier_out("detections")
-        self.chains = [receiver_chain(scn, rx["name"], raster_dir or "") for rx in scn.receivers]
+        self.chains = [receiver_chain(scn, rx["name"], raster_dir or "", calibrate)
+                       for rx in scn.receivers]
         for chain, rec in zip(self.chains, scn.recordings):
             window_s = chain.detector.window_s()
             if chain.duration_s < window_s:

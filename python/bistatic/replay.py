@@ -22,11 +22,12 @@ from .tracking.blocks import tracker
 
 
 class replay_flowgraph(gr.top_block):
-    def __init__(self, scenario_path, outputs, raster_dir=None):
-        """outputs: list of (method, start, csv_path), start "scenario" or "aoa"."""
+    def __init__(self, scenario_path, outputs, raster_dir=None, calibrate=True):
+        """outputs: list of (method, start, csv_path), start "scenario" or "aoa"; calibrate:
+        the arrays' calibration from the direct path (receiver_chain's)."""
         gr.top_block.__init__(self, "bistatic_replay", catch_exceptions=False)
         scn = read_scenario(scenario_path)
-        self.chains = receiver_chains(scn, raster_dir or "")
+        self.chains = receiver_chains(scn, raster_dir or "", calibrate)
         # what the tracker, sink and report need, with the detectors' actual grid
         self.config = resolve(scn, self.chains.chains)
         self.duration_s = self.chains.duration_s
@@ -75,11 +76,12 @@ class ReplayResult:
         return "no track rows (the receivers' detections never overlap in time)"
 
 
-def run(scenario_path, outputs, raster_dir=None, progress=None):
-    """Runs the replay flowgraph; progress(done_s, total_s) is called twice a second.
+def run(scenario_path, outputs, raster_dir=None, progress=None, calibrate=True):
+    """Runs the replay flowgraph (calibrate: replay_flowgraph's); progress(done_s, total_s) is
+    called twice a second.
     Ctrl-C stops the flowgraph: the result then holds the rows computed so far (flagged
     `interrupted`) and says interrupted."""
-    tb = replay_flowgraph(scenario_path, outputs, raster_dir)
+    tb = replay_flowgraph(scenario_path, outputs, raster_dir, calibrate)
     errors = []
 
     def body():
@@ -118,6 +120,7 @@ def run(scenario_path, outputs, raster_dir=None, progress=None):
                         config=tb.config)
 
 
-def track(scenario_path, out_csv, method="fusion", start="scenario", raster_dir=None, progress=None):
+def track(scenario_path, out_csv, method="fusion", start="scenario", raster_dir=None, progress=None,
+          calibrate=True):
     """The CLI's `track`: one method, one CSV."""
-    return run(scenario_path, [(method, start, out_csv)], raster_dir, progress)
+    return run(scenario_path, [(method, start, out_csv)], raster_dir, progress, calibrate)
