@@ -45,7 +45,8 @@ documentation: |-
   memory for the 0.5 s it holds, no conversion in the source). The scenario's processing section overrides block parameters:
   processing: {multicit_canceller: {taps, cit_s, doppler_taps, regularization,
   estimation_decimation, lead_taps}, caf_detector: {window_s, hop_s, max_doppler_hz,
-  delay_bins, gamma, cfar_cells, guard_cells, min_doppler_hz}}; unknown keys are ignored with
+  delay_bins, gamma, cfar_cells, guard_cells, min_doppler_hz}, direct_path_calibrator:
+  {min_angle_from_axis_deg, window_sub_cits, max_misfit, ... (DirectPathCalibrator's)}}; unknown keys are ignored with
   a warning. The recording is played to a whole number of hops and ends with the "eos" tag,
   so the detector's last message tells the tracker this receiver is done.
 

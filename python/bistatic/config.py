@@ -20,6 +20,11 @@ OVERRIDABLE = {
                            "estimation_decimation", "lead_taps"),
     "caf_detector": ("window_s", "hop_s", "max_doppler_hz", "delay_bins", "gamma", "cfar_cells",
                      "guard_cells", "censor_cells", "min_doppler_hz"),
+    # calibration.DirectPathCalibrator's (receiver_chain builds one per array)
+    "direct_path_calibrator": ("window_sub_cits", "min_sub_cits", "step_sigma",
+                               "step_min_relative", "min_coefficient_snr_db", "max_phase_std_deg",
+                               "max_misfit", "expected_lag_samples", "max_lag_error_samples",
+                               "min_angle_from_axis_deg"),
 }
 
 

@@ -372,6 +372,16 @@ class qa_calibration_end_to_end(unittest.TestCase):
             tb.msg_connect(chain, "detections", dbg, "store")
             tb.run()
             dets = [detection.from_pmt(dbg.get_message(i)) for i in range(dbg.num_messages())]
+            # the scenario's processing.direct_path_calibrator reaches the calibrator: rx2's
+            # eNB at 4.3 deg is no longer "endfire" with a 3 deg limit
+            import dataclasses
+            from gnuradio.bistatic.scenario import read_scenario
+            scn = read_scenario(yml)
+            scn = dataclasses.replace(scn, processing={
+                "direct_path_calibrator": {"min_angle_from_axis_deg": 3.0}})
+            cal = receiver_chain(scn, "rx2").calibrator.calibrator
+            self.assertEqual(cal.min_angle_from_axis_deg, 3.0)
+            self.assertFalse(cal.endfire)
         self.assertTrue(all(d.array_calibrated is None for d in dets))
         err, pred = bearing_errors(sc, sc.receivers[0], dets, None)
         print(f"uncalibrated: bearing error median {np.median(err):+.3f} deg, predicted "

@@ -25,7 +25,9 @@ class receiver_chain(gr.hier_block2):
     between the canceller's ``direct_path`` and the detector's detections divides every
     snapshot by the element gains estimated from the direct path (the eNB's direction is
     known from the scenario) and marks each hop ``array_calibrated`` (docs/calibration.md);
-    False passes the detector's snapshots unchanged. ``calibrator``: that block or None.
+    False passes the detector's snapshots unchanged; the scenario's
+    processing.direct_path_calibrator overrides DirectPathCalibrator's parameters (e.g.
+    min_angle_from_axis_deg). ``calibrator``: that block or None.
     """
 
     def __init__(self, scenario, receiver=0, raster_dir="", calibrate=True):
@@ -82,7 +84,9 @@ class receiver_chain(gr.hier_block2):
             self.calibrator = direct_path_calibrator(
                 m, float(arr["spacing_m"]), float(rx["carrier_hz"]), rx["position_m"],
                 float(arr.get("axis_deg", 0.0)), rx["illuminator_m"],
-                hop_s=self.hop_s, window_s=self.detector.window_s())
+                hop_s=self.hop_s, window_s=self.detector.window_s(),
+                **block_overrides(scn, "direct_path_calibrator",
+                                  OVERRIDABLE["direct_path_calibrator"], log))
             try:  # its log lines name the receiver (an alias is unique per process)
                 self.calibrator.set_block_alias(f"calibrator_{self.receiver}")
             except RuntimeError:
