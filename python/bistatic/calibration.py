@@ -158,7 +158,7 @@ class DirectPathCalibrator:
                            180.0 - self.enb_angle_from_axis_deg) < self.min_angle_from_axis_deg
         self.restarts = 0
         self.rejected = 0  # sub-CITs not used: weak, off the expected lag, wrong size
-        self._history = deque(maxlen=self.window_sub_cits)  # (rel, sigma_rel, misfit)
+        self._history = deque(maxlen=self.window_sub_cits)  # (rel, sigma_rel, misfit, time_s)
         self._pending = None
         self._weak = False  # the newest sub-CIT was below min_coefficient_snr_db
         self._since_s = math.nan
