@@ -94,9 +94,9 @@ class Tracker:
     a receiver's direct-path calibrator marks not calibrated (Detections.array_calibrated
     False: endfire, settling, weak direct path; element phase errors of up to 20 deg bias a
     4-element bearing by degrees, not noise that averages out). Integration: max_cond
-    (links.MAX_COND), integration ("trapezoid" or the paper's "euler"). aoa_method: "beamscan" or "music". max_speed_mps:
-    a faster jump is implausible; start_speed_mps: the speed a start's AoA check allows for (and
-    the fusion EKF's sigma of its first velocity). initial_position_sigma_m: the known start's
+    (links.MAX_COND), integration ("trapezoid" or the paper's "euler"). aoa_method:
+    "beamscan" or "music". max_speed_mps: a faster jump is implausible; start_speed_mps: the
+    speed a start's AoA check allows for (and the fusion EKF's sigma of its first velocity). initial_position_sigma_m: the known start's
     position sigma (scenario target.initial_position_sigma_m). notch_hz: the detector's
     min_doppler_hz (|f| below it is never detected).
     window_s: the detector's CAF window (s), which places a stream's first sample (time 0,

@@ -16,8 +16,9 @@ class FusionEKF:
     """EKF on [x, y, vx, vy], measurements: bistatic Doppler and AoA bearings.
 
     accel_mps2: white acceleration (process noise); doppler_sigma_hz, aoa_sigma_deg:
-    measurement sigmas (a measurement's own sigma_deg replaces aoa_sigma_deg; the AoA's grows as 1/sin(theta) toward endfire); huber_k: innovations
-    beyond huber_k sigma are down-weighted; gate_sigma: beyond it they are rejected;
+    measurement sigmas (an AoA measurement's own sigma_deg replaces aoa_sigma_deg; the AoA's
+    grows as 1/sin(theta) toward endfire); huber_k: innovations beyond huber_k sigma are
+    down-weighted; gate_sigma: beyond it they are rejected;
     associate_chi2: the joint (Doppler, AoA) distance within which a detection is associated
     (chi-square, 2 degrees of freedom, 99 %).
     """
