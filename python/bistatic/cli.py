@@ -127,6 +127,8 @@ def cmd_track(a):
           f"in {dt:.1f} s ({result.duration_s / max(dt, 1e-9):.1f}x real time)")
     if result.time_origin_s:
         print(f"time 0 of the track is {result.time_origin_s:.6f} s of the recordings' device time")
+    for note in result.calibration_notes():  # the calibrators' log is below the CLI's level
+        log.warning("%s", note)
     if rows == 0:
         raise CliError(f"no track: {result.no_track_reason(a.start)}")
     if _nonfinite:  # the track is written; the bad samples still deserve a failing exit

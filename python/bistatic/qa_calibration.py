@@ -482,6 +482,17 @@ class qa_calibrator_block(unittest.TestCase):
             self.assertAlmostEqual(ekf.P[0, 0], 1 / (1 / 4.0 + 1 / r ** 2), places=9)
             self.assertAlmostEqual(ekf.P[1, 1], 4.0, places=9)  # along the bearing: no news
 
+    def test_replay_result_names_uncalibrated_arrays(self):
+        """What `gr-bistatic track` prints (the calibrators' log is below its log level)."""
+        from gnuradio.bistatic.replay import ReplayResult
+        endfire = calibration.DirectPathCalibrator(4, SPACING, CARRIER_HZ, 12.9).calibration
+        fine = calibration.DirectPathCalibrator(4, SPACING, CARRIER_HZ, 62.0).calibration
+        r = ReplayResult(1.0, 1.0, [0], False, {}, {}, {}, 0.0, None,
+                         {"rx1": (0, 306, endfire), "rx2": (300, 6, fine)})
+        self.assertEqual(r.calibration_notes(), [
+            "rx1: array not calibrated (endfire, eNB 12.9 deg from the axis) for 306 of 306 "
+            "hops: its bearings were down-weighted"])
+
     def test_engine_gives_uncalibrated_hops_their_sigma(self):
         """The tracker engine: hops of a time the calibrator marked array_calibrated False get
         uncalibrated_aoa_sigma_deg, calibrated ones and receivers without a calibrator NaN."""

@@ -59,6 +59,23 @@ class ReplayResult:
     recordings: dict          # receiver name -> recording path
     time_origin_s: float      # absolute time (rx_time / core:datetime) of track time 0; 0 if none
     config: object            # the run's config.ResolvedConfig (the report's receivers, grid)
+    # receiver name -> (calibrated hops, uncalibrated hops, calibration.ArrayCalibration at
+    # the end) of each receiver with a direct-path calibrator
+    calibration: dict = None
+
+    def calibration_notes(self):
+        """One line per receiver whose array was not calibrated for more than a tenth of its
+        hops (the first ~0.6 s always are: the calibration settles)."""
+        notes = []
+        for name, (good, bad, cal) in (self.calibration or {}).items():
+            if bad <= 0.1 * (good + bad):
+                continue
+            why = cal.reason or "not valid for a while"
+            if why == "endfire":
+                why += f", eNB {cal.enb_angle_from_axis_deg:.1f} deg from the axis"
+            notes.append(f"{name}: array not calibrated ({why}) for {bad} of {good + bad} hops: "
+                         f"its bearings were down-weighted")
+        return notes
 
     def no_track_reason(self, start="scenario"):
         """One line saying why a track has no rows: the receiver that saw nothing and the
@@ -117,7 +134,12 @@ def run(scenario_path, outputs, raster_dir=None, progress=None, calibrate=True):
                         hops=dict(counts.hops), detected_hops=dict(counts.detected_hops),
                         recordings={r.name: r.recording for r in tb.config.receivers},
                         time_origin_s=counts.engine.time_origin_s or 0.0,
-                        config=tb.config)
+                        config=tb.config,
+                        calibration={c.receiver: (c.calibrator.calibrated_hops,
+                                                  c.calibrator.uncalibrated_hops,
+                                                  c.calibrator.calibrator.calibration)
+                                     for c in tb.chains.chains
+                                     if c.calibrator is not None and c.calibrator.calibrator})
 
 
 def track(scenario_path, out_csv, method="fusion", start="scenario", raster_dir=None, progress=None,
