@@ -51,8 +51,10 @@ log = logging.getLogger(__name__)
 _KNOWN_KEYS = {
     "receiver", "time_s", "hop_index", "valid", "flags", "doppler_hz", "magnitude",
     "threshold", "snr_db", "delay_samples", "baseline_doppler_hz",
-    "baseline_magnitude", "num_elements", "snapshots", "array_calibrated",
+    "baseline_magnitude", "num_elements", "snapshots",
 }
+# keys a block after the detector adds (calibration.direct_path_calibrator)
+_ADDED_KEYS = {"array_calibrated"}
 _warned_keys = set()
 
 
@@ -68,7 +70,7 @@ def from_pmt(msg):
         kv = pmt.car(it)
         items[pmt.symbol_to_string(pmt.car(kv))] = pmt.cdr(kv)
         it = pmt.cdr(it)
-    for k in items.keys() - _KNOWN_KEYS - _warned_keys:
+    for k in items.keys() - _KNOWN_KEYS - _ADDED_KEYS - _warned_keys:
         log.warning("detections: ignoring unknown key %r", k)
         _warned_keys.add(k)
 
