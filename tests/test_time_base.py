@@ -104,7 +104,8 @@ class test_time_base(unittest.TestCase):
         # as good as the recordings tracked in their own time (the CLI): the 1.8 ms left in the
         # origin moves the track by < 2 cm at the drone's <= 10 m/s
         ref = os.path.join(self.tmp, "plain.csv")
-        cli("track", self.scenario, "--out", ref)
+        # the graph above has no array calibrator: the CLI's track without it
+        cli("track", self.scenario, "--out", ref, "--no-calibration")
         self.assertLess(self.p90(out), 1.0)
         self.assertLess(abs(self.p90(out) - self.p90(ref)), 0.02)
 
