@@ -22,11 +22,12 @@ from .tracking.blocks import tracker
 
 
 class replay_flowgraph(gr.top_block):
-    def __init__(self, scenario_path, outputs, raster_dir=None):
-        """outputs: list of (method, start, csv_path), start "scenario" or "aoa"."""
+    def __init__(self, scenario_path, outputs, raster_dir=None, calibrate=True):
+        """outputs: list of (method, start, csv_path), start "scenario" or "aoa"; calibrate:
+        the arrays' calibration from the direct path (receiver_chain's)."""
         gr.top_block.__init__(self, "bistatic_replay", catch_exceptions=False)
         scn = read_scenario(scenario_path)
-        self.chains = receiver_chains(scn, raster_dir or "")
+        self.chains = receiver_chains(scn, raster_dir or "", calibrate)
         # what the tracker, sink and report need, with the detectors' actual grid
         self.config = resolve(scn, self.chains.chains)
         self.duration_s = self.chains.duration_s
@@ -58,6 +59,23 @@ class ReplayResult:
     recordings: dict          # receiver name -> recording path
     time_origin_s: float      # absolute time (rx_time / core:datetime) of track time 0; 0 if none
     config: object            # the run's config.ResolvedConfig (the report's receivers, grid)
+    # receiver name -> (calibrated hops, uncalibrated hops, calibration.ArrayCalibration at
+    # the end) of each receiver with a direct-path calibrator
+    calibration: dict = None
+
+    def calibration_notes(self):
+        """One line per receiver whose array was not calibrated for more than a tenth of its
+        hops (the first ~0.6 s always are: the calibration settles)."""
+        notes = []
+        for name, (good, bad, cal) in (self.calibration or {}).items():
+            if bad <= 0.1 * (good + bad):
+                continue
+            why = cal.reason or "not valid for a while"
+            if why == "endfire":
+                why += f", eNB {cal.enb_angle_from_axis_deg:.1f} deg from the axis"
+            notes.append(f"{name}: array not calibrated ({why}) for {bad} of {good + bad} hops: "
+                         f"its bearings were down-weighted")
+        return notes
 
     def no_track_reason(self, start="scenario"):
         """One line saying why a track has no rows: the receiver that saw nothing and the
@@ -75,11 +93,12 @@ class ReplayResult:
         return "no track rows (the receivers' detections never overlap in time)"
 
 
-def run(scenario_path, outputs, raster_dir=None, progress=None):
-    """Runs the replay flowgraph; progress(done_s, total_s) is called twice a second.
+def run(scenario_path, outputs, raster_dir=None, progress=None, calibrate=True):
+    """Runs the replay flowgraph (calibrate: replay_flowgraph's); progress(done_s, total_s) is
+    called twice a second.
     Ctrl-C stops the flowgraph: the result then holds the rows computed so far (flagged
     `interrupted`) and says interrupted."""
-    tb = replay_flowgraph(scenario_path, outputs, raster_dir)
+    tb = replay_flowgraph(scenario_path, outputs, raster_dir, calibrate)
     errors = []
 
     def body():
@@ -115,9 +134,15 @@ def run(scenario_path, outputs, raster_dir=None, progress=None):
                         hops=dict(counts.hops), detected_hops=dict(counts.detected_hops),
                         recordings={r.name: r.recording for r in tb.config.receivers},
                         time_origin_s=counts.engine.time_origin_s or 0.0,
-                        config=tb.config)
+                        config=tb.config,
+                        calibration={c.receiver: (c.calibrator.calibrated_hops,
+                                                  c.calibrator.uncalibrated_hops,
+                                                  c.calibrator.calibrator.calibration)
+                                     for c in tb.chains.chains
+                                     if c.calibrator is not None and c.calibrator.calibrator})
 
 
-def track(scenario_path, out_csv, method="fusion", start="scenario", raster_dir=None, progress=None):
+def track(scenario_path, out_csv, method="fusion", start="scenario", raster_dir=None, progress=None,
+          calibrate=True):
     """The CLI's `track`: one method, one CSV."""
-    return run(scenario_path, [(method, start, out_csv)], raster_dir, progress)
+    return run(scenario_path, [(method, start, out_csv)], raster_dir, progress, calibrate)

@@ -183,11 +183,11 @@ class FusionMethod:
                 # (a walker's or a car's echo is often stronger than the drone's)
                 n = s.nearby
                 meas.append(DetectionSet(i, n.doppler_hz, n.aoa_deg, n.offset_s, s.doppler_hz,
-                                         s.aoa_deg))
+                                         s.aoa_deg, s.aoa_sigma_deg))
                 continue
             meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0 if filled else 1.0, 0.0))
             if self.links[i].estimator is not None:
-                meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
+                meas.append(AoaMeasurement(i, s.aoa_deg, 0.0, s.aoa_sigma_deg))
         flags = flags + self.ekf.step(t, meas)
         if self.record is not None:
             self.record.append(t, f, flags)
