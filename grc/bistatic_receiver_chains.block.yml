@@ -15,7 +15,7 @@ parameters:
 - id: calibrate
   label: Array calibration
   dtype: bool
-  default: 'True'
+  default: 'False'
   options: ['True', 'False']
   option_labels: ['On (from the direct path)', 'Off']
 

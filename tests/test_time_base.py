@@ -105,7 +105,7 @@ class test_time_base(unittest.TestCase):
         # origin moves the track by < 2 cm at the drone's <= 10 m/s
         ref = os.path.join(self.tmp, "plain.csv")
         # the graph above has no array calibrator: the CLI's track without it
-        cli("track", self.scenario, "--out", ref, "--no-calibration")
+        cli("track", self.scenario, "--out", ref)
         self.assertLess(self.p90(out), 1.0)
         self.assertLess(abs(self.p90(out) - self.p90(ref)), 0.02)
 

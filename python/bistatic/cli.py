@@ -117,7 +117,7 @@ def cmd_track(a):
     with Progress("track") as progress:
         result = replay.track(a.scenario, out, method=a.method, start=a.start,
                               raster_dir=a.raster_dir, progress=progress,
-                              calibrate=not a.no_calibration)
+                              calibrate=a.calibrate)
     rows = result.rows[0]
     if result.interrupted:
         raise Interrupted(f"interrupted after {result.processed_s:.1f} of {result.duration_s:.1f} "
@@ -216,8 +216,9 @@ def build_parser():
                    help="initial position: the scenario's (if given) or from AoA")
     t.add_argument("--raster-dir", default=None, metavar="DIR",
                    help="also save each receiver's time-Doppler raster (float32 dB) there")
-    t.add_argument("--no-calibration", action="store_true",
-                   help="do not calibrate the arrays from the direct path (docs/calibration.md)")
+    t.add_argument("--calibrate", action="store_true",
+                   help="calibrate the arrays from the direct path (off by default: "
+                        "docs/calibration.md says when it helps)")
     t.set_defaults(func=cmd_track)
 
     e = sub.add_parser("evaluate", parents=[common], help="errors of a track against truth",

@@ -263,7 +263,7 @@ def run_chains(yml):
     tb = gr.top_block()
     out = {}
     for name in ("rx1", "rx2"):
-        chain = receiver_chain(yml, name)
+        chain = receiver_chain(yml, name, calibrate=True)
         dbg = blocks.message_debug()
         tb.msg_connect(chain, "detections", dbg, "store")
         out[name] = (chain, dbg)
@@ -379,7 +379,7 @@ class qa_calibration_end_to_end(unittest.TestCase):
             scn = read_scenario(yml)
             scn = dataclasses.replace(scn, processing={
                 "direct_path_calibrator": {"min_angle_from_axis_deg": 3.0}})
-            cal = receiver_chain(scn, "rx2").calibrator.calibrator
+            cal = receiver_chain(scn, "rx2", calibrate=True).calibrator.calibrator
             self.assertEqual(cal.min_angle_from_axis_deg, 3.0)
             self.assertFalse(cal.endfire)
         self.assertTrue(all(d.array_calibrated is None for d in dets))

@@ -30,7 +30,7 @@ class receiver_chain(gr.hier_block2):
     min_angle_from_axis_deg). ``calibrator``: that block or None.
     """
 
-    def __init__(self, scenario, receiver=0, raster_dir="", calibrate=True):
+    def __init__(self, scenario, receiver=0, raster_dir="", calibrate=False):
         from . import bistatic_python as cpp
         from .config import OVERRIDABLE, block_overrides
         from .scenario import read_scenario
@@ -117,7 +117,7 @@ class receiver_chains(gr.hier_block2):
     reads their detectors' grid). hop_s: the detectors' hop (s).
     """
 
-    def __init__(self, scenario, raster_dir="", calibrate=True):
+    def __init__(self, scenario, raster_dir="", calibrate=False):
         from .scenario import read_scenario
 
         scn = read_scenario(scenario) if isinstance(scenario, (str, os.PathLike)) else scenario

@@ -22,7 +22,7 @@ from .tracking.blocks import tracker
 
 
 class replay_flowgraph(gr.top_block):
-    def __init__(self, scenario_path, outputs, raster_dir=None, calibrate=True):
+    def __init__(self, scenario_path, outputs, raster_dir=None, calibrate=False):
         """outputs: list of (method, start, csv_path), start "scenario" or "aoa"; calibrate:
         the arrays' calibration from the direct path (receiver_chain's)."""
         gr.top_block.__init__(self, "bistatic_replay", catch_exceptions=False)
@@ -93,7 +93,7 @@ class ReplayResult:
         return "no track rows (the receivers' detections never overlap in time)"
 
 
-def run(scenario_path, outputs, raster_dir=None, progress=None, calibrate=True):
+def run(scenario_path, outputs, raster_dir=None, progress=None, calibrate=False):
     """Runs the replay flowgraph (calibrate: replay_flowgraph's); progress(done_s, total_s) is
     called twice a second.
     Ctrl-C stops the flowgraph: the result then holds the rows computed so far (flagged
@@ -143,6 +143,6 @@ def run(scenario_path, outputs, raster_dir=None, progress=None, calibrate=True):
 
 
 def track(scenario_path, out_csv, method="fusion", start="scenario", raster_dir=None, progress=None,
-          calibrate=True):
+          calibrate=False):
     """The CLI's `track`: one method, one CSV."""
     return run(scenario_path, [(method, start, out_csv)], raster_dir, progress, calibrate)

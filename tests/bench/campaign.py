@@ -27,8 +27,8 @@ OUT/plots (error CDFs per class; truth vs tracks of the worst scenes). Scenes al
 OUT are not run again (delete OUT/scenes/ID to redo one); --report-only rebuilds the table from
 what is there; --keep keeps the recordings and --reuse replays them instead of simulating
 again (to compare tracker versions on the same signals). Every scene runs in its own niced process (--jobs at a time).
-The arrays are calibrated from the direct path (receiver_chain's default);
-BISTATIC_CAMPAIGN_CALIBRATE=0 in the environment replays without it (before/after).
+The arrays are not calibrated from the direct path (receiver_chain's default);
+BISTATIC_CAMPAIGN_CALIBRATE=1 in the environment replays with it (before/after).
 """
 
 import argparse
@@ -293,7 +293,7 @@ def replay_subsets(runs, outputs_of):
     from gnuradio.bistatic.scenario import read_scenario
     from gnuradio.bistatic.track_sink import track_sink
     from gnuradio.bistatic.tracking.blocks import tracker
-    calibrate = os.environ.get("BISTATIC_CAMPAIGN_CALIBRATE", "1") != "0"
+    calibrate = os.environ.get("BISTATIC_CAMPAIGN_CALIBRATE", "0") == "1"
     if len(runs) == 1:
         return replay.run(runs[0][1], outputs_of(runs[0][0]), calibrate=calibrate)
     tb = gr.top_block("campaign_replay", catch_exceptions=False)
