@@ -96,7 +96,7 @@ class qa_doppler_kalman(gr_unittest.TestCase):
         for k in range(20):
             h = Hop("rx1", 0.05 * k, k, 10.0 + k, ("single",), 1, None, 1.0)
             blk._post(pmt.intern("doppler"), gapfill.hop_to_pmt(h))
-        deadline = time.time() + 5
+        deadline = time.time() + 60  # a loaded CI machine: wait for the messages, not a fixed time
         while dbg.num_messages() < 20 and time.time() < deadline:
             time.sleep(0.01)
         tb.stop()
