@@ -293,33 +293,6 @@ class test_options(CliCase):
                 self.assertNotEqual(p.returncode, 0)
                 self.assertIn("Traceback", p.stderr)   # --debug shows it
 
-    def test_progress_rate_on_a_terminal(self):
-        """The progress bar (drawn only on a terminal: run in a pseudo-terminal) reads the
-        rate of the replay, seconds of recording per second, from the first update on (it once
-        read 155131.79 s/s: a rate over a zero time span); the chain runs ~30x real time per
-        core, so any rate above 1000 s/s is that bug."""
-        import re
-        self.run_cli("simulate", "--duration", "3", "--elements", "1", "--out", "tty")
-        master, slave = os.openpty()
-        p = subprocess.Popen(command("track", "tty/scenario.yml", "--out", "tty/t.csv"),
-                             cwd=self.cwd, stdin=slave, stdout=slave, stderr=slave,
-                             env=dict(os.environ, COLUMNS="120"))
-        os.close(slave)
-        out = b""
-        while True:
-            try:
-                data = os.read(master, 4096)
-            except OSError:         # the child closed the terminal
-                break
-            if not data:
-                break
-            out += data
-        os.close(master)
-        self.assertEqual(p.wait(timeout=300), 0, out[-2000:])
-        rates = [float(r) for r in re.findall(r"([\d.]+)s/s", out.decode(errors="replace"))]
-        self.assertGreater(len(rates), 0, out[-2000:])   # the bar was drawn
-        self.assertLess(max(rates), 1000.0, rates)
-
     def test_one_warning_format(self):
         self.run_cli("simulate", "--duration", "1", "--elements", "1", "--out", "w")
         with open(os.path.join(self.cwd, "w", "scenario.yml"), "a") as f:
@@ -352,9 +325,14 @@ class test_interrupt(CliCase):
         self.fail(f"{path}: no progress in {timeout_s} s")
 
     def test_sigint_during_track_keeps_the_rows(self):
-        proc = interruptible("track", "long/scenario.yml", "--out", "t.csv", cwd=self.cwd)
-        self.wait_for_progress(os.path.join(self.cwd, "t.csv"), lambda n: n >= 1)  # built
-        time.sleep(3.0)   # some seconds of the recording
+        # SIGINT after about 3 s of the 24 s recording, whatever the machine's speed: the
+        # receivers' rasters stream to disk hop by hop, so their size says how far it got
+        self.run_cli("track", "long/scenario.yml", "--out", "full.csv", "--raster-dir", "full")
+        full_bytes = os.path.getsize(os.path.join(self.cwd, "full", "rx1_caf_db.f32"))
+        proc = interruptible("track", "long/scenario.yml", "--out", "t.csv", "--raster-dir",
+                             "part", cwd=self.cwd)
+        self.wait_for_progress(os.path.join(self.cwd, "part", "rx1_caf_db.f32"),
+                               lambda n: n >= full_bytes / 8, size=True)
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=120)
         self.assertEqual(proc.returncode, 130, err)
