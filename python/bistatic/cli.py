@@ -11,6 +11,7 @@ import logging
 import os
 import signal
 import sys
+import threading
 import time
 import warnings
 
@@ -75,6 +76,22 @@ class Progress:
         self.bar = None
 
     def __call__(self, done_s, total_s):
+        # a Ctrl-C inside tqdm's constructor leaves a half-built bar whose __del__ prints a
+        # traceback: SIGINT waits while the bar is built and drawn, and is taken right after
+        if threading.current_thread() is not threading.main_thread():
+            return self._draw(done_s, total_s)
+        held = []
+        previous = signal.signal(signal.SIGINT, lambda *sig: held.append(sig))
+        try:
+            self._draw(done_s, total_s)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        if held and callable(previous):
+            previous(*held[0])
+        elif held and previous == signal.SIG_DFL:
+            raise KeyboardInterrupt
+
+    def _draw(self, done_s, total_s):
         from tqdm import tqdm
         if self.bar is None:  # initial: the rate counts from here, not from a zero time span
             self.bar = tqdm(total=round(total_s, 1), initial=round(min(done_s, total_s), 1),
