@@ -19,6 +19,7 @@ list(APPEND bistatic_sources
     multicit_canceller_impl.cc
     caf_detector_impl.cc
     recording_source_impl.cc
+    echo_synth.cc
 )
 
 set(bistatic_sources "${bistatic_sources}" PARENT_SCOPE)
@@ -78,6 +79,7 @@ list(APPEND test_bistatic_sources
     qa_multicit_kernel.cc
     qa_caf_kernel.cc
     qa_cfar.cc
+    qa_echo_synth.cc
 )
 # Anything we need to link to for the unit tests go here
 list(APPEND GR_TEST_TARGET_DEPS gnuradio-bistatic)

@@ -154,6 +154,34 @@ class qa_scene(gr_unittest.TestCase):
             c = scene.ReceiverSynth(sc, 1, FS, seed=9, fresh_noise=fresh).generate(300000)
             self.assertGreater(np.max(np.abs(ya - c)), 1.0)  # another seed, other noise
 
+    def test_cxx_echo_kernel_matches_the_numpy_reference(self):
+        """The C++ echo kernel (echo_synth) against the numpy synthesis on the same scene: every
+        echo term (body with rotors, ground bounce, movers; array phases, element gain errors,
+        a clock offset), the static paths off in the surveillance rows so that the echoes are
+        what is compared; the chunks of scene_source and an uneven split."""
+        rx = [scene.ReceiverSite("rx1", (0.0, 0.0), (-140.0, 145.0), 1.85e9, 4,
+                                 phase_errors_deg=(0, 10, -20, 5), gain_errors_db=(0, 1, -1, 0.5),
+                                 clock_ppm=2.0),
+              scene.ReceiverSite("rx2", (40.0, 0.0), (230.0, -100.0), 1.87e9, 1)]
+        sc = scene.Scene(receivers=rx, target=scene.preset_trajectory("u-shape"), duration_s=0.3,
+                         movers=scene.preset_movers(), noise=False, leakage_dnr_db=None,
+                         clutter_paths=0, echo_multipath_db=-6.0, target_rcs_m2=1.0)
+        for index in (0, 1):
+            for sizes in ((65536,) * 4, (4096, 70001, 131072, 29295)):
+                out = {}
+                for kernel in ("numpy", "cxx"):
+                    syn = scene.ReceiverSynth(sc, index, FS, seed=4, echo_kernel=kernel)
+                    out[kernel] = np.concatenate([syn.generate(n) for n in sizes], axis=1)
+                ref, got = out["numpy"][1:], out["cxx"][1:]
+                rms = np.sqrt(np.mean(np.abs(ref) ** 2))
+                self.assertGreater(rms, 0.3)                  # the echoes are there
+                # float32 rounding of both: ~2e-6 of the echoes' level (an element phase step
+                # 1e-4 off gives 1.3e-3, no rotors 1.9)
+                self.assertLess(np.max(np.abs(got - ref)), 1e-4 * rms)
+                np.testing.assert_allclose(out["cxx"][0], out["numpy"][0], atol=2e-3)
+        with self.assertRaises(ValueError):
+            scene.ReceiverSynth(sc, 0, FS, echo_kernel="fortran")
+
     def test_period_repeats_static_paths_and_keeps_the_echo(self):
         """period_s (the simulation GUI's cheaper source): the first period is the plain
         synthesis (static paths, echo, rotors; noise off, past the filter's start-up); after it

@@ -503,17 +503,22 @@ class ReceiverSynth:
     fifth to a third less CPU (the simulation GUI uses it) and is the same scene to a
     receiver whose canceller and CAF windows are shorter than the period (no window holds a
     sample twice); memory: (2 + M) x 8 bytes x period x fs.
+    echo_kernel: "cxx" synthesizes the echoes per sample in C++ (bistatic.echo_synth, without
+    the GIL: the sources of a flowgraph then leave the interpreter to the GUI and the tracker);
+    "numpy" is its reference implementation (the same samples within float32 rounding).
     """
 
     CHUNK = 1 << 16
 
     def __init__(self, scene, receiver_index=0, sample_rate_hz=2.5e6, seed=1,
-                 illuminator="synthetic", fresh_noise=False, period_s=None):
+                 illuminator="synthetic", fresh_noise=False, period_s=None, echo_kernel="cxx"):
         if not (0 <= receiver_index < len(scene.receivers)):
             raise ValueError(f"receiver_index {receiver_index} out of range "
                              f"(scene has {len(scene.receivers)} receivers)")
         if not (np.isfinite(sample_rate_hz) and sample_rate_hz > 0):
             raise ValueError(f"sample_rate_hz must be positive, got {sample_rate_hz}")
+        if echo_kernel not in ("cxx", "numpy"):
+            raise ValueError(f"echo_kernel must be 'cxx' or 'numpy', got {echo_kernel!r}")
         single_threaded_blas()
         self.scene = scene
         self.rx = rx = scene.receivers[receiver_index]
@@ -589,6 +594,10 @@ class ReceiverSynth:
         self._rot_taps = np.exp(2j * np.pi * self.cfo_hz * j / fs)
         self._static = static * self._rot_taps[:, None]
         self._j = j
+        self._kernel = None
+        if echo_kernel == "cxx":
+            from .bistatic_python import echo_synth
+            self._kernel = echo_synth(L, M, self._fs_true)
         self._hist = np.zeros(L - 1, np.complex64)
         self._n0 = 0
         self._arange = np.arange(self.CHUNK, dtype=float)
@@ -654,31 +663,26 @@ class ReceiverSynth:
         cols = [_kernel(u)] + ([-_dkernel(u)] if fine else [])
         return np.stack(cols, axis=1) * self._rot_taps[:, None], dc
 
-    def _echo(self, base, traj, rcs, n0, n, dc, rotors, out, bounce=False):
-        """Add one scatterer's echo for samples n0..n0+n-1 to out (M, n); bounce: its ground
-        bounce instead (Scene.echo_multipath_db)."""
+    def _echo_grids(self, traj, rcs, n0, n, dc, rotors, bounce):
+        """The coarse grids of one scatterer's echo over samples n0..n0+n-1 (what the
+        per-sample synthesis interpolates): geometry every 1 ms, rotors every R samples."""
         rx, fs = self.rx, self._fs_true
         lam = rx.wavelength_m
-        M = rx.num_elements
         t0, t1 = n0 / fs, (n0 + n) / fs
         # exact geometry on a 1 ms grid, linearly interpolated per sample
         tg = np.arange(math.floor(t0 * 1e3) - 1, math.ceil(t1 * 1e3) + 2) * 1e-3
         pg = traj.position(tg)
         exg = self._bistatic_excess_m(pg, bounce)
-        ts = self._arange[:n] * (1.0 / fs) + t0
         tm = (t0 + t1) / 2
         ex_m = float(np.interp(tm, tg, exg))
-        # phase -2 pi excess / lambda: a float64 constant times a small float32 rest
-        rel = np.interp(ts, tg, (exg - ex_m) * (-2 * math.pi / lam)).astype(np.float32)
-        s = base[0]
-        if len(base) > 1:  # first-order delay correction inside the chunk
-            dd = rel * np.float32(-lam / (2 * math.pi) * fs / C_MPS) + np.float32(ex_m / C_MPS * fs - dc)
-            s = s + dd * base[1]
+        # phase -2 pi excess / lambda: a float64 constant (in c0) plus a small rest per sample
+        relg = (exg - ex_m) * (-2 * math.pi / lam)
+        dd = (np.float32(-lam / (2 * math.pi) * fs / C_MPS), np.float32(ex_m / C_MPS * fs - dc))
         amp = self._echo_amplitude(traj.position(tm), rcs)
         if bounce:
             amp = -amp * _db(self.scene.echo_multipath_db)
         c0 = np.complex64(amp * np.exp(-2j * math.pi * (ex_m / lam % 1.0)))
-        s = s * _cis(rel) * c0
+        rot = None
         if rotors and len(self._rotor_rate):
             R = self._rotor_decim
             k0 = n0 // R
@@ -687,12 +691,42 @@ class ReceiverSynth:
             g = np.ones(len(kc), complex)
             for f_r, beta, ph in zip(self._rotor_rate, self._rotor_beta, self._rotor_phase):
                 g += self._rotor_amp * np.exp(1j * beta * np.sin(2 * math.pi * f_r * tc + ph))
-            s *= np.interp(ts, tc, g).astype(np.complex64)
+            rot = (tc, g)
+        cosg = None
+        if rx.num_elements > 1:
+            ug = pg - rx.position_m
+            cosg = (ug @ self._axis) / np.linalg.norm(ug, axis=-1)
+        return t0, tg, relg, cosg, dd, c0, rot
+
+    def _echo(self, x_rot, taps, traj, rcs, n0, n, dc, rotors, out, bounce=False):
+        """Add one scatterer's echo for samples n0..n0+n-1 to out (M, n) with the C++ kernel
+        (without the GIL); bounce: its ground bounce instead (Scene.echo_multipath_db)."""
+        t0, tg, relg, cosg, dd, c0, rot = self._echo_grids(traj, rcs, n0, n, dc, rotors, bounce)
+        g = self.rx.element_gain
+        self._kernel.add(x_rot, np.ascontiguousarray(taps[:, 0], np.complex64),
+                         np.ascontiguousarray(taps[:, 1], np.complex64)
+                         if taps.shape[1] > 1 else None,
+                         t0, tg, relg, cosg, float(dd[0]), float(dd[1]), complex(c0),
+                         None if rot is None else rot[0], None if rot is None else rot[1],
+                         self._psi_scale, None if g is None else g.astype(np.complex64), out)
+
+    def _echo_numpy(self, base, traj, rcs, n0, n, dc, rotors, out, bounce=False):
+        """The numpy reference of _echo (qa_scene compares them); base: the interpolator's
+        output columns (the delayed input and its derivative)."""
+        rx, fs = self.rx, self._fs_true
+        M = rx.num_elements
+        t0, tg, relg, cosg, dd, c0, rot = self._echo_grids(traj, rcs, n0, n, dc, rotors, bounce)
+        ts = self._arange[:n] * (1.0 / fs) + t0
+        rel = np.interp(ts, tg, relg).astype(np.float32)
+        s = base[0]
+        if len(base) > 1:  # first-order delay correction inside the chunk
+            s = s + (rel * dd[0] + dd[1]) * base[1]
+        s = s * _cis(rel) * c0
+        if rot is not None:
+            s *= np.interp(ts, rot[0], rot[1]).astype(np.complex64)
         g = rx.element_gain
         out[0] += s if g is None else s * np.complex64(g[0])
         if M > 1:
-            ug = pg - rx.position_m
-            cosg = (ug @ self._axis) / np.linalg.norm(ug, axis=-1)
             w = _cis((np.interp(ts, tg, cosg) * self._psi_scale).astype(np.float32))
             for mm in range(1, M):
                 s = s * w
@@ -738,18 +772,23 @@ class ReceiverSynth:
         if sc.echo_multipath_db is not None:
             scatterers.append((sc.target, sc.target_rcs_m2, True, True))
         scatterers += [(m.trajectory, m.rcs_m2, False, False) for m in sc.movers]
-        cols, spans, delays = ([self._static], [], []) if self._period is None else ([], [], [])
+        cols, spans, echo_taps = ([self._static], [], []) if self._period is None else ([], [], [])
         pos = C if self._period is None else 0
         for traj, _, fine, bounce in scatterers:
             taps, dc = self._echo_taps(traj, n0, n, fine, bounce)
-            cols.append(taps)
-            spans.append(slice(pos, pos + taps.shape[1]))
-            delays.append(dc)
-            pos += taps.shape[1]
-        y_all = self._filter(x_rot, np.concatenate(cols, axis=1))  # one product for all paths
+            echo_taps.append((taps, dc))
+            if self._kernel is None:     # the numpy reference filters the echoes here too
+                cols.append(taps)
+                spans.append(slice(pos, pos + taps.shape[1]))
+                pos += taps.shape[1]
+        # one product for all paths
+        y_all = self._filter(x_rot, np.concatenate(cols, axis=1)) if cols else None
         y = y_all[:C] if self._period is None else yp[:, a:a + n] * rot
-        for (traj, rcs, fine, bounce), span, dc in zip(scatterers, spans, delays):
-            self._echo(y_all[span], traj, rcs, n0, n, dc, fine, y[1:], bounce)
+        for k, ((traj, rcs, fine, bounce), (taps, dc)) in enumerate(zip(scatterers, echo_taps)):
+            if self._kernel is None:
+                self._echo_numpy(y_all[spans[k]], traj, rcs, n0, n, dc, fine, y[1:], bounce)
+            else:
+                self._echo(x_rot, taps, traj, rcs, n0, n, dc, fine, y[1:], bounce)
         if self._noise is not None and self._period is None:
             self._noise.add_to(y, self._n0)
         self._hist = x_rot[len(x_rot) - (self.num_taps - 1):]

@@ -13,5 +13,6 @@ install(FILES
     api.h
     multicit_canceller.h
     caf_detector.h
-    recording_source.h DESTINATION include/gnuradio/bistatic
+    recording_source.h
+    echo_synth.h DESTINATION include/gnuradio/bistatic
 )

@@ -31,7 +31,8 @@ include(GrPybind)
 list(APPEND bistatic_python_files
     multicit_canceller_python.cc
     caf_detector_python.cc
-    recording_source_python.cc python_bindings.cc)
+    recording_source_python.cc
+    echo_synth_python.cc python_bindings.cc)
 
 GR_PYBIND_MAKE_OOT(bistatic
    ../../..

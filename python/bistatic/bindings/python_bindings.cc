@@ -24,6 +24,7 @@ namespace py = pybind11;
     void bind_multicit_canceller(py::module& m);
     void bind_caf_detector(py::module& m);
     void bind_recording_source(py::module& m);
+    void bind_echo_synth(py::module& m);
 // ) END BINDING_FUNCTION_PROTOTYPES
 
 
@@ -55,5 +56,6 @@ PYBIND11_MODULE(bistatic_python, m)
     bind_multicit_canceller(m);
     bind_caf_detector(m);
     bind_recording_source(m);
+    bind_echo_synth(m);
     // ) END BINDING_FUNCTION_CALLS
 }
