@@ -138,6 +138,59 @@ class qa_track_plot(gr_unittest.TestCase):
         w.close()
 
 
+class qa_track_plot_cost(gr_unittest.TestCase):
+    """The GUI's redraw must cost the same whatever the run's length."""
+
+    def test_snapshot_thins_the_track_and_keeps_the_newest(self):
+        data = TrackPlotData(RX, history_s=5.0)
+        data.add_rows([row(0.05 * k, float(k), 0.0, 1.0, 2.0) for k in range(10001)])
+        full = data.snapshot()
+        thin = data.snapshot(max_track_points=2000)
+        self.assertEqual(len(full["track_xy"]), 10001)
+        self.assertLessEqual(len(thin["track_xy"]), 2001)
+        self.assertGreater(len(thin["track_xy"]), 1000)
+        self.assertEqual(thin["track_xy"][-1, 0], 10000.0)       # the newest row
+        self.assertEqual(thin["track_t"][-1], full["track_t"][-1])
+        np.testing.assert_array_equal(np.diff(thin["track_xy"][:-1, 0]), 6.0)   # every 6th
+        # the proposed Doppler keeps every row of the history
+        self.assertEqual(len(thin["proposed"]["rx1"][0]), 101)
+
+    def test_redraws_blit_until_the_data_leave_the_axes(self):
+        os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+        from PyQt5 import QtWidgets
+        app = QtWidgets.QApplication.instance() or QtWidgets.QApplication([])
+        blk = track_plot_block(RX, truth="u-shape", update_hz=1, history_s=60.0)
+        w = blk.qwidget()
+        w.timer.stop()
+        w.show()
+        app.processEvents()
+
+        def step(t):
+            blk.data.add_detections(det("rx1", t, [12.0, -40.0], 12.0))
+            blk.data.add_rows([row(t, -5.0, 41.0 - t, 12.0, -3.0)])
+            w.redraw()
+            app.processEvents()
+        step(0.5)
+        full = w.full_draws
+        self.assertGreaterEqual(full, 1)
+        for k in range(1, 40):                     # 0.5 .. 8.3 s: inside the first 10 s axis
+            step(0.5 + 0.2 * k)
+        self.assertEqual(w.full_draws, full)       # blitted, no full draw
+        self.assertEqual(w.redraws, 40)
+        np.testing.assert_allclose(w.track_dot.get_data()[1], [41.0 - 8.3])
+        step(10.5)                                  # the time axis moves on: one full draw
+        self.assertEqual(w.full_draws, full + 1)
+        lo, hi = w.ax_f.get_xlim()
+        self.assertLess(lo, 10.5)
+        self.assertGreater(hi, 10.5)
+        blk.data.add_detections(det("rx1", 10.6, [180.0], 12.0))   # outside the Doppler axis
+        w.redraw()
+        app.processEvents()
+        self.assertEqual(w.full_draws, full + 2)
+        self.assertGreater(w.ax_f.get_ylim()[1], 180.0)
+        w.close()
+
+
 class _MessageSource(gr.basic_block):
     """Publishes its messages once started (a test stand-in for the CAF detectors)."""
 

@@ -131,20 +131,32 @@ class TrackPlotData:
             del d["bt"][:k], d["bf"][:k]
 
     # ---- consumer (GUI thread) ----------------------------------------------------------
-    def snapshot(self):
+    def snapshot(self, max_track_points=None):
         """Copies of the buffers as numpy arrays: {"version", "names", "detections":
         {name: (t, f, baseline_t, baseline_f)}, "track_t", "track_xy", "proposed":
-        {name: (t, f)} (the proposed Doppler of the last history_s seconds of rows)}."""
+        {name: (t, f)} (the proposed Doppler of the last history_s seconds of rows)}.
+        max_track_points: the track's rows evenly thinned to at most about this many (the
+        newest always kept), so that the copy costs the same however long the run."""
         with self._lock:
             names = list(self.names)
             dets = {n: tuple(np.asarray(self._det[n][k], float) for k in ("t", "f", "bt", "bf"))
                     for n in names}
-            t = np.asarray(self._rows_t, float)
-            xy = np.column_stack([np.asarray(self._rows_x, float),
-                                  np.asarray(self._rows_y, float)])
-            k = bisect.bisect_left(self._rows_t, t[-1] - self.history_s) if len(t) else 0
+            nrows = len(self._rows_t)
+            step = 1 if not max_track_points or nrows <= max_track_points else \
+                int(math.ceil(nrows / max_track_points))
+            thin = slice(None, None, step)
+
+            def rows(v):
+                a = v[thin]
+                if step > 1 and (nrows - 1) % step:
+                    a = a + v[-1:]
+                return np.asarray(a, float)
+            t = rows(self._rows_t)
+            xy = np.column_stack([rows(self._rows_x), rows(self._rows_y)])
+            k = bisect.bisect_left(self._rows_t, self._rows_t[-1] - self.history_s) if nrows else 0
             recent = self._rows_f[k:]
-            prop = {n: (t[k:], np.array([r.get(n, math.nan) for r in recent], float))
+            prop = {n: (np.asarray(self._rows_t[k:], float),
+                        np.array([r.get(n, math.nan) for r in recent], float))
                     for n in names}
             return {"version": self.version, "names": names, "detections": dets,
                     "track_t": t, "track_xy": xy, "proposed": prop}
@@ -162,8 +174,20 @@ def truth_path(preset, step_s=0.05):
     return t, np.asarray(traj.position(t), float).reshape(-1, 2), traj
 
 
+# The trajectory panel draws at most about this many points of the track (evenly spaced, the
+# newest always): the line's cost stays bounded however long the run, its shape stays.
+MAX_DRAWN_TRACK_POINTS = 2000
+
+
 def _make_widget(data, truth, update_hz, title):
-    """The QWidget (matplotlib FigureCanvas) and its redraw QTimer; GUI thread only."""
+    """The QWidget (matplotlib FigureCanvas) and its redraw QTimer; GUI thread only.
+
+    Blitting: the axes, ticks, legends and the truth are drawn into a background once; an
+    update restores it and draws only the data lines (a full draw costs ~0.15 CPU-s here, an
+    update a few ms). The axes change, and the figure is drawn in full, only when the data
+    leave them: the Doppler panel's time axis moves in steps of a sixth of history_s, its
+    Doppler axis and the trajectory's limits grow to hold the data (and shrink to fit again at
+    each time step)."""
     from PyQt5 import QtCore, QtWidgets
     from matplotlib.backends.backend_qt5agg import FigureCanvasQTAgg as FigureCanvas
     from matplotlib.figure import Figure
@@ -174,7 +198,9 @@ def _make_widget(data, truth, update_hz, title):
             self.data = data
             self.truth = truth
             self.redraws = 0
+            self.full_draws = 0
             self._version = -1
+            self._bg = None
             self.fig = Figure(figsize=(10, 4), dpi=90, tight_layout=True)
             self.canvas = FigureCanvas(self.fig)
             self.canvas.setSizePolicy(QtWidgets.QSizePolicy.Expanding,
@@ -191,44 +217,108 @@ def _make_widget(data, truth, update_hz, title):
             self.ax_f.set_ylabel("bistatic Doppler (Hz)")
             self.ax_f.set_title("Doppler: detected, baseline, proposed", fontsize=9)
             self.ax_f.grid(True, alpha=0.3)
+            self.ax_f.set_xlim(0.0, self.data.history_s / 6)
+            self.ax_f.set_ylim(-10.0, 10.0)
             self.ax_xy.set_xlabel("x (m)")
             self.ax_xy.set_ylabel("y (m)")
             self.ax_xy.set_title("trajectory", fontsize=9)
             self.ax_xy.set_aspect("equal", adjustable="datalim")
             self.ax_xy.grid(True, alpha=0.3)
             self._lines = {}
+            self._animated = []
+            fixed = [np.asarray(v, float) for site in data.sites.values() for v in site[:1]]
             if truth is not None:
                 self.ax_xy.plot(truth[1][:, 0], truth[1][:, 1], "--", color="0.5", lw=1,
                                 label="truth")
-                self.truth_dot, = self.ax_xy.plot([], [], "o", color="0.5", ms=5)
-            self.track_line, = self.ax_xy.plot([], [], "-", color="tab:red", lw=1.5,
-                                               label="track")
-            self.track_dot, = self.ax_xy.plot([], [], "o", color="tab:red", ms=6)
+                self.truth_dot, = self._animate(self.ax_xy.plot([], [], "o", color="0.5", ms=5))
+                fixed.append(truth[1])
+            self.track_line, = self._animate(self.ax_xy.plot([], [], "-", color="tab:red",
+                                                             lw=1.5, label="track"))
+            self.track_dot, = self._animate(self.ax_xy.plot([], [], "o", color="tab:red", ms=6))
             for k, (name, (rx, tx)) in enumerate(data.sites.items()):
                 c = _COLORS[k % len(_COLORS)]
                 self.ax_xy.plot([rx[0]], [rx[1]], "^", color=c, ms=8, label=name)
-            self.ax_xy.legend(loc="upper right", fontsize=7)
+            self._legend(self.ax_xy)
+            self._xy_fixed = np.vstack([np.reshape(v, (-1, 2)) for v in fixed]) if fixed else None
+            self._set_xy_limits(np.zeros((0, 2)))
+            for name in data.names:
+                self._receiver_lines(name)
+            self.canvas.mpl_connect("draw_event", self._on_draw)
             self.timer = QtCore.QTimer(self)
             self.timer.timeout.connect(self.redraw)
             self.timer.start(int(round(1000.0 / update_hz)))
+
+        def _animate(self, artists):
+            for a in artists:
+                a.set_animated(True)
+                self._animated.append(a)
+            return artists
+
+        @staticmethod
+        def _legend(ax, **kw):
+            leg = ax.legend(loc="upper right", fontsize=7, **kw)
+            # the legend copies its handles' properties, "animated" too: it belongs to the
+            # background
+            for h in getattr(leg, "legend_handles", None) or leg.legendHandles:
+                h.set_animated(False)
 
         def _receiver_lines(self, name):
             if name not in self._lines:
                 c = _COLORS[len(self._lines) % len(_COLORS)]
                 ax = self.ax_f
-                self._lines[name] = (
+                self._lines[name] = self._animate((
                     ax.plot([], [], ".", color=c, ms=2, alpha=0.35, label=f"{name} detected")[0],
                     ax.plot([], [], "-", color=c, lw=0.7, alpha=0.6, label=f"{name} baseline")[0],
-                    ax.plot([], [], "-", color=c, lw=2.0, label=f"{name} proposed")[0])
-                ax.legend(loc="upper right", fontsize=7, ncol=max(1, len(self._lines)))
+                    ax.plot([], [], "-", color=c, lw=2.0, label=f"{name} proposed")[0]))
+                self._legend(ax, ncol=max(1, len(self._lines)))
+                self._bg = None                   # the legend changed: draw in full
             return self._lines[name]
 
+        def _on_draw(self, event):
+            """After a full draw (ours, a resize, an expose): keep the background, put the
+            data lines back on it."""
+            self._bg = self.canvas.copy_from_bbox(self.fig.bbox)
+            for a in self._animated:
+                self.fig.draw_artist(a)
+            self.full_draws += 1
+
+        def _set_xy_limits(self, xy):
+            pts = [p for p in (self._xy_fixed, xy) if p is not None and len(p)]
+            if not pts:
+                return
+            p = np.vstack(pts)
+            p = p[np.all(np.isfinite(p), axis=1)]
+            if not len(p):
+                return
+            lo, hi = p.min(axis=0), p.max(axis=0)
+            pad = 0.08 * max(float(np.max(hi - lo)), 1.0)
+            self.ax_xy.set_xlim(lo[0] - pad, hi[0] + pad)
+            self.ax_xy.set_ylim(lo[1] - pad, hi[1] + pad)
+            self._xy_box = (lo, hi)
+
+        def _doppler_limits(self, t_end, f_all):
+            """New (xlim, ylim) of the Doppler panel when the data leave it, else None."""
+            lo, hi = self.ax_f.get_xlim()
+            y0, y1 = self.ax_f.get_ylim()
+            f_lo = float(np.min(f_all)) if len(f_all) else -10.0
+            f_hi = float(np.max(f_all)) if len(f_all) else 10.0
+            step = self.data.history_s / 6
+            new_x = t_end > hi or t_end < lo
+            if not (new_x or f_lo < y0 or f_hi > y1):
+                return None
+            if new_x:
+                hi = t_end + step
+                lo = max(0.0, hi - self.data.history_s - step)
+            pad = 0.05 * max(f_hi - f_lo, 10.0)
+            y0, y1 = f_lo - pad, f_hi + pad
+            return (lo, hi), (y0, y1)
+
         def redraw(self):
-            snap = self.data.snapshot()
+            snap = self.data.snapshot(MAX_DRAWN_TRACK_POINTS)
             if snap["version"] == self._version:
                 return
             self._version = snap["version"]
-            t_end = -math.inf
+            t_end, f_all = -math.inf, []
             for name in snap["names"]:
                 t, f, bt, bf = snap["detections"][name]
                 pt, pf = snap["proposed"][name]
@@ -237,13 +327,18 @@ def _make_widget(data, truth, update_hz, title):
                 base_l.set_data(bt, bf)
                 ok = np.isfinite(pf)
                 prop_l.set_data(pt[ok], pf[ok])
+                f_all += [f, bf, pf[ok]]
                 for arr in (t, bt, pt):
                     if len(arr):
                         t_end = max(t_end, float(arr[-1]))
+            full = self._bg is None
             if math.isfinite(t_end):
-                self.ax_f.set_xlim(max(0.0, t_end - self.data.history_s), t_end + 0.5)
-            self.ax_f.relim()
-            self.ax_f.autoscale_view(scalex=False, scaley=True)
+                f_all = np.concatenate(f_all)
+                lims = self._doppler_limits(t_end, f_all[np.isfinite(f_all)])
+                if lims is not None:
+                    self.ax_f.set_xlim(*lims[0])
+                    self.ax_f.set_ylim(*lims[1])
+                    full = True
             xy, tt = snap["track_xy"], snap["track_t"]
             self.track_line.set_data(xy[:, 0], xy[:, 1])
             if len(xy):
@@ -251,9 +346,18 @@ def _make_widget(data, truth, update_hz, title):
                 if self.truth is not None:
                     p = np.asarray(self.truth[2].position(float(tt[-1])), float).ravel()
                     self.truth_dot.set_data(p[:1], p[1:2])
-            self.ax_xy.relim()
-            self.ax_xy.autoscale_view()
-            self.canvas.draw_idle()
+                last = xy[-1]
+                lo, hi = getattr(self, "_xy_box", (last, last))
+                if np.all(np.isfinite(last)) and (np.any(last < lo) or np.any(last > hi)):
+                    self._set_xy_limits(xy)
+                    full = True
+            if full:
+                self.canvas.draw_idle()
+            else:
+                self.canvas.restore_region(self._bg)
+                for a in self._animated:
+                    self.fig.draw_artist(a)
+                self.canvas.blit(self.fig.bbox)
             self.redraws += 1
 
     return TrackPlotWidget()
