@@ -39,22 +39,26 @@ public:
         return d_j;
     }
 
-    //! the value at x in segment j, as numpy.interp computes it
-    T value(int j, double x) const
+    //! the value at x in segment j, as numpy.interp computes it (the slope cached per segment)
+    T value(int j, double x)
     {
         if (j < 0)
             return d_fp[0];
         if (j >= d_n - 1)
             return d_fp[d_n - 1];
-        return (d_fp[j + 1] - d_fp[j]) / (d_xp[j + 1] - d_xp[j]) * (x - d_xp[j]) + d_fp[j];
+        return slope(j) * (x - d_xp[j]) + d_fp[j];
     }
 
     //! the value's change per unit x in segment j
-    T slope(int j) const
+    T slope(int j)
     {
         if (j < 0 || j >= d_n - 1)
             return T(0);
-        return (d_fp[j + 1] - d_fp[j]) / (d_xp[j + 1] - d_xp[j]);
+        if (j != d_slope_j) {
+            d_slope_j = j;
+            d_slope = (d_fp[j + 1] - d_fp[j]) / (d_xp[j + 1] - d_xp[j]);
+        }
+        return d_slope;
     }
 
     T operator()(double x) { return value(segment(x), x); }
@@ -64,6 +68,8 @@ private:
     const T* d_fp;
     int d_n;
     int d_j = -1;
+    int d_slope_j = -2;
+    T d_slope = T(0);
 };
 
 // exp(j scale f(t)) of a linearly interpolated f at t_i = t0 + i dt, sample after sample: the
@@ -109,14 +115,15 @@ inline gr_complex to_float(std::complex<double> z)
     return { static_cast<float>(z.real()), static_cast<float>(z.imag()) };
 }
 
-// the interpolator's output over a block: acc[i] = sum_j taps[j] x[i + L - 1 - j], split real
+// the interpolator's output over a block: acc[i] = sum_j taps[j] x[i + L - 1 - j] (j_lo..j_hi,
+// the taps that are not zero), split real
 // and imaginary parts so that the inner loop vectorizes
 void fir_block(const float* xr, const float* xi, int nb, const gr_complex* taps, int L,
-               float* ar, float* ai)
+               int j_lo, int j_hi, float* ar, float* ai)
 {
     std::fill(ar, ar + nb, 0.0f);
     std::fill(ai, ai + nb, 0.0f);
-    for (int j = 0; j < L; j++) {
+    for (int j = j_lo; j <= j_hi; j++) {
         const float tr = taps[j].real(), ti = taps[j].imag();
         const float* pr = xr + (L - 1 - j);
         const float* pi = xi + (L - 1 - j);
@@ -179,6 +186,16 @@ void echo_synth::add(const gr_complex* x,
     const bool rotors = rotor_t_s && rotor_gain && num_rotor > 0;
     interp_cursor<std::complex<double>> rot_at(rotor_t_s, rotor_gain, rotors ? num_rotor : 1);
 
+    // the interpolator is nonzero over ~2 _HALF taps of the L (L holds the longest delay of
+    // the scene): only those are summed
+    int j_lo = L, j_hi = -1;
+    for (int j = 0; j < L; j++) {
+        const bool nz = taps[j] != gr_complex(0) || (dtaps && dtaps[j] != gr_complex(0));
+        if (nz) {
+            j_lo = std::min(j_lo, j);
+            j_hi = std::max(j_hi, j);
+        }
+    }
     std::vector<float> xr(BLOCK + L - 1), xi(BLOCK + L - 1);
     std::vector<float> a0r(BLOCK), a0i(BLOCK), a1r(BLOCK), a1i(BLOCK);
     for (int b0 = 0; b0 < n; b0 += BLOCK) {
@@ -187,9 +204,9 @@ void echo_synth::add(const gr_complex* x,
             xr[k] = x[b0 + k].real();
             xi[k] = x[b0 + k].imag();
         }
-        fir_block(xr.data(), xi.data(), nb, taps, L, a0r.data(), a0i.data());
+        fir_block(xr.data(), xi.data(), nb, taps, L, j_lo, j_hi, a0r.data(), a0i.data());
         if (dtaps)
-            fir_block(xr.data(), xi.data(), nb, dtaps, L, a1r.data(), a1i.data());
+            fir_block(xr.data(), xi.data(), nb, dtaps, L, j_lo, j_hi, a1r.data(), a1i.data());
         for (int k = 0; k < nb; k++) {
             const int i = b0 + k;
             const double t = i * dt + t0_s;
