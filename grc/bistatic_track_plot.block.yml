@@ -67,10 +67,12 @@ documentation: |-
   the CAF detectors (dots), the baseline (baseline_doppler_hz: the highest CAF peak of
   each hop, thin line) and the proposed Doppler (the tracker rows' doppler_<rx>_hz,
   the value the tracker used after gap-filling and smoothing, thick line). The last
-  history_s seconds are shown.
+  history_s seconds are shown; the time axis moves on in steps of history_s / 6.
   Right panel: the track x/y (m) with its latest point, the receivers (triangles, when
   Receivers are dicts) and, with a truth preset, the simulator's trajectory (dashed)
-  and the true position at the track's latest time (grey dot).
+  and the true position at the track's latest time (grey dot); a long track is drawn
+  thinned to 2000 points. Updates redraw only the data (blitting): a redraw costs the
+  same however long the run.
 
   Inputs (messages)
     detections: the CAF detectors' detection dicts (connect every receiver here;

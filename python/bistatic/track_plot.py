@@ -10,7 +10,8 @@ optionally the truth of a simulator preset.
 
 Threading: GNU Radio calls the message handlers from its scheduler threads;
 they only decode and append to TrackPlotData under its lock. A QTimer in the
-GUI thread copies the buffers and redraws (update_hz). PyQt5 and matplotlib
+GUI thread copies the buffers and redraws (update_hz), blitting the data lines on a
+background of the axes (see _make_widget). PyQt5 and matplotlib
 are imported only when the widget is made, so ``from gnuradio import bistatic``
 does not need Qt.
 """
