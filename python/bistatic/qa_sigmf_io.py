@@ -55,6 +55,22 @@ class qa_sigmf_io(gr_unittest.TestCase):
             self.assertEqual(m["global"]["core:num_channels"], 5)
             self.assertEqual(m["captures"][0]["core:frequency"], 1.85e9)
 
+    def test_truncate_keeps_the_first_samples(self):
+        # an interrupted simulate cuts every receiver's recording to the shortest
+        x = test_block(3, 5000)
+        for dt in ("cf32_le", "ci16_le"):
+            w = SigmfWriter(os.path.join(self.dir, "t_" + dt), 2.5e6, 1.85e9, 3, dt)
+            w.write(x)
+            with self.assertRaises(RuntimeError):
+                w.truncate(10)                       # still open
+            w.close()
+            w.truncate(1234)
+            r = SigmfRecording(os.path.join(self.dir, "t_" + dt + ".sigmf-meta"))
+            self.assertEqual(r.num_samples, 1234)
+            self.assertEqual(os.path.getsize(r.data_path), 1234 * 3 * sigmf_io.DATATYPES[dt])
+            full = self.write("f_" + dt, x, dt)
+            np.testing.assert_array_equal(r.read(0, 1234), SigmfRecording(full).read(0, 1234))
+
     def test_ci16_clips(self):
         x = np.full((2, 10), 2.0 + 0j, np.complex64)
         with warnings.catch_warnings(record=True) as w:

@@ -382,6 +382,16 @@ class SigmfWriter:
         if self.clipped:
             warnings.warn(f"{self.data_path}: {self.clipped} values clipped to the int16 range")
 
+    def truncate(self, num_samples):
+        """After close(): keep the first num_samples samples (per channel) and say so in the
+        metadata (an interrupted simulation cuts every receiver to the shortest)."""
+        if self._f is not None:
+            raise RuntimeError(f"{self.data_path}: truncate() before close()")
+        n = min(int(num_samples), self.num_samples)
+        os.truncate(self.data_path, n * DATATYPES[self.datatype] * self.num_channels)
+        self.num_samples = n
+        write_meta(self.meta_path, self._meta(n))
+
 
 # --------------------------------------------------------------------------
 # GNU Radio blocks

@@ -99,7 +99,12 @@ def simulate(preset="u-shape", duration_s=None, elements=4, out_dir="sim", sampl
         tb.wait()
         for s in sinks:  # complete recordings of what was written, with their metadata
             s.close()
-        written_s = min(s.samples_written for s in sinks) / sample_rate_hz
+        # the receivers' threads stop where each is: cut every recording to the shortest so
+        # that they all end where the scenario and the truth say
+        written_n = min(s.samples_written for s in sinks)
+        for s in sinks:
+            s.writer.truncate(written_n)
+        written_s = written_n / sample_rate_hz
         scenario = None
         if written_s > 0:
             scenario = _write_outputs(out_dir, scene_mod.Scene(
