@@ -51,7 +51,6 @@ def main():
         kern, syn._kernel = _Proxy.add, _Proxy()
     # the matrix product inside _filter releases the GIL (its strided copy is numpy's too)
     matmul = _Timed(lambda a, b: a @ b)
-    orig_filter = syn._filter
 
     def _filter(x_rot, taps):
         from numpy.lib.stride_tricks import as_strided
@@ -61,7 +60,6 @@ def main():
         view = np.ascontiguousarray(as_strided(x_rot, (L, n), (x_rot.itemsize, x_rot.itemsize),
                                                writeable=False))
         return matmul(np.ascontiguousarray(taps[::-1].T, np.complex64), view)
-    assert orig_filter.__doc__
     syn._filter = _filter
     chunks = max(1, int(args.seconds * args.rate / syn.CHUNK))
     t0 = time.thread_time()
