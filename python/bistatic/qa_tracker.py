@@ -10,7 +10,12 @@ axes 0 and 10 deg; the drone 20-62 m from the receivers at 3-3.5 m/s; hop 0.05 s
 from the tracker's own geometry (qa_fixtures.py): these are tests of the tracking logic.
 """
 
+import os
+import subprocess
+import sys
+import textwrap
 import time
+import unittest
 
 import numpy as np
 import pmt
@@ -60,6 +65,31 @@ class qa_tracker(gr_unittest.TestCase):
                 e = errors(rows, name)
                 self.assertGreater(len(rows), 250)
                 self.assertLess(e.max(), 0.01, (name, method, e.max()))
+
+    @unittest.skipIf((os.cpu_count() or 1) < 2, "OpenBLAS runs one thread on one core anyway")
+    def test_tracker_runs_blas_on_one_thread(self):
+        # numpy already loaded without OPENBLAS_NUM_THREADS (a user's flowgraph, `python3 -m
+        # gnuradio.bistatic.cli`): the tracker sets OpenBLAS to one thread (its 4x4 inverses
+        # cost 30x with the workers), read back from the library numpy loaded
+        code = textwrap.dedent("""
+            import ctypes
+            import numpy as np
+            from gnuradio.bistatic.qa_fixtures import preset_receivers
+            from gnuradio.bistatic.tracking.engine import Tracker
+            libs = {l.split()[-1] for l in open("/proc/self/maps") if "openblas" in l.lower()}
+            get = [getattr(ctypes.CDLL(p), "openblas_get_num_threads") for p in libs
+                   if p.startswith("/")]
+            before = get[0]()
+            Tracker(preset_receivers(8), "fusion", (0.0, 40.0))
+            print(before, get[0]())
+        """)
+        env = {k: v for k, v in os.environ.items()
+               if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "GOTO_NUM_THREADS")}
+        p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+        self.assertEqual(p.returncode, 0, p.stderr[-2000:])
+        before, after = map(int, p.stdout.split())
+        self.assertGreater(before, 1)  # else the check below shows nothing
+        self.assertEqual(after, 1)
 
     def test_hover_in_the_notch_held(self):
         """A 1-element pair, known start: 4 s at 3 m/s, a 4 s hover (zero Doppler at both

@@ -32,6 +32,7 @@ from scipy import special
 from scipy.interpolate import CubicSpline
 
 from . import geometry
+from .blas import single_threaded_blas
 from .lte import LteDownlink
 
 C_MPS = geometry.SPEED_OF_LIGHT_MPS
@@ -405,23 +406,6 @@ def _kernel(u):
 
 def _dkernel(u, h=1e-4):
     return (_kernel(np.asarray(u) + h) - _kernel(np.asarray(u) - h)) / (2 * h)
-
-
-def single_threaded_blas():
-    """Run OpenBLAS on one thread (returns True when it could).
-
-    The simulator's matrix products are small (7 x 12 by 12 x 65536): OpenBLAS
-    threads only add contention there (measured: 2x slower on 2 busy cores),
-    and a flowgraph already runs every block on its own thread.
-    """
-    import ctypes
-    for name in ("libopenblas.so.0", "libblas.so.3"):
-        try:
-            ctypes.CDLL(name).openblas_set_num_threads(1)
-            return True
-        except (OSError, AttributeError):
-            continue
-    return False
 
 
 def _cis(phase):

@@ -24,6 +24,7 @@ import pmt
 from gnuradio import gr
 
 from .. import geometry, grlog
+from ..blas import single_threaded_blas
 from . import gapfill
 
 FINE_STEP_DEG = 0.01  # refinement grid around the coarse peak
@@ -45,6 +46,7 @@ class AoaEstimator:
             raise ValueError(f"method must be 'beamscan' or 'music', got {method!r}")
         if not (grid_step_deg > 0 and grid_step_deg <= 10):
             raise ValueError(f"grid_step_deg must be in (0, 10], got {grid_step_deg}")
+        single_threaded_blas()  # M x M covariances per window (blas.py)
         self.num_elements = int(num_elements)
         self.spacing_m = float(spacing_m)
         self.axis_deg = float(axis_deg)

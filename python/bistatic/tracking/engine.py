@@ -17,6 +17,7 @@ from dataclasses import replace
 import numpy as np
 
 from .. import grlog
+from ..blas import single_threaded_blas
 from . import doppler_kalman, gapfill
 from .integration import INTEGRATIONS
 from .links import MAX_COND, make_links, point
@@ -122,6 +123,7 @@ class Tracker:
                  start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M,
                  notch_hz=0.0, window_s=0.5, uncalibrated_aoa_sigma_deg=10.0, log=None,
                  batch_rows=BATCH_ROWS):
+        single_threaded_blas()  # 4x4 products per hop: BLAS threads cost 30x (blas.py)
         self.log = log or grlog.BlockLog("tracker")
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
