@@ -39,7 +39,7 @@ private:
     double d_start_frac = 0.0;
 
     void seek_start();
-    void count_nonfinite(size_t frames);
+    void locate_nonfinite(size_t frames);
 
 public:
     recording_source_impl(const std::string& data_path,

@@ -335,20 +335,32 @@ class qa_sigmf_io(gr_unittest.TestCase):
 
     def test_recording_source_cf32_repeat_and_errors(self):
         from gnuradio.bistatic import recording_source
+        # 2 channels take the one-pass de-interleave, 3 the general one; an odd length and a
+        # NaN in the last frame reach the odd frame left over by the 2-frame steps
+        for C in (2, 3):
+            x = test_block(C, 1001)
+            x[C - 1, 1000] = complex(np.nan, 0.0)
+            meta = self.write(f"raw{C}", x, "cf32_le")
+            data = meta.replace(".sigmf-meta", ".sigmf-data")
+            tb = gr.top_block()
+            src = recording_source(data, C, False, 1001, True)  # loops forever
+            head = [blocks.head(gr.sizeof_gr_complex, 2500) for _ in range(C)]
+            sinks = [blocks.vector_sink_c() for _ in range(C)]
+            for c in range(C):
+                tb.connect((src, c), head[c], sinks[c])
+            tb.run()
+            for c, s in enumerate(sinks):
+                np.testing.assert_array_equal(np.array(s.data(), np.complex64),
+                                              np.tile(x[c].astype(np.complex64), 3)[:2500])
+                self.assertEqual([t for t in s.tags() if pmt.symbol_to_string(t.key) == "eos"],
+                                 [])
+            self.assertEqual(src.first_nonfinite_sample(), 1000)
+            # frame 1000 once per full play (the source runs ahead of the heads)
+            self.assertEqual(src.nonfinite_samples(), src.samples_played() // 1001)
+            self.assertGreaterEqual(src.nonfinite_samples(), 2)
         x = test_block(3, 1000)
         meta = self.write("raw", x, "cf32_le")
         data = meta.replace(".sigmf-meta", ".sigmf-data")
-        tb = gr.top_block()
-        src = recording_source(data, 3, False, 1000, True)  # loops forever
-        head = [blocks.head(gr.sizeof_gr_complex, 2500) for _ in range(3)]
-        sinks = [blocks.vector_sink_c() for _ in range(3)]
-        for c in range(3):
-            tb.connect((src, c), head[c], sinks[c])
-        tb.run()
-        for c, s in enumerate(sinks):
-            np.testing.assert_array_equal(np.array(s.data(), np.complex64),
-                                          np.tile(x[c].astype(np.complex64), 3)[:2500])
-            self.assertEqual([t for t in s.tags() if pmt.symbol_to_string(t.key) == "eos"], [])
         with self.assertRaisesRegex(RuntimeError, "shorter"):
             recording_source(data, 3, False, 1001)
         with self.assertRaisesRegex(RuntimeError, "nothere"):
