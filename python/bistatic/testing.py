@@ -1,6 +1,7 @@
 # Copyright 2026 gr-bistatic authors
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The module's QA runner: tests that need the real LTE captures show as skipped in ctest.
+"""The module's QA runner (tests that need the real LTE captures show as skipped in ctest), and
+the command-line tests' runner and simulated-scene fixture (:func:`cli`, :class:`SimulatedScene`).
 
 A QA file marks such tests with :func:`needs_shared_data` and ends with :func:`main`. CMake
 registers the file twice (``python/bistatic/CMakeLists.txt``, ``tests/CMakeLists.txt``): NAME
@@ -10,7 +11,10 @@ reports as "Skipped" (SKIP_RETURN_CODE property); the reasons are in the test's 
 """
 
 import os
+import shutil
+import subprocess
 import sys
+import tempfile
 import unittest
 
 SKIP_RETURN_CODE = 77
@@ -34,6 +38,53 @@ def needs_shared_data(*paths):
         test.needs_shared_data = True
         return unittest.skipIf(bool(missing), reason)(test)
     return mark
+
+
+def cli_command(*args):
+    """`gr-bistatic ARGS` as this Python runs it (the module on its path, not the installed one)."""
+    return [sys.executable, "-m", "gnuradio.bistatic.cli", *args]
+
+
+def cli(*args, cwd=None, check=True, timeout=900):
+    """Runs `gr-bistatic ARGS` in `cwd` as a user does (a subprocess); returns the
+    CompletedProcess (text stdout, stderr). check: a non-zero exit raises AssertionError
+    holding the command and its stderr."""
+    p = subprocess.run(cli_command(*args), cwd=cwd, capture_output=True, text=True,
+                       timeout=timeout)
+    if check and p.returncode != 0:
+        raise AssertionError(f"gr-bistatic {' '.join(args)} failed ({p.returncode}):\n{p.stderr}")
+    return p
+
+
+class SimulatedScene(unittest.TestCase):
+    """Tests on scenes simulated once per class, in a temporary folder outside the checkout.
+
+    setUpClass makes ``cls.tmp`` (prefix ``PREFIX``) and, for each ``name: [args]`` of
+    ``SCENES``, runs ``gr-bistatic simulate ARGS --out NAME`` there (relative, as a user
+    does); ``cls.scenario``/``cls.truth`` are the first scene's scenario.yml and truth.csv.
+    tearDownClass removes the folder.
+    """
+    PREFIX = "bistatic_test_"
+    SCENES = {}
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix=cls.PREFIX)
+        try:
+            for name, args in cls.SCENES.items():
+                cli("simulate", *args, "--out", name, cwd=cls.tmp)
+        except BaseException:
+            shutil.rmtree(cls.tmp, ignore_errors=True)
+            raise
+        if cls.SCENES:
+            first = os.path.join(cls.tmp, next(iter(cls.SCENES)))
+            cls.sim = first
+            cls.scenario = os.path.join(first, "scenario.yml")
+            cls.truth = os.path.join(first, "truth.csv")
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.tmp, ignore_errors=True)
 
 
 def _flat(suite):
