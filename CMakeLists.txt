@@ -29,6 +29,7 @@ list(INSERT CMAKE_MODULE_PATH 0 ${PROJECT_SOURCE_DIR}/cmake/Modules)
 # Find gnuradio to get access to the cmake modules
 find_package(Gnuradio "3.10" REQUIRED COMPONENTS blocks fft filter)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(FFTW3f REQUIRED) # GNU Radio's FindFFTW3f.cmake
 
 # Set the version information here
 # cmake-format: off

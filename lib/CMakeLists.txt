@@ -12,6 +12,7 @@
 include(GrPlatform) #define LIB_SUFFIX
 
 list(APPEND bistatic_sources
+    fft_plan.cc
     multicit_kernel.cc
     caf_kernel.cc
     caf_moments.cc
@@ -30,7 +31,7 @@ endif(NOT bistatic_sources)
 add_library(gnuradio-bistatic SHARED ${bistatic_sources})
 target_link_libraries(gnuradio-bistatic
     gnuradio::gnuradio-runtime gnuradio::gnuradio-fft gnuradio::gnuradio-blocks
-    Eigen3::Eigen)
+    Eigen3::Eigen fftw3f::fftw3f) # fftw3f: our own deterministic plans (fft_plan.cc)
 # Eigen and FFTW stay private: lib/ is on the include path only while building
 target_include_directories(gnuradio-bistatic PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(gnuradio-bistatic

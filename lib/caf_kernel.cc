@@ -210,7 +210,7 @@ caf_kernel::caf_kernel(double sample_rate_hz,
     d_pow_surv.assign(d_num_elements, 0.0);
     d_hop_flags.assign(d_hops_per_window, 0);
     d_pow_hist.assign(1 + d_num_elements, std::vector<double>());
-    d_fft = std::make_unique<gr::fft::fft_complex_fwd>(d_nfft, 1);
+    d_fft = std::make_unique<fft_plan>(d_nfft, true);
     d_spec.assign((size_t)d_channels * d_fine_bins, 0);
     d_stat.assign((size_t)d_delay_bins * d_fine_bins, 0.0f);
 }

@@ -10,7 +10,7 @@
 
 #include "caf_moments.h"
 #include <gnuradio/bistatic/api.h>
-#include <gnuradio/fft/fft.h>
+#include "fft_plan.h"
 #include <volk/volk_alloc.hh>
 #include <gnuradio/gr_complex.h>
 #include <cstdint>
@@ -182,7 +182,7 @@ private:
     size_t d_pow_hist_pos = 0;
 
     // spectra
-    std::unique_ptr<gr::fft::fft_complex_fwd> d_fft;
+    std::unique_ptr<fft_plan> d_fft;
     std::vector<gr_complex> d_spec; // [channels][fine_bins]
     std::vector<float> d_stat;      // [delay][fine_bins]
 };

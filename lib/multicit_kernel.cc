@@ -7,7 +7,7 @@
 
 #include "multicit_kernel.h"
 
-#include <gnuradio/fft/fft.h>
+#include "fft_plan.h"
 #include <volk/volk.h>
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
@@ -182,8 +182,8 @@ struct knot {
 struct multicit_kernel::impl {
     int K, A, Q, M, Nf, H, nb, bl; // K = taps + lead taps (lags of x'), A = lead taps
     int64_t L;
-    gr::fft::fft_complex_fwd fwd, fwd_s;
-    gr::fft::fft_complex_rev rev;
+    fft_plan fwd, fwd_s;
+    fft_plan rev;
     std::vector<int> pair_p, pair_q; // pair list p <= p'
     // the caller's samples (absolute index; outside [0, in_count) read as zero)
     view x;
@@ -218,9 +218,9 @@ struct multicit_kernel::impl {
           Nf(K_ <= 64 ? 1024 : next_pow2(16 * K_)), // 1024: ~20 % faster than 2048 (measured)
           H(H_),
           L(2 * (int64_t)H_),
-          fwd(Nf),
-          fwd_s(Nf),
-          rev(Nf)
+          fwd(Nf, true),
+          fwd_s(Nf, true),
+          rev(Nf, false)
     {
         const int B = Nf - 2 * K + 2;
         nb = (H + B - 1) / B;
