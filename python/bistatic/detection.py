@@ -56,27 +56,34 @@ _KNOWN_KEYS = {
 # keys a block after the detector adds (calibration.direct_path_calibrator)
 _ADDED_KEYS = {"array_calibrated"}
 _warned_keys = set()
+_KEY_SYMBOLS = {k: pmt.intern(k) for k in sorted(_KNOWN_KEYS | _ADDED_KEYS)}
+_MISSING = pmt.intern("detection.py: no such key")
 
 
 def from_pmt(msg):
     """Decode a detections PMT dict; raises ValueError with a one-line reason."""
     if not pmt.is_dict(msg):
         raise ValueError("detections message is not a PMT dict")
-    # one walk over the (key . value) pairs: the tracker decodes every hop of every receiver,
-    # and per-key lookups (and nth() over the key list) were a third of its time
+    # the known keys looked up with interned symbols (C++ walks), the pairs walked in Python
+    # only when the dict holds keys we do not know: the tracker decodes every hop of every
+    # receiver (a Python walk over all pairs was 100 us of a hop's message, this ~40)
     items = {}
-    it = pmt.dict_items(msg)
-    while pmt.is_pair(it):
-        kv = pmt.car(it)
-        items[pmt.symbol_to_string(pmt.car(kv))] = pmt.cdr(kv)
-        it = pmt.cdr(it)
-    for k in items.keys() - _KNOWN_KEYS - _ADDED_KEYS - _warned_keys:
-        log.warning("detections: ignoring unknown key %r", k)
-        _warned_keys.add(k)
+    for k, sym in _KEY_SYMBOLS.items():
+        v = pmt.dict_ref(msg, sym, _MISSING)
+        if v is not _MISSING and not pmt.eq(v, _MISSING):
+            items[k] = v
+    if pmt.length(msg) > len(items):
+        it = pmt.dict_items(msg)
+        while pmt.is_pair(it):
+            k = pmt.symbol_to_string(pmt.car(pmt.car(it)))
+            if k not in items and k not in _warned_keys:
+                log.warning("detections: ignoring unknown key %r", k)
+                _warned_keys.add(k)
+            it = pmt.cdr(it)
 
-    def ref(key, default):
+    def num(key, to, default):  # typed accessor: pmt.to_python dispatches in Python
         v = items.get(key)
-        return default if v is None else pmt.to_python(v)
+        return default if v is None else to(v)
 
     def vec(key, conv, dtype):
         v = items.get(key)
@@ -88,25 +95,26 @@ def from_pmt(msg):
         raise ValueError("detections message lacks 'receiver' or 'time_s'")
     doppler = vec("doppler_hz", pmt.f64vector_elements, np.float64)
     n = len(doppler)
-    m = int(ref("num_elements", 1)) or 1
+    m = int(num("num_elements", pmt.to_python, 1)) or 1
     snaps = vec("snapshots", pmt.c32vector_elements, np.complex64)
     if snaps.size != n * m:
         snaps = np.full((n, m), np.nan, dtype=np.complex64) if n else np.zeros((0, m), np.complex64)
-    flags = ref("flags", "")
+    flags = items.get("flags")
+    flags = "" if flags is None else str(pmt.to_python(flags))
     cal = items.get("array_calibrated")
     return Detections(
-        receiver=str(ref("receiver", "")),
-        time_s=float(ref("time_s", math.nan)),
-        hop_index=int(ref("hop_index", 0)),
-        valid=bool(ref("valid", True)),
-        flags=tuple(f for f in str(flags).split(",") if f),
+        receiver=str(pmt.to_python(items["receiver"])),
+        time_s=float(num("time_s", pmt.to_double, math.nan)),
+        hop_index=int(num("hop_index", pmt.to_python, 0)),
+        valid=bool(num("valid", pmt.to_bool, True)),
+        flags=tuple(f for f in flags.split(",") if f),
         doppler_hz=doppler,
         magnitude=vec("magnitude", pmt.f64vector_elements, np.float64),
         threshold=vec("threshold", pmt.f64vector_elements, np.float64),
         snr_db=vec("snr_db", pmt.f64vector_elements, np.float64),
         delay_samples=vec("delay_samples", pmt.s32vector_elements, np.int32),
-        baseline_doppler_hz=float(ref("baseline_doppler_hz", math.nan)),
-        baseline_magnitude=float(ref("baseline_magnitude", 0.0)),
+        baseline_doppler_hz=float(num("baseline_doppler_hz", pmt.to_double, math.nan)),
+        baseline_magnitude=float(num("baseline_magnitude", pmt.to_double, 0.0)),
         snapshots=snaps.reshape(n, m),
         array_calibrated=None if cal is None else bool(pmt.to_bool(cal)),
     )
