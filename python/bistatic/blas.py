@@ -35,8 +35,9 @@ def single_threaded_blas():
     if _done is not None:
         return _done
     import numpy  # noqa: F401  (the library to set is the one numpy loaded)
-    if "OPENBLAS_NUM_THREADS" in os.environ or "OMP_NUM_THREADS" in os.environ:
-        _done = os.environ.get("OPENBLAS_NUM_THREADS", os.environ.get("OMP_NUM_THREADS")) == "1"
+    chosen = os.environ.get("OPENBLAS_NUM_THREADS") or os.environ.get("OMP_NUM_THREADS")
+    if chosen:
+        _done = chosen.strip() == "1"
         return _done
     _done = False
     for name in _loaded_openblas():
