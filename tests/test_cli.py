@@ -11,35 +11,23 @@ import re
 import shutil
 import signal
 import subprocess
-import sys
-import tempfile
 import time
 import unittest
 
 import numpy as np
 import yaml
+from gnuradio.bistatic.testing import SimulatedScene, cli, cli_command
 
 SOURCE = os.environ.get("BISTATIC_SOURCE_DIR",
                         os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
-def command(*args):
-    return [sys.executable, "-m", "gnuradio.bistatic.cli", *args]
-
-
 def interruptible(*args, cwd):
     """The command started as from a terminal: SIGINT at its default (a test runner started in
     the background hands its children SIGINT ignored, and Python then keeps it ignored)."""
-    return subprocess.Popen(command(*args), cwd=cwd, stdout=subprocess.PIPE,
+    return subprocess.Popen(cli_command(*args), cwd=cwd, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-
-
-def cli(cwd, *args, check=True, timeout=900):
-    p = subprocess.run(command(*args), cwd=cwd, capture_output=True, text=True, timeout=timeout)
-    if check and p.returncode != 0:
-        raise AssertionError(f"gr-bistatic {' '.join(args)} failed ({p.returncode}):\n{p.stderr}")
-    return p
 
 
 def read_track(path):
@@ -48,24 +36,23 @@ def read_track(path):
 
 
 def p90(cwd, track, truth):
-    out = cli(cwd, "evaluate", "--track", track, "--truth", truth).stdout
+    out = cli("evaluate", "--track", track, "--truth", truth, cwd=cwd).stdout
     return float(out.split("p90=")[1].split()[0])
 
 
-class CliCase(unittest.TestCase):
-    """A temporary working directory per class; `self.run_cli` runs there."""
+class CliCase(SimulatedScene):
+    """A temporary working directory per class (its SCENES simulated there); `self.run_cli`
+    runs there."""
+    PREFIX = "bistatic_cli_"
 
     @classmethod
     def setUpClass(cls):
-        cls.cwd = tempfile.mkdtemp(prefix="bistatic_cli_")
+        super().setUpClass()
+        cls.cwd = cls.tmp
         assert not os.path.realpath(cls.cwd).startswith(os.path.realpath(SOURCE))
 
-    @classmethod
-    def tearDownClass(cls):
-        shutil.rmtree(cls.cwd, ignore_errors=True)
-
     def run_cli(self, *args, **kw):
-        return cli(self.cwd, *args, **kw)
+        return cli(*args, cwd=self.cwd, **kw)
 
     def assertOneLine(self, p, *expected, code=None, prefix="gr-bistatic: error:",
                       warnings_too=False):
@@ -93,24 +80,24 @@ class test_paths(CliCase):
     def test_relative_paths_everywhere(self):
         os.makedirs(os.path.join(self.cwd, "work"))
         work = os.path.join(self.cwd, "work")
-        cli(self.cwd, "simulate", "--duration", "3", "--elements", "1", "--out", "rel/dir")
+        cli("simulate", "--duration", "3", "--elements", "1", "--out", "rel/dir", cwd=self.cwd)
         text = open(os.path.join(self.cwd, "rel", "dir", "scenario.yml")).read()
         self.assertIn("recording: rx1.sigmf-meta", text)  # beside the YAML, relative to it
         # from another folder, a scenario given relative to it, --out into folders not there
-        p = cli(work, "track", "../rel/dir/scenario.yml", "--out", "out/t.csv")
+        p = cli("track", "../rel/dir/scenario.yml", "--out", "out/t.csv", cwd=work)
         self.assertIn("wrote out/t.csv", p.stdout)
         rows = read_track(os.path.join(work, "out", "t.csv"))
         self.assertGreater(len(rows), 40)  # (3 s - one 0.5 s window) / 0.05 s hops = 50
         self.assertLess(p90(work, "out/t.csv", "../rel/dir/truth.csv"), 0.5)
-        p = cli(work, "evaluate", "--track", "out/t.csv", "--truth", "../rel/dir/truth.csv",
-                "--report", "rep")
+        p = cli("evaluate", "--track", "out/t.csv", "--truth", "../rel/dir/truth.csv",
+                "--report", "rep", cwd=work)
         self.assertTrue(os.path.exists(os.path.join(work, "rep", "report.md")), p.stdout)
         # the scenario still reads when the folder moves: nothing in it names the old place
         shutil.move(os.path.join(self.cwd, "rel"), os.path.join(self.cwd, "moved"))
-        cli(work, "track", "../moved/dir/scenario.yml", "--out", "t2.csv")
+        cli("track", "../moved/dir/scenario.yml", "--out", "t2.csv", cwd=work)
 
     def test_demo_as_the_readme_runs_it(self):
-        p = cli(self.cwd, "demo", "--duration", "4", "--elements", "2", "--out", "rel/demo")
+        p = cli("demo", "--duration", "4", "--elements", "2", "--out", "rel/demo", cwd=self.cwd)
         report = os.path.join(self.cwd, "rel", "demo", "report", "report.md")
         self.assertTrue(os.path.exists(report), p.stdout + p.stderr)
         self.assertIn("report:", p.stdout)
@@ -127,12 +114,7 @@ class test_bad_input(CliCase):
     """Every bad input a user meets, one table: one line on stderr naming the file and the
     problem, no traceback, non-zero exit; the track written where it is still valid."""
 
-    @classmethod
-    def setUpClass(cls):
-        super().setUpClass()
-        cls.sim = os.path.join(cls.cwd, "sim")
-        cli(cls.cwd, "simulate", "--duration", "3", "--elements", "1", "--out", "sim",
-            "--datatype", "cf32_le")
+    SCENES = {"sim": ["--duration", "3", "--elements", "1", "--datatype", "cf32_le"]}
 
     def copy(self, name):
         folder = os.path.join(self.cwd, name)
@@ -308,10 +290,7 @@ class test_options(CliCase):
 class test_interrupt(CliCase):
     """A real SIGINT to a running command (issue 10 item 3)."""
 
-    @classmethod
-    def setUpClass(cls):
-        super().setUpClass()
-        cli(cls.cwd, "simulate", "--duration", "24", "--elements", "1", "--out", "long")
+    SCENES = {"long": ["--duration", "24", "--elements", "1"]}
 
     def wait_for_progress(self, path, ready, size=False, timeout_s=120):
         """Until ready(the file's size, or its number of lines) holds."""
@@ -380,7 +359,7 @@ class test_interrupt(CliCase):
         # at 2.5 MS/s cannot be processed faster than ~100 s/s on any machine: a bar that says
         # more is counting from the wrong time
         master, slave = pty.openpty()
-        proc = subprocess.Popen(command("track", "long/scenario.yml", "--out", "p.csv"),
+        proc = subprocess.Popen(cli_command("track", "long/scenario.yml", "--out", "p.csv"),
                                 cwd=self.cwd, stdout=subprocess.PIPE, stderr=slave)
         os.close(slave)
         chunks = []
@@ -411,11 +390,11 @@ class test_no_start_from_aoa(CliCase):
     """`--start aoa` when the arrays' bearings never cross (issue 10 item 2): both receivers'
     second element a copy of the first, so every AoA is broadside (90 deg) from two arrays on
     one axis line: parallel rays on every side pairing."""
+    SCENES = {"par": ["--duration", "4", "--elements", "2"]}
 
     @classmethod
     def setUpClass(cls):
         super().setUpClass()
-        cli(cls.cwd, "simulate", "--duration", "4", "--elements", "2", "--out", "par")
         for rx in ("rx1", "rx2"):
             with open(os.path.join(cls.cwd, "par", rx + ".sigmf-meta")) as f:
                 g = json.load(f)["global"]

@@ -7,25 +7,15 @@ contract is tests/test_cli.py), and the blocks in a user's own flowgraph."""
 import json
 import os
 import shutil
-import subprocess
-import sys
 import tempfile
 import unittest
 
 import numpy as np
-from gnuradio.bistatic.testing import main, needs_shared_data
+from gnuradio.bistatic.testing import SimulatedScene, cli, main, needs_shared_data
 
 SOURCE = os.environ.get("BISTATIC_SOURCE_DIR", os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SHARED = os.environ.get("BISTATIC_SHARED_DIR", os.path.join(SOURCE, "..", "shared"))
 CAPTURE = os.path.join(SHARED, "data", "f1860_s1.92_g0_1s_strong.bin")
-
-
-def cli(*args, check=True):
-    p = subprocess.run([sys.executable, "-m", "gnuradio.bistatic.cli", *args],
-                       capture_output=True, text=True, timeout=900)
-    if check and p.returncode != 0:
-        raise AssertionError(f"gr-bistatic {' '.join(args)} failed ({p.returncode}):\n{p.stderr}")
-    return p
 
 
 def load(path, parse=None):
@@ -39,19 +29,9 @@ def stats(track, truth):
             (kv.split("=") for kv in out.split("  ") if "=" in kv)}
 
 
-class test_end_to_end(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = tempfile.mkdtemp(prefix="bistatic_e2e_")
-        cls.sim = os.path.join(cls.tmp, "sim")
-        cli("simulate", "--preset", "u-shape", "--duration", "8", "--elements", "4",
-            "--out", cls.sim)
-        cls.scenario = os.path.join(cls.sim, "scenario.yml")
-        cls.truth = os.path.join(cls.sim, "truth.csv")
-
-    @classmethod
-    def tearDownClass(cls):
-        shutil.rmtree(cls.tmp, ignore_errors=True)
+class test_end_to_end(SimulatedScene):
+    PREFIX = "bistatic_e2e_"
+    SCENES = {"sim": ["--preset", "u-shape", "--duration", "8", "--elements", "4"]}
 
     def test_simulate_writes_the_contract(self):
         metas = sorted(f for f in os.listdir(self.sim) if f.endswith(".sigmf-meta"))

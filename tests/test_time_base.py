@@ -17,9 +17,6 @@ import importlib
 import json
 import os
 import shutil
-import subprocess
-import sys
-import tempfile
 import unittest
 
 import numpy as np
@@ -28,33 +25,16 @@ from gnuradio import blocks, gr
 
 from gnuradio import bistatic
 from gnuradio.bistatic import evaluate, sigmf_io
+from gnuradio.bistatic.testing import SimulatedScene, cli
 
 GPS_S = 1418000000   # GPS seconds in Dec 2024
 DATETIME = "2026-05-01T12:00:00.000000000Z"
 LATER = "2026-05-01T12:00:00.500000000Z"
 
 
-def cli(*args, cwd=None):
-    p = subprocess.run([sys.executable, "-m", "gnuradio.bistatic.cli", *args], capture_output=True,
-                       text=True, timeout=900, cwd=cwd)
-    if p.returncode != 0:
-        raise AssertionError(f"gr-bistatic {' '.join(args)} failed ({p.returncode}):\n{p.stderr}")
-    return p
-
-
-class test_time_base(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = tempfile.mkdtemp(prefix="bistatic_time_")
-        cls.sim = os.path.join(cls.tmp, "sim")
-        cli("simulate", "--preset", "u-shape", "--duration", "6", "--elements", "2",
-            "--out", cls.sim)
-        cls.scenario = os.path.join(cls.sim, "scenario.yml")
-        cls.truth = os.path.join(cls.sim, "truth.csv")
-
-    @classmethod
-    def tearDownClass(cls):
-        shutil.rmtree(cls.tmp, ignore_errors=True)
+class test_time_base(SimulatedScene):
+    PREFIX = "bistatic_time_"
+    SCENES = {"sim": ["--preset", "u-shape", "--duration", "6", "--elements", "2"]}
 
     def p90(self, track_csv):
         return evaluate.evaluate(track_csv, self.truth)["p90_m"]
