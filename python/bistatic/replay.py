@@ -22,9 +22,12 @@ from .tracking.blocks import tracker
 
 
 class replay_flowgraph(gr.top_block):
-    def __init__(self, scenario_path, outputs, raster_dir=None, calibrate=False):
+    def __init__(self, scenario_path, outputs, raster_dir=None, calibrate=False,
+                 detection_sinks=()):
         """outputs: list of (method, start, csv_path), start "scenario" or "aoa"; calibrate:
-        the arrays' calibration from the direct path (receiver_chain's)."""
+        the arrays' calibration from the direct path (receiver_chain's); detection_sinks:
+        more blocks given every receiver's detections (their ``detections`` port), as the
+        trackers are (the campaign records them)."""
         gr.top_block.__init__(self, "bistatic_replay", catch_exceptions=False)
         scn = read_scenario(scenario_path)
         self.chains = receiver_chains(scn, raster_dir or "", calibrate)
@@ -40,6 +43,8 @@ class replay_flowgraph(gr.top_block):
             self.msg_connect(trk, "track", snk, "track")
             self.trackers.append(trk)
             self.sinks.append(snk)
+        for blk in detection_sinks:
+            self.msg_connect(self.chains, "detections", blk, "detections")
 
     def progress_s(self):
         """Seconds of recording processed by the slowest receiver."""
@@ -93,12 +98,13 @@ class ReplayResult:
         return "no track rows (the receivers' detections never overlap in time)"
 
 
-def run(scenario_path, outputs, raster_dir=None, progress=None, calibrate=False):
-    """Runs the replay flowgraph (calibrate: replay_flowgraph's); progress(done_s, total_s) is
-    called twice a second.
+def run(scenario_path, outputs, raster_dir=None, progress=None, calibrate=False,
+        detection_sinks=()):
+    """Runs the replay flowgraph (calibrate, detection_sinks: replay_flowgraph's);
+    progress(done_s, total_s) is called twice a second.
     Ctrl-C stops the flowgraph: the result then holds the rows computed so far (flagged
     `interrupted`) and says interrupted."""
-    tb = replay_flowgraph(scenario_path, outputs, raster_dir, calibrate)
+    tb = replay_flowgraph(scenario_path, outputs, raster_dir, calibrate, detection_sinks)
     errors = []
 
     def body():

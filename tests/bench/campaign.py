@@ -50,6 +50,15 @@ CAPTURES = [os.path.join(SHARED, "data", "f1860_s1.92_g0_1s_strong.bin"),
 SAMPLE_RATE_HZ = 1.92e6
 METHODS = ("fusion", "paper", "baseline", "aoa")
 COND_RANGE = (1.5, 20.0)
+# the flights' slow segments and hovers (_random_legs)
+SLOW_P, SLOW_MPS, SLOW_S = 0.15, (0.3, 1.0), (2.0, 5.0)
+HOVER_P, HOVER_S = 0.2, (1.0, 3.0)
+NOTCH_HZ = 2.0   # the detector's default min_doppler_hz: the near-zero class's other receivers
+# every receiver's Doppler per m/s (2 cos(beta/2) / lambda, median over the flight) at least
+# this: NOTCH_HZ at the slowest leg speed (1 m/s), i.e. a bistatic angle below ~161 deg.
+# Forward-scatter placements (eNB beyond the flight area) have < 1 Hz per m/s: the echo sits
+# in the notch at every speed, the receiver measures nothing.
+MIN_SENSITIVITY_HZ_PER_MPS = 2.0
 
 
 # --------------------------------------------------------------------------
@@ -58,7 +67,7 @@ COND_RANGE = (1.5, 20.0)
 CLASSES = {
     "known-start-M1": (12, 2, "known start, no array (1 element), 2 receivers",
                        dict(n_rx=2, elements=1, duration_s=(15, 25))),
-    "known-start-M4": (8, 2, "known start, 4-element calibrated arrays",
+    "known-start-M4": (8, 2, "known start, 4-element ideal arrays (no element errors)",
                        dict(n_rx=2, elements=4, duration_s=(15, 20))),
     "flight-120s": (3, 0, "120 s flights, no array",
                     dict(n_rx=2, elements=1, duration_s=(120, 120))),
@@ -73,10 +82,14 @@ CLASSES = {
     "4rx": (3, 0, "4 receivers, no array", dict(n_rx=4, elements=1, duration_s=(15, 20))),
     "real-capture": (6, 1, "real LTE capture as illuminator, no array",
                      dict(n_rx=2, elements=1, duration_s=(15, 20), capture=True)),
-    "arrays-2-8": (4, 1, "2- and 8-element calibrated arrays",
+    "arrays-2-8": (4, 1, "2- and 8-element ideal arrays",
                    dict(n_rx=2, elements=(2, 8), duration_s=(15, 18))),
     "multipath-clock": (5, 1, "echo ground bounce (-6..-15 dB), clock offsets +-2 ppm, no array",
                         dict(n_rx=2, elements=1, duration_s=(15, 20), multipath=True)),
+    "shapes": (4, 2, "like the independent recordings: a 16 s S-curve at the paper-like "
+                     "geometry (even ids), a 48 s figure-eight flown twice at a random one (odd); "
+                     "no array, known start",
+               dict(n_rx=2, elements=1, duration_s=None, shapes=True)),
 }
 
 
@@ -105,25 +118,52 @@ def scene_specs(quick):
 # --------------------------------------------------------------------------
 # scene generation
 # --------------------------------------------------------------------------
-def _median_cond(S, geometry, receivers, pts):
+def _doppler_geometry(geometry, receivers, pts):
+    """Medians over the flight points pts of cond(D), of each receiver's Doppler sensitivity
+    |D row| = 2 cos(beta/2) / lambda (Hz per m/s, beta the bistatic angle), and, with two
+    receivers, of the largest speed whose Doppler stays inside the notch (|f| < NOTCH_HZ) at
+    both (m/s: the far corner of the parallelogram |D v| < NOTCH_HZ)."""
     links = [(r.illuminator_m, r.array_centre_m, r.wavelength_m) for r in receivers]
-    conds = []
+    conds, sens, drift = [], [], []
     for p in pts:
-        sv = np.linalg.svd(geometry.doppler_matrix(p, links), compute_uv=False)
+        D = geometry.doppler_matrix(p, links)
+        sv = np.linalg.svd(D, compute_uv=False)
         conds.append(sv[0] / sv[-1] if sv[-1] > 0 else math.inf)
-    return float(np.median(conds))
+        sens.append(np.linalg.norm(D, axis=1))
+        if len(links) == 2 and sv[-1] > 0:
+            corners = np.linalg.solve(D, NOTCH_HZ * np.array([[1, 1, -1, -1], [1, -1, 1, -1]]))
+            drift.append(np.max(np.linalg.norm(corners, axis=0)))
+    return (float(np.median(conds)), np.median(sens, axis=0),
+            float(np.median(drift)) if drift else None)
 
 
 def _random_legs(rng, box_c, half, start, t_needed, speed=(1.0, 8.0)):
-    """Waypoints, leg speeds and holds from start until t_needed seconds are flown."""
+    """Waypoints, leg speeds and holds from start until t_needed seconds are flown.
+
+    Legs to random waypoints of the flight box (>= 6 m apart) at 1-8 m/s; with probability
+    SLOW_P a slow segment instead: SLOW_MPS for SLOW_S seconds (a few metres, in a random
+    direction kept inside the box); after any leg, with probability HOVER_P a hover of HOVER_S.
+    A slow segment is bounded in time: at 0.3-1 m/s both receivers may sit in the notch
+    (|f| < 2 Hz), where the position is not observable from Doppler, and a minute of that
+    is a scene no Doppler tracker can follow, not a slow segment."""
     wps, speeds, holds, t = [np.asarray(start, float)], [], [0.0], 0.0
+    lo, hi = box_c - half, box_c + half
     while t < t_needed:
-        for _ in range(50):
-            q = box_c + rng.uniform(-half, half, 2)
-            if np.linalg.norm(q - wps[-1]) > 6.0:
-                break
-        v = rng.uniform(0.3, 1.0) if rng.random() < 0.15 else rng.uniform(*speed)
-        hold = rng.uniform(1.0, 3.0) if rng.random() < 0.2 else 0.0
+        if rng.random() < SLOW_P:
+            v = rng.uniform(*SLOW_MPS)
+            d = v * rng.uniform(*SLOW_S)
+            for _ in range(50):
+                a = rng.uniform(0, 2 * math.pi)
+                q = wps[-1] + d * np.array([math.cos(a), math.sin(a)])
+                if np.all((q > lo) & (q < hi)):
+                    break
+        else:
+            for _ in range(50):
+                q = box_c + rng.uniform(-half, half, 2)
+                if np.linalg.norm(q - wps[-1]) > 6.0:
+                    break
+            v = rng.uniform(*speed)
+        hold = rng.uniform(*HOVER_S) if rng.random() < HOVER_P else 0.0
         t += np.linalg.norm(q - wps[-1]) / v + hold
         wps.append(q)
         speeds.append(v)
@@ -154,6 +194,33 @@ def _ellipse_arc(rng, rx, p0, length_m, step_m=1.0):
     return pts
 
 
+def _figure_eight(rng, centre, laps=2, lap_s=24.0):
+    """A figure-eight (lemniscate of Gerono, random size and orientation) flown `laps` times
+    at constant speed, lap_s seconds a lap: waypoints ~1 m apart, the speed from its length."""
+    a, b = rng.uniform(12, 18), rng.uniform(16, 24)
+    rot = rng.uniform(0, math.pi)
+    th = np.linspace(0, 2 * math.pi * laps, int(120 * laps) + 1)
+    xy = np.stack([a * np.sin(th), b * np.sin(th) * np.cos(th)], axis=-1)
+    c, s_ = math.cos(rot), math.sin(rot)
+    wps = centre + xy @ np.array([[c, s_], [-s_, c]])
+    lap_m = float(np.sum(np.linalg.norm(np.diff(wps, axis=0), axis=1))) / laps
+    return list(wps), lap_m / lap_s
+
+
+def _s_curve(rng, duration_s):
+    """An S (one sine period, amplitude 5-9 m, across 36-44 m in x, either direction) in front
+    of the paper-like receivers (preset_receivers: rx at 0 and 40 m on the x axis, eNBs ~200 m
+    away), flown at constant speed in duration_s."""
+    x0, span = rng.uniform(-4, 4), rng.uniform(36, 44)
+    y0, amp = rng.uniform(28, 34), rng.uniform(5, 9)
+    x = np.linspace(0, span, 81)
+    wps = np.stack([x0 + x, y0 + amp * np.sin(2 * math.pi * x / span)], axis=-1)
+    if rng.random() < 0.5:
+        wps = wps[::-1]
+    length = float(np.sum(np.linalg.norm(np.diff(wps, axis=0), axis=1)))
+    return list(wps), length / duration_s
+
+
 def build_scene(spec):
     """(scene.Scene, scene info dict, simulate() keyword arguments) of a spec; deterministic."""
     from gnuradio.bistatic import geometry
@@ -164,7 +231,10 @@ def build_scene(spec):
     elements = cls["elements"]
     M = elements[k % len(elements)] if isinstance(elements, tuple) else elements
     n_rx = cls["n_rx"]
-    duration = float(rng.uniform(*cls["duration_s"]))
+    if cls.get("shapes"):
+        duration = 16.0 if k % 2 == 0 else 48.0
+    else:
+        duration = float(rng.uniform(*cls["duration_s"]))
     array_errors = cls.get("array_errors") or (cls.get("near_zero") and M > 1)
     carriers = [1.85e9, 1.87e9, 1.84e9, 1.86e9]
     cells = [142, 86, 301, 17]
@@ -195,7 +265,15 @@ def build_scene(spec):
             sites.append(S.ReceiverSite(f"rx{i + 1}", tuple(r), tuple(enb), carriers[i], M,
                                         axis_deg=axis, cell_id=cells[i], **kw))
         near = None
-        if cls.get("near_zero"):
+        shape = cls.get("shapes") and ("s-curve" if k % 2 == 0 else "figure-eight")
+        if shape == "s-curve":
+            sites = S.preset_receivers(M)
+            wps, v = _s_curve(rng, duration)
+            speeds, holds, turn = [v] * (len(wps) - 1), [0.0], 0.3
+        elif shape == "figure-eight":
+            wps, v = _figure_eight(rng, box_c, laps=2, lap_s=duration / 2)
+            speeds, holds, turn = [v] * (len(wps) - 1), [0.0], 0.3
+        elif cls.get("near_zero"):
             kz = int(rng.integers(n_rx))
             v_arc = rng.uniform(1.5, 4.0)
             t_arc = rng.uniform(5.5, 7.0)
@@ -228,28 +306,50 @@ def build_scene(spec):
                 ok = ok and bool(np.all((ang > 15) & (ang < 165)))
         if not ok:
             continue
-        cond = _median_cond(S, geometry, sites, pts)
-        if not COND_RANGE[0] <= cond <= COND_RANGE[1]:
+        cond, sens, drift = _doppler_geometry(geometry, sites, pts)
+        if shape != "s-curve" and not (COND_RANGE[0] <= cond <= COND_RANGE[1]
+                                       and np.min(sens) >= MIN_SENSITIVITY_HZ_PER_MPS):
             continue
         sc = S.Scene(receivers=sites, target=traj, duration_s=duration,
                      target_rcs_m2=10 ** (rng.uniform(-10, 0) / 10), name=spec["id"],
                      echo_multipath_db=float(rng.uniform(-15, -6)) if cls.get("multipath") else None)
         near_s = None
         if near:
-            f = sc.truth_doppler_hz(np.arange(0, duration, 0.01))[near]
-            low = np.abs(f) < 0.5
-            runs = [len(list(g)) for v, g in itertools.groupby(low) if v]
-            near_s = 0.01 * max(runs, default=0)
+            # ONE receiver near zero: its longest run at |f| < 0.5 Hz lasts >= 4 s, and in that
+            # run every other receiver is out of the notch (|f| >= NOTCH_HZ) 90 % of the time
+            fs = sc.truth_doppler_hz(np.arange(0, duration, 0.01))
+            low = np.abs(fs[near]) < 0.5
+            runs, i0 = [], 0
+            for v, g in itertools.groupby(low):
+                n = len(list(g))
+                if v:
+                    runs.append((n, i0))
+                i0 += n
+            n, i0 = max(runs, default=(0, 0))
+            near_s = 0.01 * n
             if near_s < 4.0:
+                continue
+            if any(np.mean(np.abs(f[i0:i0 + n]) < NOTCH_HZ) > 0.1
+                   for name, f in fs.items() if name != near):
                 continue
         break
     else:
         raise RuntimeError(f"{spec['id']}: no scene met the constraints in 500 draws")
+    # diagnostics: time below 1 m/s (hovers included), longest stay of all receivers at once
+    # in the notch (|f| < NOTCH_HZ), where the position is not observable from Doppler
+    tt = np.arange(0, duration, 0.05)
+    slow_s = 0.05 * float(np.sum(np.linalg.norm(traj.velocity(tt), axis=1) < 1.0))
+    fs = sc.truth_doppler_hz(tt)
+    both = np.all([np.abs(f) < NOTCH_HZ for f in fs.values()], axis=0)
+    all_notch_s = 0.05 * max((len(list(g)) for v, g in itertools.groupby(both) if v), default=0)
     capture = CAPTURES[k % len(CAPTURES)] if cls.get("capture") else None
     info = dict(id=spec["id"], cls=spec["cls"], seed=spec["seed"], duration_s=round(duration, 2),
                 receivers=n_rx, elements=M, cond_median=round(cond, 2),
+                sensitivity_hz_per_mps=[round(float(x), 2) for x in sens],
+                notch_drift_mps=round(drift, 2) if drift is not None else None,
                 rcs_dbsm=round(10 * math.log10(sc.target_rcs_m2), 1),
                 speed_max_mps=round(float(max(speeds)), 1), hover_s=round(float(sum(holds)), 1),
+                slow_s=round(slow_s, 1), all_notch_s=round(all_notch_s, 2), shape=shape or None,
                 near_zero_rx=near, near_zero_s=near_s,
                 datatype="cf32_le" if k % 2 else "ci16_le",
                 illuminator=os.path.basename(capture) if capture else "synthetic",
@@ -280,12 +380,13 @@ def doppler_errors(track_csv, truth):
     return np.concatenate(errs) if errs else np.zeros(0)
 
 
-def replay_subsets(runs, outputs_of):
+def replay_subsets(runs, outputs_of, recorder=None):
     """replay.run for several scenarios over the same recordings (a scene's receivers and
     subsets of them): one receiver_chain per receiver of the first (full) scenario, and per
     scenario and (method, start, csv) a tracker fed by the chains of that scenario's
-    receivers only, so every receiver's detections are computed once."""
-    import threading
+    receivers only, so every receiver's detections are computed once. recorder: a block
+    given every receiver's detections too (detection_cache.recorder). Returns {subset: the
+    ResolvedConfig its trackers took}."""
     from gnuradio import gr
     from gnuradio.bistatic import replay
     from gnuradio.bistatic.config import resolve
@@ -294,17 +395,20 @@ def replay_subsets(runs, outputs_of):
     from gnuradio.bistatic.track_sink import track_sink
     from gnuradio.bistatic.tracking.blocks import tracker
     calibrate = os.environ.get("BISTATIC_CAMPAIGN_CALIBRATE", "0") == "1"
+    sinks = [recorder] if recorder is not None else []
     if len(runs) == 1:
-        return replay.run(runs[0][1], outputs_of(runs[0][0]), calibrate=calibrate)
+        res = replay.run(runs[0][1], outputs_of(runs[0][0]), calibrate=calibrate,
+                         detection_sinks=sinks)
+        return {runs[0][0]: res.config}
     tb = gr.top_block("campaign_replay", catch_exceptions=False)
     full = read_scenario(runs[0][1])
     chains = {rx["name"]: receiver_chain(full, rx["name"], calibrate=calibrate)
               for rx in full.receivers}
-    keep = []
+    keep, configs = [], {}
     for subset, path in runs:
         scn = read_scenario(path)
         names = [rx["name"] for rx in scn.receivers]
-        config = resolve(scn, [chains[n] for n in names])
+        config = configs[subset] = resolve(scn, [chains[n] for n in names])
         for method, start, csv_path in outputs_of(subset):
             trk = tracker(config, method, "scenario" if start == "scenario" else None)
             snk = track_sink(csv_path, config)
@@ -312,45 +416,45 @@ def replay_subsets(runs, outputs_of):
                 tb.msg_connect(chains[n], "detections", trk, "detections")
             tb.msg_connect(trk, "track", snk, "track")
             keep += [trk, snk]
+    for blk in sinks:
+        for c in chains.values():
+            tb.msg_connect(c, "detections", blk, "detections")
     tb.run()
     for b in keep[1::2]:
         b.close()
+    return configs
 
 
-def run_scene(spec, out_dir, methods, keep, reuse=False):
-    import logging
-    from gnuradio.bistatic import evaluate, scenario, simulate
-    logging.getLogger("gnuradio.bistatic.evaluate").setLevel(logging.ERROR)
-    folder = os.path.join(out_dir, "scenes", spec["id"])
-    os.makedirs(folder, exist_ok=True)
-    t0 = time.monotonic()
-    sc, info, sim_kw = build_scene(spec)
-    yml = os.path.join(folder, "scenario.yml")
-    kept = os.path.exists(yml) and any(f.endswith(".sigmf-data") for f in os.listdir(folder))
-    if not (reuse and kept):
-        yml = simulate.simulate(scene=sc, out_dir=folder, **sim_kw)
-    info["simulate_s"] = round(time.monotonic() - t0, 1)
-    n_arrays = sum(r.num_elements > 1 for r in sc.receivers)
-    # every scenario to replay: the scene's, and with 3 receivers each 2-receiver subset
+def _subset_runs(folder, yml, n_rx):
+    """[(subset, scenario path)]: the scene's, and with 3 receivers each 2-receiver subset
+    (written beside it)."""
+    from gnuradio.bistatic import scenario
     runs = [("all", yml)]
-    if len(sc.receivers) == 3:
+    if n_rx == 3:
         full = scenario.read_scenario(yml)
         for sub in itertools.combinations(range(3), 2):
             rxs = [dict(full.receivers[i], recording=full.recordings[i]) for i in sub]
             name = "+".join(full.receivers[i]["name"] for i in sub)
             runs.append((name, scenario.write_scenario(os.path.join(folder, f"scenario_{name}.yml"),
                                                        rxs, full.initial_position_m)))
+    return runs
+
+
+def _outputs(folder, subset, cases):
+    return [(m, s, os.path.join(folder, f"track_{subset}_{m}_{s}.csv")) for m, s in cases]
+
+
+def score(folder, out_dir, subsets, cases):
+    """Scores every subset's and case's track CSV in folder against its truth.csv: one result
+    dict per (subset, case), with the errors saved beside the CSV (_err.npy, _dop.npy)."""
+    import logging
+    from gnuradio.bistatic import evaluate
+    logging.getLogger("gnuradio.bistatic.evaluate").setLevel(logging.ERROR)
     truth_csv = os.path.join(folder, "truth.csv")
     truth = evaluate.read_truth(truth_csv)
     results = []
-    t1 = time.monotonic()
-    cases = cases_for(n_arrays, methods)
-
-    def outputs_of(subset):
-        return [(m, s, os.path.join(folder, f"track_{subset}_{m}_{s}.csv")) for m, s in cases]
-    replay_subsets(runs, outputs_of)
-    for subset, path in runs:
-        for (m, s), (_, _, csv_path) in zip(cases, outputs_of(subset)):
+    for subset in subsets:
+        for (m, s), (_, _, csv_path) in zip(cases, _outputs(folder, subset, cases)):
             r = dict(subset=subset, method=m, start=s, track_csv=os.path.relpath(csv_path, out_dir))
             try:
                 ev = evaluate.evaluate(csv_path, truth_csv)
@@ -364,12 +468,93 @@ def run_scene(spec, out_dir, methods, keep, reuse=False):
             except (evaluate.EvaluationError, ValueError) as e:
                 r.update(error=str(e).splitlines()[0])
             results.append(r)
+    return results
+
+
+def run_scene(spec, out_dir, methods, keep, reuse=False, cache_dir=None):
+    """Simulates (or with reuse, takes the kept recordings of) one scene, replays it with
+    every case, writes its detection cache (cache_dir, default OUT/cache), scores it."""
+    import detection_cache
+    from gnuradio.bistatic import simulate
+    folder = os.path.join(out_dir, "scenes", spec["id"])
+    os.makedirs(folder, exist_ok=True)
+    t0, c0 = time.monotonic(), time.process_time()
+    sc, info, sim_kw = build_scene(spec)
+    yml = os.path.join(folder, "scenario.yml")
+    kept = os.path.exists(yml) and any(f.endswith(".sigmf-data") for f in os.listdir(folder))
+    if not (reuse and kept):
+        yml = simulate.simulate(scene=sc, out_dir=folder, **sim_kw)
+    info["simulate_s"] = round(time.monotonic() - t0, 1)
+    info["simulate_cpu_s"] = round(time.process_time() - c0, 1)
+    n_arrays = sum(r.num_elements > 1 for r in sc.receivers)
+    runs = _subset_runs(folder, yml, len(sc.receivers))
+    t1, c1 = time.monotonic(), time.process_time()
+    cases = cases_for(n_arrays, methods)
+    rec = detection_cache.recorder(len(sc.receivers))
+    configs = replay_subsets(runs, lambda subset: _outputs(folder, subset, cases), rec)
     info["replay_s"] = round(time.monotonic() - t1, 1)
+    info["replay_cpu_s"] = round(time.process_time() - c1, 1)
+    info["cases"] = [list(c) for c in cases]
+    cache_dir = cache_dir or os.path.join(out_dir, "cache")
+    os.makedirs(cache_dir, exist_ok=True)
+    files = {os.path.basename(p): open(p).read() for _, p in runs}
+    files["truth.csv"] = open(os.path.join(folder, "truth.csv")).read()
+    detection_cache.write(os.path.join(cache_dir, spec["id"] + ".zip"),
+                          detection_cache.SceneCache(dict(info), configs, files, rec.messages,
+                                                     rec.receivers))
+    info["results"] = score(folder, out_dir, [r for r, _ in runs], cases)
     if not keep:
         for f in os.listdir(folder):
             if f.endswith(".sigmf-data"):
                 os.remove(os.path.join(folder, f))
-    info["results"] = results
+    with open(os.path.join(folder, "result.json"), "w") as f:
+        json.dump(info, f, indent=1)
+    return info
+
+
+def _offline_tracker_class():
+    from gnuradio.bistatic.tracking.blocks import tracker
+
+    class offline_tracker(tracker):
+        """The tracker block, driven by hand: rows kept instead of published."""
+
+        def __init__(self, *a, **kw):
+            tracker.__init__(self, *a, **kw)
+            self.rows_out = []
+
+        def _publish(self, rows):
+            self.rows_out += rows
+    return offline_tracker
+
+
+def retrack_scene(cache_path, out_dir, methods=None):
+    """The replay's trackers on a scene's cached detections: the same tracker block (its
+    configuration, decoding and finish), fed the recorded messages in their recorded order,
+    rows written by the track sink's CSV writer; then scored as run_scene scores. methods:
+    the cases' methods to run (default every case the scene was replayed with)."""
+    import detection_cache
+    from gnuradio.bistatic.track_sink import write_csv
+    offline_tracker = _offline_tracker_class()
+    cache = detection_cache.read(cache_path)
+    info = dict(cache.info)
+    folder = os.path.join(out_dir, "scenes", info["id"])
+    os.makedirs(folder, exist_ok=True)
+    for name, text in cache.files.items():
+        with open(os.path.join(folder, name), "w") as f:
+            f.write(text)
+    cases = [tuple(c) for c in info["cases"] if methods is None or c[0] in methods]
+    t0, c0 = time.monotonic(), time.process_time()
+    for subset, config in cache.configs.items():
+        msgs = cache.detections(config.names)
+        for method, start, csv_path in _outputs(folder, subset, cases):
+            trk = offline_tracker(config, method, "scenario" if start == "scenario" else None)
+            for m in msgs:
+                trk.handle_detections(m)
+            trk.finish()
+            write_csv(csv_path, trk.rows_out, config.names)
+    info["retrack_s"] = round(time.monotonic() - t0, 1)
+    info["retrack_cpu_s"] = round(time.process_time() - c0, 1)
+    info["results"] = score(folder, out_dir, list(cache.configs), cases)
     with open(os.path.join(folder, "result.json"), "w") as f:
         json.dump(info, f, indent=1)
     return info
@@ -429,11 +614,19 @@ def class_rows(out_dir, infos):
 
 
 def markdown(rows, infos, command, wall_s):
-    sim = sum(i["simulate_s"] for i in infos) / 60
-    rep = sum(i["replay_s"] for i in infos) / 60
-    lines = [f"Command: `{command}`; {len(infos)} scenes; wall time of this invocation "
-             f"{wall_s / 60:.1f} min; per scene (summed over scenes, wall in their own process): "
-             f"simulation {sim:.0f} min, replay {rep:.0f} min.", "",
+    def total(key):
+        return sum(i.get(key) or 0 for i in infos) / 60
+    per_cls = {}
+    for i in infos:
+        per_cls[i["cls"]] = per_cls.get(i["cls"], 0) + 1
+    retrack = (f", retrack {total('retrack_s'):.1f} min wall / {total('retrack_cpu_s'):.1f} min CPU"
+               if any("retrack_s" in i for i in infos) else "")
+    lines = [f"Command: `{command}`; {len(infos)} scenes ("
+             + ", ".join(f"{c} {n}" for c, n in per_cls.items())
+             + f"); wall time of this invocation {wall_s / 60:.1f} min; summed over the scenes "
+             f"(each in its own process): simulation {total('simulate_s'):.0f} min wall / "
+             f"{total('simulate_cpu_s'):.0f} min CPU, replay {total('replay_s'):.0f} min wall / "
+             f"{total('replay_cpu_s'):.0f} min CPU{retrack}.", "",
              "| class | case | scenes | p50 m | p90 m | max m | within 1 m | Doppler err p90 Hz "
              "| worst scene (p90 m) |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -443,8 +636,9 @@ def markdown(rows, infos, command, wall_s):
                      f"{r['doppler_p90_hz']:.2f} | {r['worst_scene']} ({r['worst_p90_m']:.2f}) |")
     lines += ["", "Scenes (cond = median cond(D) over the flight):", "",
               "| scene | s | rx | M | cond | RCS dBsm | vmax m/s | hover s | near-zero | data | "
-              "illuminator | phase err deg | fusion-scenario p90 m | paper-scenario p90 m | "
-              "baseline-scenario p90 m |", "|" + "---|" * 15]
+              "illuminator | phase err deg | all in notch s | sim s / CPU-s | replay s / CPU-s | "
+              "fusion-scenario p90 m | paper-scenario p90 m | "
+              "baseline-scenario p90 m |", "|" + "---|" * 18]
     for i in infos:
         p90 = {f"{r['method']}-{r['start']}": r.get("p90_m", math.nan)
                for r in i["results"] if r["subset"] == "all"}
@@ -452,7 +646,9 @@ def markdown(rows, infos, command, wall_s):
         lines.append(f"| {i['id']} | {i['duration_s']:.0f} | {i['receivers']} | {i['elements']} | "
                      f"{i['cond_median']:.1f} | {i['rcs_dbsm']} | {i['speed_max_mps']} | "
                      f"{i['hover_s']} | {nz} | {i['datatype'][:4]} | {i['illuminator'][:12]} | "
-                     f"{i['max_phase_error_deg']} | "
+                     f"{i['max_phase_error_deg']} | {i.get('all_notch_s', '')} | "
+                     f"{i['simulate_s']:.0f} / {i.get('simulate_cpu_s', math.nan):.0f} | "
+                     f"{i['replay_s']:.0f} / {i.get('replay_cpu_s', math.nan):.0f} | "
                      + " | ".join(f"{p90.get(c, math.nan):.3f}" for c in
                                   ("fusion-scenario", "paper-scenario", "baseline-scenario")) + " |")
     return "\n".join(lines) + "\n"
@@ -525,6 +721,18 @@ def plots(out_dir, rows, infos):
 
 
 # --------------------------------------------------------------------------
+def _expected_duration_s(spec):
+    cls = CLASSES[spec["cls"]][3]
+    if cls.get("shapes"):
+        return 16.0 if int(spec["id"].rsplit("-", 1)[1]) % 2 == 0 else 48.0
+    return sum(cls["duration_s"]) / 2
+
+
+def _p90_line(info):
+    return "p90 " + " ".join(f"{r['method']}-{r['start'][:3]}={r.get('p90_m', math.nan):.3f}"
+                             for r in info["results"] if r["subset"] == "all")
+
+
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="campaign")
@@ -537,6 +745,12 @@ def main(argv):
                     help="replay the recordings kept (--keep) by an earlier run instead of "
                          "simulating again (scenes with a result.json are still skipped)")
     ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--cache", metavar="DIR",
+                    help="where each replayed scene's detection cache goes (default OUT/cache)")
+    ap.add_argument("--retrack", metavar="CACHE_DIR",
+                    help="no simulation or replay: run the trackers of this build on the cached "
+                         "detections of every scene in CACHE_DIR (all cached scenes, or those of "
+                         "--quick / --classes) and make the table; always recomputes")
     ap.add_argument("--one-scene", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     methods = tuple(m for m in a.methods.split(",") if m)
@@ -549,18 +763,40 @@ def main(argv):
         sys.exit(f"campaign: unknown class(es) {', '.join(bad)} (known: {', '.join(CLASSES)})")
     specs = [s for s in scene_specs(a.quick) if not classes or s["cls"] in classes]
     out = os.path.abspath(a.out)
+    cache_dir = os.path.abspath(a.cache) if a.cache else None
     if a.one_scene:
         spec = next(s for s in scene_specs(False) + scene_specs(True) if s["id"] == a.one_scene)
-        run_scene(spec, out, methods, a.keep, a.reuse)
+        run_scene(spec, out, methods, a.keep, a.reuse, cache_dir)
         return 0
     os.makedirs(out, exist_ok=True)
     t_start = time.monotonic()
-    if not a.report_only:
+    if a.retrack:
+        if not os.path.isdir(a.retrack):
+            sys.exit(f"campaign: --retrack {a.retrack}: no such directory")
+        cached = {f[:-4] for f in os.listdir(a.retrack) if f.endswith(".zip")}
+        if not (a.quick or classes):   # every cached scene, in the campaign's order
+            specs = [s for s in scene_specs(False) if not classes or s["cls"] in classes]
+        specs = [s for s in specs if s["id"] in cached]
+        if not specs:
+            sys.exit(f"campaign: --retrack {a.retrack}: no cached scene of this selection")
+        print(f"campaign: retracking {len(specs)} cached scenes from {os.path.abspath(a.retrack)}",
+              flush=True)
+        for n, s in enumerate(specs, 1):
+            try:
+                info = retrack_scene(os.path.join(a.retrack, s["id"] + ".zip"), out, methods)
+            except ValueError as e:
+                print(f"[{n}/{len(specs)}] {s['id']}: {e}", flush=True)
+                continue
+            print(f"[{n}/{len(specs)} {(time.monotonic() - t_start) / 60:5.1f} min] "
+                  f"{s['id']:22s} {info['retrack_cpu_s']:5.1f} CPU-s  {_p90_line(info)}",
+                  flush=True)
+    elif not a.report_only:
         todo = [s for s in specs
                 if not os.path.exists(os.path.join(out, "scenes", s["id"], "result.json"))]
         print(f"campaign: {len(specs)} scenes, {len(todo)} to run, {a.jobs} at a time, out {out}",
               flush=True)
         running, done = [], len(specs) - len(todo)
+        spent_s, flown_s = 0.0, 0.0   # wall per simulated second, for the time left
         os.makedirs(os.path.join(out, "logs"), exist_ok=True)
         try:
             while todo or running:
@@ -570,6 +806,7 @@ def main(argv):
                     cmd = [sys.executable, os.path.abspath(__file__),
                            "--out", out, "--methods", ",".join(methods), "--one-scene", s["id"]]
                     cmd += ["--keep"] if a.keep else []
+                    cmd += ["--cache", cache_dir] if cache_dir else []
                     cmd += ["--reuse"] if a.reuse else []
                     # niceness 10 (not 10 more than a niced parent): others share the CPU
                     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
@@ -587,11 +824,14 @@ def main(argv):
                     if proc.returncode == 0 and os.path.exists(p):
                         with open(p) as f:
                             info = json.load(f)
-                        p90 = " ".join(f"{r['method']}-{r['start'][:3]}={r.get('p90_m', math.nan):.3f}"
-                                       for r in info["results"] if r["subset"] == "all")
-                        print(f"[{done}/{len(specs)} {(time.monotonic() - t_start) / 60:5.1f} min] "
-                              f"{s['id']:22s} {time.monotonic() - t0:5.0f} s cond "
-                              f"{info['cond_median']:5.1f}  p90 {p90}", flush=True)
+                        spent_s += time.monotonic() - t0
+                        flown_s += info["duration_s"]
+                        left = spent_s / flown_s * sum(_expected_duration_s(x) for x in todo) \
+                            / max(a.jobs, 1)
+                        print(f"[{done}/{len(specs)} {(time.monotonic() - t_start) / 60:5.1f} min, "
+                              f"~{left / 60:.0f} min left] {s['id']:22s} "
+                              f"{time.monotonic() - t0:5.0f} s cond {info['cond_median']:5.1f}  "
+                              f"{_p90_line(info)}", flush=True)
                     else:
                         print(f"[{done}/{len(specs)}] {s['id']}: FAILED (exit {proc.returncode}), "
                               f"see {log.name}", flush=True)
