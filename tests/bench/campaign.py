@@ -4,30 +4,71 @@
 """Scene campaign: accuracy of every tracking method on scenes drawn from classes with fixed
 seeds (not hand-picked flights), per class and method.
 
-    /usr/bin/python3 tests/bench/campaign.py [--quick] [--jobs 2] [--out DIR]
+    /usr/bin/python3 tests/bench/campaign.py [--quick] [--jobs 2] [--out DIR] [--cache DIR]
         [--methods fusion,paper,baseline,aoa] [--classes NAME,...] [--report-only] [--keep]
         [--reuse]
+    /usr/bin/python3 tests/bench/campaign.py --retrack CACHE_DIR --out DIR [--quick]
+        [--classes ...] [--methods ...]
 
-Each scene: random receiver and eNB placement (each receiver its own eNB; the median cond(D)
-over the flight between 1.5 and 20, reported per scene), a random smooth flight (random
-waypoints, legs at 1-8 m/s with slow legs and hovers, tight turns), RCS -10..0 dBsm; it is
-simulated (1.92 MS/s, the real capture's rate), replayed once with every (method, start)
-attached (the detections are computed once per scene), scored against truth.csv, and its
-recordings deleted. The classes (CLASSES below) vary one thing each: arrays of 1, 2, 4 or 8
-elements, element phase errors up to 20 deg and gain errors up to 2 dB, 120 s flights, a leg
-along one receiver's iso-Doppler ellipse for >= 4 s, 3 receivers (also replayed with each
-2-receiver subset), 4 receivers, the real LTE capture as illuminator, echo multipath and
-sampling-clock offsets; cf32 and ci16 alternate.
+Every scene (build_scene): receivers 30-90 m apart, each with its own eNB 120-400 m away at a
+random bearing; the flight box (18-30 m half-width) 25-50 m in front of them; the placement is
+redrawn until the median over the flight of cond(D) is in 1.5-20 and every receiver's Doppler
+sensitivity 2 cos(beta/2) / lambda (beta the bistatic angle) is at least 2 Hz per m/s
+(forward-scatter placements, with the eNB beyond the flight area, have < 1 Hz per m/s: the
+echo stays in the detector's 2 Hz notch at every speed), the flight never within 12 m of a
+receiver or 40 m of an eNB, and arrays see it on their broadside side (15-165 deg from the
+axis). The flight: legs to random waypoints of the box (>= 6 m apart) at 1-8 m/s; with
+probability 0.15 a slow segment instead (0.3-1 m/s for 2-5 s, a few metres); after any leg a
+hover (1-3 s) with probability 0.2; corners rounded with a 0.3-1.2 s time constant (tight
+turns). RCS -10..0 dBsm; simulated at 1.92 MS/s (the real capture's rate), cf32 (odd ids)
+or ci16 (even ids); the truth Doppler is the time derivative of the echo phase the simulator
+applies. A slow segment is bounded in time because below ~0.5 m/s both receivers may sit in
+the notch at once (|f| < 2 Hz bounds each receiver's velocity component along its bistatic
+bisector to 2 Hz * lambda / (2 cos(beta/2)) >= 0.16 m/s; the two bands leave a parallelogram
+of speeds up to 0.3-3 m/s at these geometries, per scene `notch_drift_mps`), where the
+position is not observable from Doppler.
+
+The classes (CLASSES; full count / --quick count):
+- known-start-M1 (12/2): 2 receivers, 1 element, 15-25 s, known start.
+- known-start-M4 (8/2): 2 receivers, 4-element ideal arrays (no element errors), 15-20 s.
+- flight-120s (3/0): 2 receivers, 1 element, 120 s.
+- near-zero-4s (8/2): a leg of 5.5-7 s at 1.5-4 m/s along one receiver's iso-range ellipse,
+  so that ONE receiver stays at |f| < 0.5 Hz for >= 4 s while the other is out of the notch
+  (|f| >= 2 Hz) for >= 90 % of that time; 18-22 s; even ids 1 element, odd ids 4-element
+  arrays with element phase (up to 5-20 deg) and gain (up to 2 dB) errors.
+- M4-phase-errors (8/2): 4-element arrays with per-element phase errors uniform in +-L,
+  L uniform 5-20 deg, and gain errors up to +-2 dB; 15-20 s; cases also started from AoA.
+- 3rx (6/1): 3 receivers, 1 element; also tracked with each 2-receiver subset on the same
+  detections ("3rx best-2": the best subset per case and scene).
+- 4rx (3/0): 4 receivers, 1 element.
+- real-capture (6/1): the real LTE captures of /work/shared/data as illuminator, 1 element.
+- arrays-2-8 (4/1): even ids 2-element, odd ids 8-element ideal arrays.
+- multipath-clock (5/1): echo ground bounce -6..-15 dB, sampling-clock offsets +-2 ppm.
+- shapes (4/2), like the independent recordings of issue 13: even ids a 16 s S-curve (one
+  sine period, 5-9 m amplitude, across 36-44 m) in front of the paper-like receivers
+  (scene.preset_receivers: 40 m apart, eNBs ~200 m away), odd ids a 48 s figure-eight
+  (lemniscate, 24-36 m x 16-24 m, random orientation) flown twice at a random placement;
+  1 element, known start.
+Classes are interleaved in the run order, so that a partial run covers every class; the
+quick scenes are the full campaign's first ones (same ids and seeds).
+
+Each scene is simulated, replayed once with every (method, start) attached (the detections
+are computed once per scene), scored against truth.csv, and its recordings deleted. Every
+detections message the trackers got is saved with the scene's configuration, scenario and
+truth in CACHE/ID.zip (--cache, default OUT/cache; detection_cache.py): --retrack CACHE_DIR
+runs this build's tracker block on those messages instead (no simulation, no detectors;
+seconds per scene) and makes the same table, for every cached scene (or those of --quick /
+--classes); it rewrites the tracks and results in OUT each time.
 
 Per class and case (method-start): p50/p90/max of the position error pooled over the class's
 rows, the fraction of rows within 1 m, the worst scene's p90, and the p90 of the Doppler error
-(the track's doppler_<rx>_hz columns against the truth's, from the scene's path phases).
-Printed, written to OUT/results.md (for docs/results.md) and OUT/results.json, with plots in
-OUT/plots (error CDFs per class; truth vs tracks of the worst scenes). Scenes already scored in
-OUT are not run again (delete OUT/scenes/ID to redo one); --report-only rebuilds the table from
-what is there; --keep keeps the recordings and --reuse replays them instead of simulating
-again (to compare tracker versions on the same signals). Every scene runs in its own niced process (--jobs at a time).
-The arrays are not calibrated from the direct path (receiver_chain's default);
+(the track's doppler_<rx>_hz columns against the truth's). Printed, written to OUT/results.md
+(for docs/results.md) and OUT/results.json, with plots in OUT/plots (error CDFs per class;
+truth vs tracks of the worst scenes). Scenes already scored in OUT are not run again (delete
+OUT/scenes/ID to redo one; rerunning the same command continues an interrupted campaign);
+--report-only rebuilds the table from what is there; --keep keeps the recordings and --reuse
+replays them instead of simulating again. Every scene runs in its own niced process (--jobs
+at a time). The arrays are not calibrated from the direct path (receiver_chain's default);
 BISTATIC_CAMPAIGN_CALIBRATE=1 in the environment replays with it (before/after).
 """
 
