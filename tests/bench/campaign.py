@@ -654,6 +654,53 @@ def class_rows(out_dir, infos):
     return rows
 
 
+# issue 13's targets: class -> (case of the default method, p90 bound m, what the issue says);
+# a bound None compares with the class's best 2-receiver subset instead
+TARGETS = {
+    "known-start-M1": ("fusion-scenario", 0.10, "known start, no array"),
+    "known-start-M4": ("fusion-scenario", 0.05, "known start, 4-element arrays"),
+    "flight-120s": ("fusion-scenario", 0.20, "120 s flights (no drift)"),
+    "near-zero-4s": ("fusion-scenario", 0.30, "a receiver near zero Doppler for 4 s"),
+    "M4-phase-errors": ("fusion-aoa", 0.50, "4-element arrays, phase errors, start from AoA"),
+    "3rx": ("fusion-scenario", None, "3 receivers better than the best 2"),
+    "4rx": ("fusion-scenario", 0.10, "known start, no array"),
+    "real-capture": ("fusion-scenario", 0.10, "known start, no array"),
+    "arrays-2-8": ("fusion-scenario", 0.10, "known start (the no-array bound)"),
+    "multipath-clock": ("fusion-scenario", 0.10, "known start, no array"),
+    "shapes": ("fusion-scenario", 0.10, "known start, no array"),
+}
+NEVER_LOSES = 1.10   # the default's p90 at most 10 % above the best of paper and baseline
+
+
+def targets(rows):
+    """Per class: issue 13's p90 target for the default method and whether it holds, and
+    whether the default (fusion) is within NEVER_LOSES of the best of paper and baseline, per
+    start. Returns markdown lines."""
+    p90 = {(r["cls"], r["case"]): r["p90_m"] for r in rows}
+    out = ["| class | target | default p90 m | holds | fusion vs best of paper/baseline "
+           "(known start; AoA start) | never loses |", "|---|---|---|---|---|---|"]
+    for cls, (case, bound, what) in TARGETS.items():
+        if (cls, case) not in p90:
+            continue
+        got = p90[(cls, case)]
+        if bound is None:
+            ref = p90.get((cls + " best-2", case), math.nan)
+            target, holds = f"< best-2 {ref:.3f} m", got < ref
+        else:
+            target, holds = f"<= {bound} m ({what})", got <= bound
+        cmp, ok = [], True
+        for start, others in (("scenario", ("paper", "baseline")), ("aoa", ("paper",))):
+            f = p90.get((cls, f"fusion-{start}"))
+            best = [p90[(cls, f"{m}-{start}")] for m in others if (cls, f"{m}-{start}") in p90]
+            if f is None or not best:
+                continue
+            cmp.append(f"{f:.3f} vs {min(best):.3f}")
+            ok = ok and f <= NEVER_LOSES * min(best)
+        out.append(f"| {cls} | {target} | {got:.3f} | {'yes' if holds else '**no**'} | "
+                   f"{'; '.join(cmp)} | {'yes' if ok else '**no**'} |")
+    return out
+
+
 def markdown(rows, infos, command, wall_s):
     def total(key):
         return sum(i.get(key) or 0 for i in infos) / 60
@@ -675,6 +722,8 @@ def markdown(rows, infos, command, wall_s):
         lines.append(f"| {r['cls']} | {r['case']} | {r['scenes']}{fail} | {r['p50_m']:.3f} | "
                      f"{r['p90_m']:.3f} | {r['max_m']:.2f} | {100 * r['within_1m']:.0f} % | "
                      f"{r['doppler_p90_hz']:.2f} | {r['worst_scene']} ({r['worst_p90_m']:.2f}) |")
+    lines += ["", "Issue 13's targets (default = fusion), p90 pooled over the class:", ""]
+    lines += targets(rows)
     lines += ["", "Scenes (cond = median cond(D) over the flight):", "",
               "| scene | s | rx | M | cond | RCS dBsm | vmax m/s | hover s | near-zero | data | "
               "illuminator | phase err deg | all in notch s | sim s / CPU-s | replay s / CPU-s | "
@@ -886,6 +935,7 @@ def main(argv):
         sys.exit("campaign: no scene results to report")
     rows = class_rows(out, infos)
     print_table(rows)
+    print("\n".join(targets(rows)))
     cmd = "tests/bench/campaign.py " + " ".join(a for a in argv if a)
     md = markdown(rows, infos, cmd, wall)
     with open(os.path.join(out, "results.md"), "w") as f:
