@@ -501,7 +501,9 @@ def score(folder, out_dir, subsets, cases):
                 ev = evaluate.evaluate(csv_path, truth_csv)
                 de = doppler_errors(csv_path, truth)
                 # a track that ends early is scored on its rows; the rest counts as missing
+                # first_m: the first row's error (a known start is known: at most a few cm)
                 r.update(p50_m=ev["p50_m"], p90_m=ev["p90_m"], max_m=ev["max_m"],
+                         first_m=float(ev["error_m"][0]) if ev["count"] else None,
                          rows=ev["count"], within_1m=float(np.mean(ev["error_m"] <= 1.0)),
                          doppler_p90_hz=float(np.percentile(de, 90)) if de.size else None)
                 np.save(csv_path[:-4] + "_err.npy", ev["error_m"].astype(np.float32))
