@@ -762,6 +762,9 @@ def plots(out_dir, rows, infos):
     from gnuradio.bistatic import evaluate
     pdir = os.path.join(out_dir, "plots")
     os.makedirs(pdir, exist_ok=True)
+    for f in os.listdir(pdir):   # the worst scenes of an earlier table are not this one's
+        if f.startswith("worst_") and f.endswith(".png"):
+            os.remove(os.path.join(pdir, f))
     by_cls = {}
     for info in infos:
         by_cls.setdefault(info["cls"], []).append(info)
