@@ -47,8 +47,9 @@ The classes (CLASSES; full count / --quick count):
 - shapes (4/2), like the independent recordings of issue 13: even ids a 16 s S-curve (one
   sine period, 5-9 m amplitude, across 36-44 m) in front of the paper-like receivers
   (scene.preset_receivers: 40 m apart, eNBs ~200 m away), odd ids a 48 s figure-eight
-  (lemniscate, 24-36 m x 16-24 m, random orientation) flown twice at a random placement;
-  1 element, known start.
+  (lemniscate of Gerono, 24-36 m x 16-24 m, random orientation) flown twice at a random
+  placement; 1 element, known start. Its lobe tops are tight turns (radius a^2 / 4b = 1.5-5 m
+  before the 0.3 s smoothing, ~8 m after in shapes-03: Doppler rates up to ~70 Hz/s).
 Classes are interleaved in the run order, so that a partial run covers every class; the
 quick scenes are the full campaign's first ones (same ids and seeds).
 
