@@ -155,6 +155,22 @@ class qa_gapfill(gr_unittest.TestCase):
         for h in gap:
             self.assertAlmostEqual(h.doppler_hz, -1.0, places=9)
 
+    def test_weak_peak_at_the_notch_edge_is_not_the_echo(self):
+        """The echo (|R| 1) slows from 6 Hz into a 2 Hz notch at -10 Hz/s and stays inside;
+        during the stay a peak 20 dB weaker (|R| 0.1: canceller residue, a sidelobe) shows
+        at -3.7 Hz, within the notch gate's reach, then the echo comes out at 2.5 Hz. The
+        echo leaves the notch at about the power it went in with, so the weak peak is not
+        it: the hops between are bridged inside the notch (|f| <= 2 Hz, flagged notch), and
+        the weak peak is never taken (it would pull the Doppler to -3.7 Hz)."""
+        seq = [([6.0 - 0.5 * k], [1.0]) for k in range(8)] + [([], None)] * 10 + \
+            [([-3.7], [0.1])] + [([], None)] * 10 + [([2.5 + 0.5 * k], [1.0]) for k in range(4)]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        stay = out[8:29]
+        self.assertTrue(all("notch" in h.flags for h in stay), [h.flags for h in stay])
+        self.assertLessEqual(max(abs(h.doppler_hz) for h in stay), 2.0)
+        self.assertAlmostEqual(out[29].doppler_hz, 2.5, places=9)
+
     def test_gate_rejects_a_ghost_jump(self):
         """A lone detection 90 Hz from the echo one hop (0.05 s) later is a jump of 1800 Hz/s,
         50 times what a drone's 3 m/s^2 gives at 1.85 GHz (2 a / lambda = 37 Hz/s): gated, the

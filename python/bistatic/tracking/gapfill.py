@@ -36,8 +36,9 @@ flagged ``extrapolated,before_start``.
 Output per hop: a records.Hop (flags: single, averaged, interpolated, extrapolated, gated,
 reacquired, before_start, invalid, after_time_backwards, notch (a miss bridged while the
 estimate was at the detector's notch: the echo is most likely inside it; between two edges on
-the same side it is half the notch, the mean of that side), notch_crossing (such a miss
-between the two edges at about the rate the echo went in: the straight line is an estimate);
+the same side it is half the notch, the mean of that side, and flagged notch_one_sided),
+notch_crossing (such a miss between the two edges at about the rate the echo went in: the
+straight line is an estimate);
 the snapshot of the chosen detection, the strongest one kept, None for a miss) whose ``candidates`` hold every detection of the hop,
 for a tracker that associates detections itself (not in the block's PMT message).
 """
@@ -149,8 +150,9 @@ class DopplerGapFiller:
         t1, f1 = self._history[-1]
         return f1 + self._slope() * (t - t1)
 
-    def _gate(self, t, freqs):
-        """Indices of the detections freqs inside the gate around the prediction at t."""
+    def _gate(self, t, freqs, mags=None):
+        """Indices of the detections freqs (|R| mags) inside the gate around the prediction
+        at t."""
         idx = list(range(len(freqs)))
         if not self.use_gate or not self._history:
             return idx, False
@@ -167,6 +169,12 @@ class DopplerGapFiller:
             edge = self.notch_hz + self.gate_hz + min((abs(self._slope()) + self.gate_hz) * dt,
                                                       self.max_rate * NOTCH_FADE_S)
             keep = [i for i in keep if abs(freqs[i]) <= edge]
+            if mags is not None and self._last_mag > 0:
+                # and at about the power it went in with (the canceller's loss outside the
+                # notch is small): a peak 10 dB weaker next to the notch edge is its residue
+                # or a sidelobe, not the echo
+                floor = self._last_mag * NOTCH_REACQUIRE_RATIO
+                keep = [i for i in keep if mags[i] >= floor]
         return keep, len(keep) < len(idx)
 
     # -- input ----------------------------------------------------------------
@@ -254,7 +262,7 @@ class DopplerGapFiller:
     def _classify(self, hop):
         """(kept indices, gated?) for a hop: the gate applied to its detections."""
         if self._history:
-            return self._gate(hop.time_s, hop.f)
+            return self._gate(hop.time_s, hop.f, hop.mag)
         return list(range(len(hop.f))), False
 
     def _resolve(self, hop, keep, gated):
@@ -286,8 +294,8 @@ class DopplerGapFiller:
             f = f0 + (f_next - f0) * (hop.time_s - t0) / (t_next - t0)
             if one_sided:
                 f = math.copysign(0.5 * self.notch_hz, f_next)
-            notch = (["notch"] + (["notch_crossing"] if crossing else [])) \
-                if self._in_notch() else []
+            notch = (["notch"] + (["notch_crossing"] if crossing else []) +
+                     (["notch_one_sided"] if one_sided else [])) if self._in_notch() else []
             out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if gated else []) +
                                   notch))
         self._pending = []
