@@ -94,6 +94,103 @@ class qa_tracker(gr_unittest.TestCase):
         self.assertGreater(hover.sum(), 50)
         self.assertLess(e[hover].max(), 0.5, e[hover].max())
 
+    @staticmethod
+    def _path_rate_detections(rec, traj, t0, t1, notch_hz, hop=0.05):
+        """Detections of every receiver from the path length's rate, -(d/dt)(|p - tx| +
+        |p - rx|) / lambda by central differences of the flight (not the tracker's model),
+        none where |f| < notch_hz; the truth Doppler per receiver too."""
+        dets_, truth = [], {}
+        for r in rec:
+            tx, rx = np.asarray(r["illuminator_m"], float), np.asarray(r["position_m"], float)
+            lam = 299792458.0 / r["carrier_hz"]
+            fr = []
+            for k in range(int((t1 - t0) / hop)):
+                t = t0 + k * hop
+                path = [np.linalg.norm(traj.position(u) - tx) + np.linalg.norm(traj.position(u) - rx)
+                        for u in (t - 1e-3, t + 1e-3)]
+                f = -(path[1] - path[0]) / 2e-3 / lam
+                fr.append((t, f))
+                fs = [f] if abs(f) >= notch_hz else []
+                dets_.append(Detections(r["name"], t, k, True, (), np.array(fs), np.ones(len(fs)),
+                                        np.full(len(fs), 0.1), np.full(len(fs), 30.0),
+                                        np.zeros(len(fs), np.int32), fs[0] if fs else np.nan,
+                                        1.0, np.ones((len(fs), 1), np.complex64)))
+            truth[r["name"]] = np.array(fr)
+        dets_.sort(key=lambda d: d.time_s)
+        return dets_, truth
+
+    def test_notch_stay_on_one_side_is_not_zero(self):
+        """The demo's U-shape flight, 1-element pair, known start: rx1's echo comes to the 2 Hz
+        notch from below at about 23.6 s, stays between -2 and 0 Hz (touching 0 at ~24.7 s,
+        at most 0.07 Hz above) and leaves below at about 27.4 s (truth from the path length's
+        rate, checked here). What the misses say is -2 < f < 0: taken as 0 Hz with the notch's
+        spread at every hop (main before this test) the track is 0.31 m off after the stay;
+        as the interval 0.19 m (without an array only rx2's Doppler sees the motion then)."""
+        rec = preset_receivers(1)
+        traj = TRAJ["u-shape"]
+        dets_, truth = self._path_rate_detections(rec, traj, 0.3, 30.0, 2.0)
+        f1 = truth["rx1"]
+        inside = f1[np.abs(f1[:, 1]) < 2.0]
+        stay = inside[inside[:, 0] > 20.0]
+        # the geometry this test is about: one stay of > 3 s below 0 Hz (at most 0.1 Hz above)
+        self.assertGreater(stay[-1, 0] - stay[0, 0], 3.0)
+        self.assertLess(stay[:, 1].max(), 0.1)
+        rows = Tracker(rec, "fusion", traj.position(0.3), initial_time_s=0.3,
+                       notch_hz=2.0).run(dets_)
+        t = np.array([r.time_s for r in rows])
+        e = position_errors_m(rows, traj)
+        after = (t > stay[0, 0]) & (t < 29.5)
+        self.assertGreater(after.sum(), 100)
+        self.assertLess(e[after].max(), 0.25, e[after].max())
+
+    def test_truncated_normal_moments(self):
+        """The interval update's moments against closed forms and scipy's truncnorm (an
+        independent implementation), including far tails where Phi(b) - Phi(a) underflows
+        a naive difference."""
+        from scipy.stats import truncnorm
+        from gnuradio.bistatic.tracking.fusion import truncated_normal_moments
+        m, v = truncated_normal_moments(0.0, np.inf)          # half-normal
+        self.assertAlmostEqual(m, np.sqrt(2 / np.pi), places=12)
+        self.assertAlmostEqual(v, 1 - 2 / np.pi, places=12)
+        for a, b in ((-1.0, 1.0), (-np.inf, -2.0), (0.3, 0.9), (5.0, 7.0), (-9.0, -8.5),
+                     (-0.5, np.inf), (4.0, np.inf)):
+            m, v = truncated_normal_moments(a, b)
+            mr, vr = truncnorm.stats(a, b, moments="mv")
+            self.assertAlmostEqual(m, float(mr), places=7, msg=(a, b))
+            self.assertAlmostEqual(v, float(vr), places=6, msg=(a, b))
+
+    def test_interval_update_no_news_inside_pulled_outside(self):
+        """|f| < 2 Hz at one receiver: a prediction inside is left as it is (every f there
+        explains the miss); one at +5 Hz is moved into the interval's reach and its Doppler
+        variance shrinks."""
+        from gnuradio.bistatic import geometry
+        from gnuradio.bistatic.tracking.records import DopplerMeasurement
+        links = make_links(preset_receivers(1))
+        ekf = FusionEKF(links, [1, 1], doppler_sigma_hz=0.5, notch_hz=2.0, window_s=0.5)
+
+        def doppler(x):
+            l = links[0]
+            return geometry.doppler_and_gradient(x[0], x[1], x[2], x[3], l.tx, l.doppler_rx,
+                                                 l.wavelength)
+        # a velocity whose rx1 Doppler is ~ +0.5 Hz, then one at ~ +5 Hz
+        p = np.array([10.0, 40.0])
+        row = np.array(doppler([p[0], p[1], 1.0, 0.0])[1])
+        for target_hz, inside in ((0.5, True), (5.0, False)):
+            v = row / row.dot(row) * target_hz
+            ekf.start(0.0, p, 0.05, v, 0.5)
+            x0, P0 = ekf.x.copy(), ekf.P.copy()
+            f0 = doppler(x0)[0]
+            self.assertAlmostEqual(f0, target_hz, places=6)
+            ekf.step(0.0, [DopplerMeasurement(0, np.nan, 0.0, 0.0, (-2.0, 2.0))])
+            f1, _, _ = doppler(ekf.x)
+            if inside:
+                np.testing.assert_array_equal(ekf.x, x0)
+            else:
+                self.assertLess(f1, 2.0 + 2 * 0.5)
+                self.assertLess(f1, f0 - 2.0)
+                H = np.array(doppler(x0)[1] + (0.0, 0.0))
+                self.assertLess(H[:2] @ ekf.P[2:, 2:] @ H[:2], H[:2] @ P0[2:, 2:] @ H[:2])
+
     def test_noisy_known_start_and_baseline_fails(self):
         for name in TRAJ:
             d = dets(name, True, seed=1)

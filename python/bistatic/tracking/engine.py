@@ -178,7 +178,7 @@ class Tracker:
         self._offline_smooth = (doppler_sigma_hz, doppler_accel_hz_per_s2)
         self.need_aoa = method in ("aoa", "fusion") or self.p_init is None
         self.ekf_args = dict(accel_mps2=accel_mps2, doppler_sigma_hz=fusion_doppler_sigma_hz,
-                             aoa_sigma_deg=aoa_sigma_deg)
+                             aoa_sigma_deg=aoa_sigma_deg, notch_hz=notch_hz, window_s=window_s)
         self.uncalibrated_aoa_sigma_deg = float(uncalibrated_aoa_sigma_deg)
         # per receiver, the times its calibration state changed and the states (bisected by
         # the hops' times: the gap filler hands hops over later than their detections)

@@ -12,6 +12,27 @@ from .. import geometry
 from .records import AoaMeasurement, DetectionSet, DopplerMeasurement
 
 
+def truncated_normal_moments(a, b):
+    """Mean and variance of the standard normal truncated to (a, b), a < b (either may be
+    infinite), computed on the side of the tails so that far intervals keep their digits."""
+    if a > 0:                       # reflect: the interval then reaches below 0
+        mean, var = truncated_normal_moments(-b, -a)
+        return -mean, var
+    s2 = math.sqrt(2.0)
+    cdf_a = 0.5 * math.erfc(-a / s2)
+    # Z = Phi(b) - Phi(a): from the lower tail when b <= 0, else 1 - both tails
+    z = 0.5 * math.erfc(-b / s2) - cdf_a if b <= 0 else 1.0 - 0.5 * math.erfc(b / s2) - cdf_a
+    if not z > 0:
+        # both edges far in one tail: the mass sits at the near edge b
+        return b, 0.0
+    pdf = lambda u: 0.0 if math.isinf(u) else math.exp(-0.5 * u * u) / math.sqrt(2 * math.pi)
+    xpdf = lambda u: 0.0 if math.isinf(u) else u * pdf(u)
+    pa, pb = pdf(a), pdf(b)
+    mean = (pa - pb) / z
+    var = 1.0 + (xpdf(a) - xpdf(b)) / z - mean * mean
+    return mean, min(max(var, 0.0), 1.0)
+
+
 class FusionEKF:
     """EKF on [x, y, vx, vy], measurements: bistatic Doppler and AoA bearings.
 
@@ -21,10 +42,14 @@ class FusionEKF:
     down-weighted; gate_sigma: beyond it they are rejected;
     associate_chi2: the joint (Doppler, AoA) distance within which a detection is associated
     (chi-square, 2 degrees of freedom, 99 %).
+    notch_hz, window_s: the detector's notch (|f| below it is never detected) and CAF window.
+    A window whose Doppler sweeps into the notch holds the echo only for the part outside it:
+    a detection there is the Doppler of that part, not of the window's centre, and a miss
+    only says that enough of the window was inside (_half_sweep_hz, _notch_r).
     """
 
     def __init__(self, links, sides, accel_mps2=1.0, doppler_sigma_hz=0.5, aoa_sigma_deg=2.0,
-                 huber_k=2.0, gate_sigma=6.0, associate_chi2=9.2):
+                 huber_k=2.0, gate_sigma=6.0, associate_chi2=9.2, notch_hz=0.0, window_s=0.0):
         self.links = links
         self.sides = sides
         self.q = float(accel_mps2) ** 2
@@ -33,6 +58,10 @@ class FusionEKF:
         self.huber_k = float(huber_k)
         self.gate = float(gate_sigma)
         self.associate_chi2 = float(associate_chi2)
+        self.notch_hz = float(notch_hz)
+        self.window_s = float(window_s)
+        # per receiver, the measured Doppler's rate of change now (Hz/s; see _half_sweep_hz)
+        self.doppler_rate_hz_per_s = [0.0] * len(links)
         # the gap filler's value stands for a detection within this of it (same echo)
         self.same_echo_hz = 2.0
         self.hist = []          # per step one array: t, x_pred, P_pred, x_filt, P_filt, F
@@ -75,14 +104,53 @@ class FusionEKF:
         self.P = 0.5 * (self.P + self.P.T)
         return True
 
-    def _update_censored(self, m):
-        """|f| < c (the echo in the notch): no news while the prediction is inside; beyond it,
-        pulled to the edge with the spread of the interval (sigma c / sqrt 3)."""
+    def _update_interval(self, m):
+        """lo < f < hi (the echo in the detector's notch, m.interval_hz). A prediction inside
+        gets no news: every f there explains the miss equally well, and the next hop's miss
+        is the same observation again (the CAF windows overlap many hops), so pulling it
+        toward the interval's middle at every hop would pin the track there. A prediction
+        outside is the Gaussian prediction of f truncated to the interval, whose edges are
+        known to the Doppler sigma (f + e, e ~ N(0, doppler_sigma_hz^2), truncated), replaced
+        by its mean and variance; one farther out than gate_sigma is rejected like any
+        outlier."""
         dm = self._doppler_model(m.receiver, m.offset_s)
-        c = float(m.censored_hz)
-        if dm is None or abs(dm[0]) <= c:
-            return
-        self._update(math.copysign(c, dm[0]), dm[0], dm[1], c * c / 3.0)
+        if dm is None:
+            return True
+        mu, H = dm
+        lo, hi = m.interval_hz
+        # the window's centre may lie beyond the edge by what the Doppler sweeps in half a
+        # window: the miss is of the window, most of which was inside
+        half_sweep = self._half_sweep_hz(m.receiver)
+        lo, hi = lo - (half_sweep if lo < 0 else 0.0), hi + (half_sweep if hi > 0 else 0.0)
+        if lo <= mu <= hi:
+            return True
+        PH = self.P @ H
+        G = float(H @ PH) + self.r_dop
+        sg = math.sqrt(G)
+        a, b = (lo - mu) / sg, (hi - mu) / sg
+        if a > self.gate or b < -self.gate:
+            self.num_rejected += 1
+            return False
+        mean, var = truncated_normal_moments(a, b)
+        self.x = self.x + PH * (mean / sg)
+        self.P = self.P - np.outer(PH, PH) * ((1.0 - var) / G)
+        self.P = 0.5 * (self.P + self.P.T)
+        return True
+
+    def _half_sweep_hz(self, i):
+        """How far receiver i's Doppler moves within half a CAF window: |df/dt| window_s / 2,
+        df/dt the rate of its measured Doppler (doppler_rate_hz_per_s, set per step by the
+        caller; the constant-velocity state has no turn in it)."""
+        return abs(self.doppler_rate_hz_per_s[i]) * 0.5 * self.window_s
+
+    def _notch_r(self, i, f):
+        """Extra variance of a detection at f whose window reaches into the notch: the part
+        of the window left outside the notch sweeps from the edge to |f| + half a sweep, and
+        its Doppler is off the centre's by up to half that overlap (taken as one sigma)."""
+        if self.notch_hz <= 0 or not math.isfinite(f):
+            return 0.0
+        overlap = self.notch_hz + self._half_sweep_hz(i) - abs(f)
+        return (0.5 * overlap) ** 2 if overlap > 0 else 0.0
 
     def _doppler_model(self, i, off):
         """(predicted Doppler, H) of receiver i, or None at a degenerate position."""
@@ -129,7 +197,7 @@ class FusionEKF:
         for k, (f, th) in enumerate(zip(freqs, thetas)):
             if not math.isfinite(f):
                 continue
-            d2 = self._distance2(f, dm[0], dm[1], self.r_dop)
+            d2 = self._distance2(f, dm[0], dm[1], self.r_dop + self._notch_r(i, f))
             am = self._aoa_model(i, th, off, sigma_deg)
             if am is not None:
                 d2 += self._distance2(*am, angle=True)
@@ -171,13 +239,15 @@ class FusionEKF:
                                             m.aoa_sigma_deg)]
         for m in expanded:
             name = self.links[m.receiver].name
-            if isinstance(m, DopplerMeasurement) and m.censored_hz > 0:
-                self._update_censored(m)
+            if isinstance(m, DopplerMeasurement) and m.interval_hz is not None:
+                if not self._update_interval(m):
+                    flags.append(f"{name}:notch_outlier")
             elif isinstance(m, DopplerMeasurement):
                 f, w = m.doppler_hz, m.weight
                 dm = self._doppler_model(m.receiver, m.offset_s) \
                     if math.isfinite(f) and w > 0 else None
-                if dm is not None and not self._update(f, dm[0], dm[1], self.r_dop / w):
+                if dm is not None and not self._update(
+                        f, dm[0], dm[1], self.r_dop / w + self._notch_r(m.receiver, f)):
                     flags.append(f"{name}:doppler_outlier")
             else:
                 am = self._aoa_model(m.receiver, m.aoa_deg, m.offset_s, m.sigma_deg)

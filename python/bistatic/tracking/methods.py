@@ -15,6 +15,8 @@ when it had to replace non-finite values by the previous row's, which then becom
 the methods that carry one.
 """
 
+import math
+
 import numpy as np
 
 from . import integration
@@ -119,8 +121,10 @@ class FusionMethod:
     array at each, the EKF associates detections itself; else it takes the gap-filled Doppler
     (weight 0 for interpolated or extrapolated ones: its own motion model bridges misses
     better) and AoA; a miss bridged in the detector's notch (hop flag ``notch``) is what the
-    notch tells, |f| < notch_hz: the interval's mean and spread (0 Hz, notch_hz / sqrt 3), or for
-    a crossing (``notch_crossing``) the line between the edges, held inside the notch."""
+    notch tells, an interval: |f| < notch_hz, or 0 < +-f < notch_hz when the echo went in and
+    came out on one side (``notch_one_sided``); when every receiver is in the notch at once,
+    also that interval's mean and spread (0 Hz, notch_hz / sqrt 3: the velocity is then only
+    known to lie in a set symmetric about 0)."""
 
     def __init__(self, emit, links, p, t, sides, ekf_args, start_sigma_m, max_cond, lag,
                  max_speed_mps, start_speed_mps, notch_hz=0.0):
@@ -131,6 +135,7 @@ class FusionMethod:
         self.start_sigma_m, self.max_cond, self.lag = start_sigma_m, max_cond, lag
         self.max_speed_mps, self.start_speed_mps = max_speed_mps, start_speed_mps
         self.ekf = None
+        self.recent = [[] for _ in links]   # per receiver (t, f) of the last RATE_SPAN_S
         self.pending = []    # online: (t, doppler, flags) of the steps not smoothed yet
         # offline: every step until the RTS pass, spilled to a temporary file (steps.py)
         self.record = SmoothedSteps() if lag is None else None
@@ -152,28 +157,58 @@ class FusionMethod:
             ekf.hist = self.record.hist
         self.ekf = ekf
 
+    # the span over which a receiver's Doppler rate is measured: a few hops, so that the
+    # detections' noise (a few hundredths of a Hz) does not become Hz/s
+    RATE_SPAN_S = 0.25
+
+    def _rate(self, i, t, f):
+        """Receiver i's Doppler rate (Hz/s) over the last RATE_SPAN_S of its samples (the
+        gap filler's, so across a gap the line it bridges with)."""
+        r = self.recent[i]
+        if math.isfinite(f):
+            r.append((t, f))
+        while len(r) > 1 and r[0][0] < t - self.RATE_SPAN_S - 1e-9:
+            r.pop(0)
+        if len(r) < 2 or r[-1][0] <= r[0][0]:
+            return 0.0
+        return (r[-1][1] - r[0][1]) / (r[-1][0] - r[0][0])
+
+    def _in_notch(self, s):
+        """Whether a sample is a miss bridged inside the detector's notch."""
+        filled = "interpolated" in s.flags or "extrapolated" in s.flags
+        return filled and self.notch_hz > 0 and ("notch" in s.flags or
+                                                 abs(s.doppler_hz) <= self.notch_hz)
+
     def step(self, t, samples, flags):
         f = _doppler(samples)
         associate = all(s.nearby is not None for s in samples) and \
             all(l.estimator is not None for l in self.links)
         if self.ekf is None:
             self._start(samples, f, associate)
-        meas = []
         for i, s in enumerate(samples):
-            filled = "interpolated" in s.flags or "extrapolated" in s.flags
-            if filled and self.notch_hz > 0 and ("notch" in s.flags or
-                                                 abs(s.doppler_hz) <= self.notch_hz):
-                # missed inside the detector's notch: what is known is |f| < notch_hz, a
-                # uniform spread of sigma notch_hz / sqrt(3) (a detection now is a ghost or
-                # clutter, not the echo)
-                w = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / self.notch_hz ** 2
-                if "notch_crossing" in s.flags and abs(s.doppler_hz) <= self.notch_hz:
-                    # crossing zero: the line between the edges, held to the notch
-                    meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0, 0.0, self.notch_hz))
-                    meas.append(DopplerMeasurement(i, s.doppler_hz, w, 0.0))
+            self.ekf.doppler_rate_hz_per_s[i] = self._rate(i, t, s.doppler_hz)
+        meas = []
+        in_notch = [self._in_notch(s) for s in samples]
+        # every receiver in the notch at once: the velocity is only known to lie in
+        # {v : |D v| < notch}, a set symmetric about 0 (a hover, a slow leg, the moment of a
+        # turn that crosses zero at every receiver)
+        all_in_notch = all(in_notch)
+        for i, s in enumerate(samples):
+            if in_notch[i]:
+                # missed inside the detector's notch: what is known is |f| < notch_hz, or
+                # 0 < +-f < notch_hz when it went in and came out on that side (a detection
+                # now is a ghost or clutter, not the echo); the EKF widens it by the window's
+                # sweep. The line the gap filler bridges a crossing with is no news: it is
+                # drawn between detections the EKF has already taken.
+                c = self.notch_hz
+                if "notch_one_sided" in s.flags:
+                    interval = (0.0, c) if s.doppler_hz > 0 else (-c, 0.0)
                 else:
-                    # staying in it (a hover, a leg along the iso-Doppler line), side unknown:
-                    # the interval's mean and spread
+                    interval = (-c, c)
+                meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0, 0.0, interval))
+                if all_in_notch:
+                    # the mean and spread of that symmetric set: 0 Hz, notch_hz / sqrt(3)
+                    w = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / c ** 2
                     meas.append(DopplerMeasurement(i, 0.0, w, 0.0))
                 if self.links[i].estimator is not None and not associate:
                     meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
@@ -185,6 +220,7 @@ class FusionMethod:
                 meas.append(DetectionSet(i, n.doppler_hz, n.aoa_deg, n.offset_s, s.doppler_hz,
                                          s.aoa_deg, s.aoa_sigma_deg))
                 continue
+            filled = "interpolated" in s.flags or "extrapolated" in s.flags
             meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0 if filled else 1.0, 0.0))
             if self.links[i].estimator is not None:
                 meas.append(AoaMeasurement(i, s.aoa_deg, 0.0, s.aoa_sigma_deg))

@@ -119,15 +119,16 @@ class Sample:
 @dataclass
 class DopplerMeasurement:
     """A Doppler for the EKF: receiver index, Hz, weight (R / weight), and offset_s (the
-    measurement's time minus the step's; the constant velocity bridges it). censored_hz > 0:
-    the echo was in the detector's notch, all that is known is |f| < censored_hz (doppler_hz
-    and weight are then unused)."""
+    measurement's time minus the step's; the constant velocity bridges it). interval_hz
+    (lo, hi): the echo was in the detector's notch, all that is known is lo < f < hi
+    (doppler_hz and weight are then unused): (-notch, notch), or (0, notch) / (-notch, 0)
+    when it went in and came out on that side."""
 
     receiver: int
     doppler_hz: float
     weight: float = 1.0
     offset_s: float = 0.0
-    censored_hz: float = 0.0
+    interval_hz: tuple = None
 
 
 @dataclass
