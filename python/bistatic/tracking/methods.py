@@ -174,10 +174,15 @@ class FusionMethod:
         return (r[-1][1] - r[0][1]) / (r[-1][0] - r[0][0])
 
     def _in_notch(self, s):
-        """Whether a sample is a miss bridged inside the detector's notch."""
+        """Whether a sample is a miss bridged inside the detector's notch; also a miss before
+        the receiver's first detection when that came at the notch edge (within two Doppler
+        sigmas of it): the echo was not seen because it was coming out of the notch."""
         filled = "interpolated" in s.flags or "extrapolated" in s.flags
-        return filled and self.notch_hz > 0 and ("notch" in s.flags or
-                                                 abs(s.doppler_hz) <= self.notch_hz)
+        if not filled or self.notch_hz <= 0:
+            return False
+        if "before_start" in s.flags:
+            return abs(s.doppler_hz) <= self.notch_hz + 2.0 * self.ekf_args["doppler_sigma_hz"]
+        return "notch" in s.flags or abs(s.doppler_hz) <= self.notch_hz
 
     def step(self, t, samples, flags):
         f = _doppler(samples)
