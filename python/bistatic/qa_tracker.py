@@ -10,6 +10,7 @@ axes 0 and 10 deg; the drone 20-62 m from the receivers at 3-3.5 m/s; hop 0.05 s
 from the tracker's own geometry (qa_fixtures.py): these are tests of the tracking logic.
 """
 
+import math
 import time
 
 import numpy as np
@@ -142,6 +143,34 @@ class qa_tracker(gr_unittest.TestCase):
         after = (t > stay[0, 0]) & (t < 29.5)
         self.assertGreater(after.sum(), 100)
         self.assertLess(e[after].max(), 0.25, e[after].max())
+
+    def test_biased_bearing_keeps_its_doppler(self):
+        """A 4-element array whose bearings are biased 15 deg (element phase errors), the
+        echo's Doppler 0.3 Hz off the prediction (1.3 sigma of the 0.5 Hz Doppler noise):
+        the joint (Doppler, bearing) gate rejects the detection, but the Doppler of the echo
+        the gap filler follows still updates the state (flag aoa_inconsistent); main dropped
+        it (unassociated) and rx2 of M4-phase-errors-00 went without Doppler for 223 hops.
+        A unit test of the association logic (prediction from the EKF's own model)."""
+        from gnuradio.bistatic import geometry
+        from gnuradio.bistatic.tracking.records import DetectionSet
+        links = make_links(preset_receivers(4))
+        ekf = FusionEKF(links, [1, 1], doppler_sigma_hz=0.5, aoa_sigma_deg=2.0)
+        p, v = np.array([10.0, 40.0]), np.array([2.0, -1.0])
+        ekf.start(0.0, p, 0.05, v, 0.5)
+        l = links[1]
+        f0 = geometry.doppler_and_gradient(p[0], p[1], v[0], v[1], l.tx, l.doppler_rx,
+                                           l.wavelength)[0]
+        dx, dy = p - l.rx
+        theta = abs(math.degrees(math.atan2(dy, dx)) - l.axis_deg)   # true angle from the axis
+        bad = theta + 15.0
+        f_meas = f0 + 0.3
+        flags = ekf.step(0.0, [DetectionSet(1, np.array([f_meas]), np.array([bad]), 0.0,
+                                            f_meas, bad)])
+        self.assertIn(f"{l.name}:aoa_inconsistent", flags)
+        x = ekf.x
+        f1 = geometry.doppler_and_gradient(x[0], x[1], x[2], x[3], l.tx, l.doppler_rx,
+                                           l.wavelength)[0]
+        self.assertLess(abs(f1 - f_meas), 0.5 * abs(f0 - f_meas))
 
     def test_truncated_normal_moments(self):
         """The interval update's moments against closed forms and scipy's truncnorm (an

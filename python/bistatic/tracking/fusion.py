@@ -58,6 +58,7 @@ class FusionEKF:
         self.huber_k = float(huber_k)
         self.gate = float(gate_sigma)
         self.associate_chi2 = float(associate_chi2)
+        self.doppler_chi2 = 6.63     # chi-square, 1 degree of freedom, 99 %
         self.notch_hz = float(notch_hz)
         self.window_s = float(window_s)
         # per receiver, the measured Doppler's rate of change now (Hz/s; see _half_sweep_hz)
@@ -224,7 +225,19 @@ class FusionEKF:
             i = m.receiver
             k = self._associate(i, m.doppler_hz, m.aoa_deg, m.offset_s, m.aoa_sigma_deg)
             if k is None:
-                if len(m.doppler_hz):
+                if not len(m.doppler_hz):
+                    continue
+                f_t = float(m.doppler_at_t_hz)
+                dm = self._doppler_model(i, 0.0) if math.isfinite(f_t) else None
+                if dm is not None and any(abs(f - f_t) <= self.same_echo_hz
+                                          for f in m.doppler_hz) and \
+                        self._distance2(f_t, dm[0], dm[1], self.r_dop) <= self.doppler_chi2:
+                    # the echo the gap filler follows is there and its Doppler fits, only its
+                    # bearing does not: an array's element phase errors bias every bearing by
+                    # degrees, a systematic error no gate on noise allows for. Its Doppler alone.
+                    expanded.append(DopplerMeasurement(i, f_t, 1.0, 0.0))
+                    flags.append(f"{self.links[i].name}:aoa_inconsistent")
+                else:
                     flags.append(f"{self.links[i].name}:unassociated")
                 continue
             if abs(m.doppler_hz[k] - m.doppler_at_t_hz) <= self.same_echo_hz and \
