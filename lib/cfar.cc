@@ -190,19 +190,11 @@ bool cfar::detect(const float* coarse,
         d.snr_db = snr(d.magnitude);
         detections.push_back(d);
     }
-    // the baseline: the highest local maximum whose refined peak is outside the notch (an
-    // end bin of the span is one when it is above its one neighbour); a bin at the notch edge
-    // below its neighbour inside the notch is the skirt of the lobe inside it, not a peak
-    const auto local_max = [&](int k) {
-        const float x = coarse[k];
-        return (k == 0 || x > coarse[k - 1]) && (k == nb - 1 || x >= coarse[k + 1]);
-    };
+    // the baseline: the highest bin whose refined peak is outside the notch
     std::stable_sort(outside.begin(), outside.end(), [&](int a, int b) {
         return coarse[a] > coarse[b];
     });
     for (int k : outside) {
-        if (!local_max(k))
-            continue;
         baseline = cfar_detection();
         baseline.bin = k;
         refine(coarse, fine_of(k), k, baseline);

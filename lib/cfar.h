@@ -79,9 +79,8 @@ public:
      * coarse: 2K+1 magnitudes. fine: per coarse bin, the fine spectrum
      * (2*oversample*K + 1 magnitudes) its refinement uses (e.g. that of its
      * best delay); nullptr entries or an empty vector: refine on the coarse grid.
-     * Fills the detection set and the baseline (the highest local maximum
-     * outside the notch whose refined peak is outside it too; an end bin of the
-     * span counts when above its one neighbour); returns false if there is none.
+     * Fills the detection set and the baseline (highest bin outside the notch
+     * whose refined peak is outside it too); returns false if there is none.
      */
     bool detect(const float* coarse,
                 const std::vector<const float*>& fine,

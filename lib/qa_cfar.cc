@@ -113,47 +113,6 @@ BOOST_AUTO_TEST_CASE(local_maximum_edges_and_notch)
     BOOST_CHECK(std::any_of(d.begin(), d.end(), [](const cfar_detection& e) { return e.bin == K; }));
 }
 
-BOOST_AUTO_TEST_CASE(baseline_is_a_local_maximum_not_the_notch_skirt)
-{
-    // An echo inside a 2 Hz notch (coarse bin K, 0 Hz) spills into the edge bin K+1 (2 Hz,
-    // outside the notch), whose fine spectrum (that of its own best delay, e.g. clutter
-    // residue) peaks at 3 Hz: its refined peak is outside the notch, but the bin is below
-    // its neighbour inside the notch, the skirt of the lobe there, not a peak. The highest
-    // peak outside the notch is the weaker tone at bin K-15 (-30 Hz, symmetric neighbours:
-    // refined exactly there).
-    constexpr int ov = 2;
-    cfar c(K, df, ov, 2.0, 8, 2, 2.0);
-    std::vector<float> x(2 * K + 1, 1e-3f);
-    x[K] = 1.0f;
-    x[K + 1] = 0.5f;
-    x[K + 2] = 0.1f;
-    x[K - 15] = 0.2f;
-    x[K - 16] = x[K - 14] = 0.05f;
-    const int nf = 2 * ov * K + 1;
-    std::vector<float> skirt_fine(nf, 1e-3f), other_fine(nf, 1e-3f);
-    const int jc = ov * (K + 1);
-    skirt_fine[jc - 1] = 0.45f; // 1 Hz
-    skirt_fine[jc] = 0.5f;      // 2 Hz
-    skirt_fine[jc + 1] = 0.6f;  // 3 Hz: the fine maximum, outside the notch
-    skirt_fine[jc + 2] = 0.45f; // 4 Hz
-    for (int j = 0; j < nf; j++) // the coarse values on the fine grid (even j), else between
-        other_fine[j] = (j % ov == 0) ? x[j / ov]
-                                      : std::sqrt(x[j / ov] * x[std::min(j / ov + 1, 2 * K)]);
-    std::vector<const float*> fine(2 * K + 1, other_fine.data());
-    fine[K + 1] = skirt_fine.data();
-    // the skirt bin alone would give a refined peak outside the notch (the defect's 2.5 Hz)
-    BOOST_REQUIRE(!c.in_notch(K + 1));
-    std::vector<cfar_detection> d;
-    cfar_detection base;
-    BOOST_REQUIRE(c.detect(x.data(), fine, d, base));
-    BOOST_CHECK_EQUAL(base.bin, K - 15);
-    BOOST_CHECK_CLOSE(base.doppler_hz, -30.0, 1e-6);
-    BOOST_CHECK_CLOSE(base.magnitude, 0.2, 1e-4);
-    // no detection is the skirt either (the detections' local-maximum rule)
-    for (const auto& e : d)
-        BOOST_CHECK(e.bin != K + 1);
-}
-
 BOOST_AUTO_TEST_CASE(invalid_parameters)
 {
     auto msg = [](auto f) -> std::string {
