@@ -171,6 +171,23 @@ class qa_gapfill(gr_unittest.TestCase):
         self.assertLessEqual(max(abs(h.doppler_hz) for h in stay), 2.0)
         self.assertAlmostEqual(out[29].doppler_hz, 2.5, places=9)
 
+    def test_echo_out_of_the_notch_replaces_a_ghost_start(self):
+        """The echo is inside a 2 Hz notch (undetected) for the first 1.2 s while an LTE
+        ghost line sits at a constant -165 Hz, 25 dB below the echo (|R| 0.056), in every
+        hop: the filler can only start on the ghost. At 1.2 s the echo comes out of the notch
+        at 2.1 Hz, rising at 5 Hz/s (|R| 1). It is 25 dB over every detection the track took
+        and first seen at the notch edge, so it replaces the ghost within a few hops (flag
+        reacquired) and every estimate from 1.5 s on is the echo's Doppler; followed by the
+        gate alone the ghost would be kept and the estimates ~170 Hz off."""
+        ghost = -165.0
+        truth = [None] * 24 + [2.1 + 0.25 * k for k in range(56)]
+        seq = [([ghost], [0.056]) if f is None else ([f, ghost], [1.0, 0.056]) for f in truth]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        self.assertTrue(any("reacquired" in h.flags for h in out[24:30]))
+        for h, f in zip(out[30:], truth[30:]):
+            self.assertAlmostEqual(h.doppler_hz, f, places=6)
+
     def test_gate_rejects_a_ghost_jump(self):
         """A lone detection 90 Hz from the echo one hop (0.05 s) later is a jump of 1800 Hz/s,
         50 times what a drone's 3 m/s^2 gives at 1.85 GHz (2 a / lambda = 37 Hz/s): gated, the

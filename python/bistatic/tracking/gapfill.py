@@ -78,6 +78,10 @@ NOTCH_FADE_S = 0.5
 # power share p_m of the strongest detection that makes it stand alone (10 dB over the rest)
 DOMINANT_SHARE = 0.9
 
+# hops in a row a dominant detection emerging at the notch edge, 10 dB over every detection
+# the track has taken, must persist to replace the track (see DopplerGapFiller._emerged)
+EMERGE_HOPS = 4
+
 
 class DopplerGapFiller:
     """Plain per-receiver gap filler: ``push(Detections) -> [records.Hop]``.
@@ -130,6 +134,8 @@ class DopplerGapFiller:
         self._rejected = []     # lone gated detections in a row: (time, f)
         self._last_mag = 0.0    # |R| of the last estimate's detection
         self._dominant = None   # (time, f) of the last hop's dominant detection
+        self._peak_mag = 0.0    # strongest |R| the track has taken since its (re)start
+        self._emerging = []     # (time, f) of a stronger echo out of the notch, in a row
         self._started = False
         self._last_time = -math.inf
         self._backwards_flag = False
@@ -251,6 +257,7 @@ class DopplerGapFiller:
         if chosen is not None:
             mag = float(hop.mag[chosen])
             self._last_mag = mag
+            self._peak_mag = max(self._peak_mag, mag)
             if hop.snaps is not None:
                 snap = np.asarray(hop.snaps[chosen])
         if not self._history or hop.time_s > self._history[-1][0]:
@@ -353,14 +360,17 @@ class DopplerGapFiller:
         if lone is not None and self._in_notch() and \
                 hop.mag[lone] < self._last_mag * NOTCH_REACQUIRE_RATIO:
             lone = None     # far weaker than the echo that went into the notch: a ghost
-        if gated and not keep and lone is not None:
-            if self._track_moved(hop, hop.f[lone]):
-                out = []
-                while self._pending:
-                    out.append(self._extrapolate(self._pending.pop(0)))
-                self._history = []
-                hop.flags.append("reacquired")
-                return out + [self._emit(hop, hop.f[lone], ["single"], lone)]
+        if (gated and not keep and lone is not None and self._track_moved(hop, hop.f[lone])) \
+                or self._emerged(hop, keep, lone):
+            out = []
+            while self._pending:
+                out.append(self._extrapolate(self._pending.pop(0)))
+            self._history = []
+            self._peak_mag = 0.0
+            self._rejected = []
+            self._emerging = []
+            hop.flags.append("reacquired")
+            return out + [self._emit(hop, hop.f[lone], ["single"], lone)]
         elif keep:
             self._rejected = []
         out = []
@@ -392,6 +402,30 @@ class DopplerGapFiller:
     def _in_notch(self):
         return self.notch_hz > 0 and bool(self._history) and \
             abs(self._history[-1][1]) <= self.notch_hz + self.gate_hz
+
+    def _emerged(self, hop, keep, lone):
+        """Whether the track started on an LTE ghost line while the echo was in the notch: a
+        dominant detection outside the gate, first seen at the notch edge (where an echo
+        hidden by the notch reappears, NOTCH_FADE_S), 10 dB stronger than anything the track
+        ever took (the frame's ghost lines sit 15-25 dB below the echo), and moving at most
+        max_rate_hz_per_s, for EMERGE_HOPS hops in a row."""
+        if self.notch_hz <= 0 or lone is None or lone in keep or \
+                hop.mag[lone] * NOTCH_REACQUIRE_RATIO < self._peak_mag:
+            self._emerging = []
+            return False
+        f, t = float(hop.f[lone]), hop.time_s
+        if self._emerging:
+            tl, fl = self._emerging[-1]
+            if abs(f - fl) > self.gate_hz + self.max_rate * (t - tl):
+                self._emerging = []
+        if not self._emerging and abs(f) > self.notch_hz + self.gate_hz + \
+                self.max_rate * NOTCH_FADE_S:
+            return False
+        self._emerging.append((t, f))
+        if len(self._emerging) >= EMERGE_HOPS:
+            self._emerging = []
+            return True
+        return False
 
     def _track_moved(self, hop, f):
         """Lone gated detections that agree with each other for a while: re-acquire."""
