@@ -193,6 +193,32 @@ void recording_source_impl::seek_start()
     d_pos = 0;
 }
 
+// the recording's interleaved frames in d_raw to one stream per channel, from output item done
+void recording_source_impl::copy_channels(gr_vector_void_star& out_items, int done, size_t got)
+{
+    const size_t C = (size_t)d_channels;
+    for (size_t c = 0; c < C; c++) {
+        if (d_sc16) { // one 32-bit move per complex int16
+            const uint32_t* in = reinterpret_cast<const uint32_t*>(d_raw.data()) + c;
+            uint32_t* out = static_cast<uint32_t*>(out_items[c]) + done;
+            for (size_t i = 0; i < got; i++)
+                out[i] = in[C * i];
+            continue;
+        }
+        gr_complex* out = static_cast<gr_complex*>(out_items[c]) + done;
+        if (d_ci16) {
+            const int16_t* in = reinterpret_cast<const int16_t*>(d_raw.data()) + 2 * c;
+            const float k = 1.0f / 32768.0f;
+            for (size_t i = 0; i < got; i++)
+                out[i] = gr_complex(k * in[2 * C * i], k * in[2 * C * i + 1]);
+        } else {
+            const gr_complex* in = reinterpret_cast<const gr_complex*>(d_raw.data()) + c;
+            for (size_t i = 0; i < got; i++)
+                out[i] = in[C * i];
+        }
+    }
+}
+
 int recording_source_impl::work(int noutput_items,
                                 gr_vector_const_void_star& input_items,
                                 gr_vector_void_star& output_items)
@@ -211,41 +237,17 @@ int recording_source_impl::work(int noutput_items,
             d_logger->error("{:s}: read failed at sample {:d}", d_path, d_pos);
             break;
         }
-        const size_t C = (size_t)d_channels;
-        if (!d_ci16 && C == 2) {
+        if (!d_ci16 && d_channels == 2) {
             if (split2_cf32(reinterpret_cast<const uint64_t*>(d_raw.data()),
                             static_cast<uint64_t*>(output_items[0]) + done,
                             static_cast<uint64_t*>(output_items[1]) + done,
                             got))
                 locate_nonfinite(got);
-            done += (int)got;
-            d_pos += got;
-            if (got < n)
-                break;
-            continue;
-        }
-        if (!d_ci16 &&
-            any_nonfinite(reinterpret_cast<const uint32_t*>(d_raw.data()), 2 * C * got))
-            locate_nonfinite(got);
-        for (size_t c = 0; c < C; c++) {
-            if (d_sc16) { // one 32-bit move per complex int16
-                const uint32_t* in = reinterpret_cast<const uint32_t*>(d_raw.data()) + c;
-                uint32_t* out = static_cast<uint32_t*>(output_items[c]) + done;
-                for (size_t i = 0; i < got; i++)
-                    out[i] = in[C * i];
-                continue;
-            }
-            gr_complex* out = static_cast<gr_complex*>(output_items[c]) + done;
-            if (d_ci16) {
-                const int16_t* in = reinterpret_cast<const int16_t*>(d_raw.data()) + 2 * c;
-                const float k = 1.0f / 32768.0f;
-                for (size_t i = 0; i < got; i++)
-                    out[i] = gr_complex(k * in[2 * C * i], k * in[2 * C * i + 1]);
-            } else {
-                const gr_complex* in = reinterpret_cast<const gr_complex*>(d_raw.data()) + c;
-                for (size_t i = 0; i < got; i++)
-                    out[i] = in[C * i];
-            }
+        } else {
+            if (!d_ci16 && any_nonfinite(reinterpret_cast<const uint32_t*>(d_raw.data()),
+                                         2 * (size_t)d_channels * got))
+                locate_nonfinite(got);
+            copy_channels(output_items, done, got);
         }
         done += (int)got;
         d_pos += got;

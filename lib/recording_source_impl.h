@@ -40,6 +40,7 @@ private:
 
     void seek_start();
     void locate_nonfinite(size_t frames);
+    void copy_channels(gr_vector_void_star& out_items, int done, size_t got);
 
 public:
     recording_source_impl(const std::string& data_path,
