@@ -6,7 +6,7 @@ seeds (not hand-picked flights), per class and method.
 
     /usr/bin/python3 tests/bench/campaign.py [--quick] [--jobs 2] [--out DIR] [--cache DIR]
         [--methods fusion,paper,baseline,aoa] [--classes NAME,...] [--report-only] [--keep]
-        [--reuse]
+        [--reuse] [--debug]
     /usr/bin/python3 tests/bench/campaign.py --retrack CACHE_DIR --out DIR [--quick]
         [--classes ...] [--methods ...]
 
@@ -847,8 +847,12 @@ def main(argv):
                     help="no simulation or replay: run the trackers of this build on the cached "
                          "detections of every scene in CACHE_DIR (all cached scenes, or those of "
                          "--quick / --classes) and make the table; always recomputes")
+    ap.add_argument("--debug", action="store_true", help="show GNU Radio's debug and info log")
     ap.add_argument("--one-scene", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
+    if not a.debug:   # Debian's gnuradio-runtime.conf logs at debug: the trackers' notes per scene
+        from gnuradio import gr
+        gr.logging().set_default_level(gr.log_levels.warn)
     methods = tuple(m for m in a.methods.split(",") if m)
     bad = [m for m in methods if m not in METHODS]
     if bad:
@@ -904,6 +908,7 @@ def main(argv):
                     cmd += ["--keep"] if a.keep else []
                     cmd += ["--cache", cache_dir] if cache_dir else []
                     cmd += ["--reuse"] if a.reuse else []
+                    cmd += ["--debug"] if a.debug else []
                     # niceness 10 (not 10 more than a niced parent): others share the CPU
                     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
                                             preexec_fn=lambda: os.nice(max(0, 10 - os.nice(0))))
