@@ -150,6 +150,32 @@ class qa_tracker(gr_unittest.TestCase):
         dets_.sort(key=lambda d: d.time_s)
         return dets_, truth
 
+    def test_fast_notch_crossing_followed(self):
+        """A 1-element pair, known start: a straight flight at 8 m/s (no manoeuvre) that passes
+        2 m from rx1's antenna, across the line to its eNB. There rx1's path length changes
+        its rate by v^2 / d = 32 m/s^2 (the receiver leg's curvature at the closest approach;
+        the eNB leg is almost still), so its Doppler crosses the 2 Hz notch at v^2 / (d
+        lambda) = 198 Hz/s (truth from the path length's rate, checked here): five times
+        the gap filler's 40 Hz/s, whose gate loses the echo on the far side and whose value
+        stays at the notch for a few hops. The detections beyond the notch that the
+        prediction explains are the echo: taken, the track stays within 5 cm (the filler's
+        notch taken as an interval instead: 2.3 m at the end)."""
+        rec = preset_receivers(1)
+        u, n = np.array([1.0, 1.0]) / math.sqrt(2), np.array([1.0, -1.0]) / math.sqrt(2)
+        d0, v = 2.0, 8.0
+        traj = scene.WaypointTrajectory([tuple(d0 * n - 18 * u), tuple(d0 * n + 18 * u)], v)
+        dets_, truth = self._path_rate_detections(rec, traj, 0.3, 36.0 / v - 0.1, 2.0)
+        f1 = truth["rx1"]
+        k = int(np.argmin(np.abs(f1[:, 1])))
+        rate = (f1[k + 1, 1] - f1[k - 1, 1]) / (f1[k + 1, 0] - f1[k - 1, 0])
+        lam = 299792458.0 / rec[0]["carrier_hz"]
+        self.assertAlmostEqual(abs(rate) / (v ** 2 / (d0 * lam)), 1.0, delta=0.1)
+        rows = Tracker(rec, "fusion", traj.position(0.3), initial_time_s=0.3,
+                       notch_hz=2.0).run(dets_)
+        e = position_errors_m(rows, traj)
+        self.assertLess(e.max(), 0.05, e.max())
+        self.assertIn("rx1:notch_contradicted", {x for r in rows for x in r.flags})
+
     def test_notch_stay_on_one_side_is_not_zero(self):
         """The demo's U-shape flight, 1-element pair, known start: rx1's echo comes to the 2 Hz
         notch from below at about 23.6 s, stays between -2 and 0 Hz (touching 0 at ~24.7 s,

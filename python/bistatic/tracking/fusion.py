@@ -182,6 +182,38 @@ class FusionEKF:
         R = r / max(math.sin(math.radians(theta)), 0.25) ** 2
         return z, bearing, np.array([hx, hy, hx * off, hy * off]), R
 
+    def outside_notch(self, i, freqs, off, t):
+        """Index of the detection (Doppler freqs, offset off) that places receiver i's echo
+        outside the notch where the gap filler bridged a miss, or None. The filler follows
+        the echo at a bounded rate (max_rate_hz_per_s); an echo that crosses zero faster (a
+        tight turn: the campaign's reach 150 Hz/s) leaves its gate, and the filler's value
+        then stays at the notch it entered. A detection on the side of a prediction that lies
+        beyond the notch, that the prediction explains within the 1-degree-of-freedom 99 %
+        gate, is the echo: the notch's interval there would be a false statement."""
+        if self.notch_hz <= 0 or not len(freqs):
+            return None
+        # the prediction to the step's time t (step() makes the same one)
+        x, P = self.x, self.P
+        F, Q = self._FQ(max(t - self.t, 0.0))
+        self.x, self.P = F @ x, F @ P @ F.T + Q
+        try:
+            dm = self._doppler_model(i, off)
+            if dm is None:
+                return None
+            mu, H = dm
+            if abs(mu) <= self.notch_hz:
+                return None
+            best, best_d2 = None, self.doppler_chi2
+            for k, f in enumerate(freqs):
+                if not (math.isfinite(f) and abs(f) > self.notch_hz and f * mu > 0):
+                    continue
+                d2 = self._distance2(f, mu, H, self.r_dop + self._notch_r(i, f))
+                if d2 < best_d2:
+                    best, best_d2 = k, d2
+            return best
+        finally:
+            self.x, self.P = x, P
+
     def _distance2(self, z, h, H, R, angle=False):
         nu = z - h
         if angle:

@@ -124,7 +124,9 @@ class FusionMethod:
     notch tells, an interval: |f| < notch_hz, or 0 < +-f < notch_hz when the echo went in and
     came out on one side (``notch_one_sided``); when every receiver is in the notch at once,
     also that interval's mean and spread (0 Hz, notch_hz / sqrt 3: the velocity is then only
-    known to lie in a set symmetric about 0)."""
+    known to lie in a set symmetric about 0). A detection that shows the echo beyond the notch
+    there (an echo crossing zero faster than the filler's gate follows,
+    FusionEKF.outside_notch) is taken instead (row flag ``<receiver>:notch_contradicted``)."""
 
     def __init__(self, emit, links, p, t, sides, ekf_args, start_sigma_m, max_cond, lag,
                  max_speed_mps, start_speed_mps, notch_hz=0.0):
@@ -136,6 +138,9 @@ class FusionMethod:
         self.max_speed_mps, self.start_speed_mps = max_speed_mps, start_speed_mps
         self.ekf = None
         self.recent = [[] for _ in links]   # per receiver (t, f) of the last RATE_SPAN_S
+        # per receiver the time of the last detection taken (the filler's or the EKF's)
+        self.last_detected_s = [-math.inf] * len(links)
+        self.last_rate_hz_per_s = [0.0] * len(links)   # and its Doppler rate then
         self.pending = []    # online: (t, doppler, flags) of the steps not smoothed yet
         # offline: every step until the RTS pass, spilled to a temporary file (steps.py)
         self.record = SmoothedSteps() if lag is None else None
@@ -194,11 +199,40 @@ class FusionMethod:
             self.ekf.doppler_rate_hz_per_s[i] = self._rate(i, t, s.doppler_hz)
         meas = []
         in_notch = [self._in_notch(s) for s in samples]
+        # a miss bridged in the notch that a detection contradicts (FusionEKF.outside_notch):
+        # only for an echo that went in fast enough to cross the notch within a CAF window
+        # (|rate| window_s >= 2 notch_hz) and within a window of the receiver's last
+        # detection taken: such an echo is detected beyond the notch a window later at the
+        # latest. An echo that stays inside longer is not seen again at a Doppler the state
+        # drifted to (an LTE ghost line or a multipath echo sits there)
+        seen_outside = [self.ekf.outside_notch(i, s.nearby.doppler_hz, s.nearby.offset_s, t)
+                        if in_notch[i] and s.nearby is not None and
+                        t - self.last_detected_s[i] <= self.ekf.window_s and
+                        self.last_rate_hz_per_s[i] * self.ekf.window_s >= 2.0 * self.notch_hz
+                        else None
+                        for i, s in enumerate(samples)]
+        for i, s in enumerate(samples):
+            filled = "interpolated" in s.flags or "extrapolated" in s.flags
+            if seen_outside[i] is not None or not filled:
+                self.last_detected_s[i] = t
+            if not filled:
+                self.last_rate_hz_per_s[i] = abs(self.ekf.doppler_rate_hz_per_s[i])
+        in_notch = [n and k is None for n, k in zip(in_notch, seen_outside)]
         # every receiver in the notch at once: the velocity is only known to lie in
         # {v : |D v| < notch}, a set symmetric about 0 (a hover, a slow leg, the moment of a
         # turn that crosses zero at every receiver)
         all_in_notch = all(in_notch)
         for i, s in enumerate(samples):
+            k = seen_outside[i]
+            if k is not None:
+                # the echo is detected outside the notch (the filler lost a fast crossing)
+                n = s.nearby
+                meas.append(DopplerMeasurement(i, float(n.doppler_hz[k]), 1.0, n.offset_s))
+                if self.links[i].estimator is not None:
+                    meas.append(AoaMeasurement(i, float(n.aoa_deg[k]), n.offset_s,
+                                               s.aoa_sigma_deg))
+                flags.append(f"{self.links[i].name}:notch_contradicted")
+                continue
             if in_notch[i]:
                 # missed inside the detector's notch: what is known is |f| < notch_hz, or
                 # 0 < +-f < notch_hz when it went in and came out on that side (a detection
