@@ -176,6 +176,37 @@ class qa_tracker(gr_unittest.TestCase):
         self.assertLess(e.max(), 0.05, e.max())
         self.assertIn("rx1:notch_contradicted", {x for r in rows for x in r.flags})
 
+    def test_long_stay_on_the_zero_doppler_ellipse(self):
+        """A 1-element pair, known start: a 6 m leg, then 12 s at 2 m/s along rx1's bistatic
+        ellipse (|p - tx| + |p - rx| constant: rx1's Doppler is 0 by construction, checked here
+        from the path length's rate), so rx1's echo stays in the 2 Hz notch while rx2 sees it.
+        Inside, a miss tells only |f| < 2 Hz; after a CAF window the echo is no longer near
+        the edge it went in at, and each window's miss is one observation of mean 0 and
+        variance c^2 / 3: taken so (once per window), the track stays within 0.1 m (as no news,
+        the velocity component rx1 sees drifts inside the notch: 1.5 m)."""
+        rec = preset_receivers(1)
+        tx, rx = np.asarray(rec[0]["illuminator_m"], float), np.asarray(rec[0]["position_m"], float)
+        p = np.array([20.0, 25.0])
+        a = 0.5 * (np.linalg.norm(p - tx) + np.linalg.norm(p - rx))
+        b = math.sqrt(a * a - 0.25 * np.linalg.norm(tx - rx) ** 2)
+        u = (rx - tx) / np.linalg.norm(rx - tx)
+        w = np.array([-u[1], u[0]])
+        q = p - 0.5 * (tx + rx)
+        th0 = math.atan2(q @ w / b, q @ u / a)
+        ellipse = [tuple(0.5 * (tx + rx) + a * math.cos(th) * u + b * math.sin(th) * w)
+                   for th in np.linspace(th0, th0 + 0.3, 60)]
+        traj = scene.WaypointTrajectory([tuple(p - 6.0 / math.sqrt(2))] + ellipse, 2.0,
+                                        turn_s=0.2)
+        dets_, truth = self._path_rate_detections(rec, traj, 0.3, traj.duration_s - 0.1, 2.0)
+        f1 = truth["rx1"]
+        on = f1[(f1[:, 0] > 3.5) & (f1[:, 0] < traj.duration_s - 0.5)]
+        self.assertGreater(on[-1, 0] - on[0, 0], 12.0)
+        self.assertLess(np.abs(on[:, 1]).max(), 0.3)
+        rows = Tracker(rec, "fusion", traj.position(0.3), initial_time_s=0.3,
+                       notch_hz=2.0).run(dets_)
+        e = position_errors_m(rows, traj)
+        self.assertLess(e.max(), 0.1, e.max())
+
     def test_notch_stay_on_one_side_is_not_zero(self):
         """The demo's U-shape flight, 1-element pair, known start: rx1's echo comes to the 2 Hz
         notch from below at about 23.6 s, stays between -2 and 0 Hz (touching 0 at ~24.7 s,

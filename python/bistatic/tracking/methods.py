@@ -249,6 +249,19 @@ class FusionMethod:
                     # the mean and spread of that symmetric set: 0 Hz, notch_hz / sqrt(3)
                     w = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / c ** 2
                     meas.append(DopplerMeasurement(i, 0.0, w, 0.0))
+                elif self.links[i].estimator is None and t - self.last_detected_s[i] > \
+                        self.ekf.window_s and not ({"notch_one_sided", "notch_crossing"} & s.flags):
+                    # a stay of more than a CAF window (neither a crossing at the rate the echo
+                    # went in nor in and out on one side, whose lines the state follows): the
+                    # echo's Doppler is no longer tied to the edge it went in at, and nothing
+                    # else of this receiver (no array) sees the velocity component its Doppler
+                    # measures. Each window's miss is one independent observation of |f| < c:
+                    # its mean and variance (0, c^2 / 3), spread over the window's hops
+                    # (variance x window_s / hop), keep that component from drifting.
+                    hop = t - self.ekf.t if t > self.ekf.t else self.ekf.window_s
+                    var = c ** 2 / 3.0 * max(self.ekf.window_s / hop, 1.0)
+                    meas.append(DopplerMeasurement(
+                        i, 0.0, self.ekf_args["doppler_sigma_hz"] ** 2 / var, 0.0))
                 if self.links[i].estimator is not None and not associate:
                     meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
                 continue
