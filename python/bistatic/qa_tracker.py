@@ -32,7 +32,7 @@ from gnuradio.bistatic.tracking.engine import Tracker
 from gnuradio.bistatic.tracking.fusion import FusionEKF
 from gnuradio.bistatic.tracking.links import make_links, velocity_from_doppler
 from gnuradio.bistatic.tracking.methods import METHODS
-from gnuradio.bistatic.tracking.records import Detections
+from gnuradio.bistatic.tracking.records import Detections, DopplerMeasurement
 
 REC = preset_receivers(8, axes_deg=(0.0, 10.0))
 TRAJ = {n: preset_trajectory(n) for n in scene.PRESETS}
@@ -258,6 +258,34 @@ class qa_tracker(gr_unittest.TestCase):
         f1 = geometry.doppler_and_gradient(x[0], x[1], x[2], x[3], l.tx, l.doppler_rx,
                                            l.wavelength)[0]
         self.assertLess(abs(f1 - f_meas), 0.5 * abs(f0 - f_meas))
+
+    def test_manoeuvre_widens_the_prediction_not_rejected(self):
+        """The EKF after a straight leg east at 5 m/s (its velocity known to 0.05 m/s) while
+        the drone has turned north at the same speed: the Doppler of the turned flight (the
+        path length's rate by central differences, not the tracker's model) is 8-10 sigma of
+        the prediction's spread off at rx2. Taken as a manoeuvre (the step's process noise
+        scaled until the spread explains it), the track is within 0.25 m after 0.5 s;
+        rejected as an outlier for two steps, 0.44 m."""
+        rec = preset_receivers(1)
+        links = make_links(rec)
+
+        def doppler(r, p, v):
+            tx, rx = np.asarray(r["illuminator_m"], float), np.asarray(r["position_m"], float)
+            path = [np.linalg.norm(q - tx) + np.linalg.norm(q - rx)
+                    for q in (p - v * 1e-3, p + v * 1e-3)]
+            return -(path[1] - path[0]) / 2e-3 / (299792458.0 / r["carrier_hz"])
+
+        p0, v_old, v_new = np.array([20.0, 30.0]), np.array([5.0, 0.0]), np.array([0.0, 5.0])
+        ekf = FusionEKF(links, [1, 1], accel_mps2=3.0, doppler_sigma_hz=0.5)
+        ekf.start(0.0, p0, 0.05, v_old, 0.05)
+        flags = []
+        for k in range(1, 11):
+            t = 0.05 * k
+            flags += ekf.step(t, [DopplerMeasurement(i, doppler(r, p0 + v_new * t, v_new))
+                                  for i, r in enumerate(rec)])
+        self.assertEqual(flags, [])
+        self.assertLess(np.linalg.norm(ekf.x[:2] - (p0 + v_new * 0.5)), 0.25)
+        self.assertLess(np.linalg.norm(ekf.x[2:] - v_new), 0.1)
 
     def test_truncated_normal_moments(self):
         """The interval update's moments against closed forms and scipy's truncnorm (an

@@ -46,6 +46,7 @@ class FusionEKF:
     A window whose Doppler sweeps into the notch holds the echo only for the part outside it:
     a detection there is the Doppler of that part, not of the window's centre, and a miss
     only says that enough of the window was inside (_half_sweep_hz, _notch_r).
+    A Doppler innovation beyond MANOEUVRE_SIGMA scales that step's process noise (step()).
     """
 
     def __init__(self, links, sides, accel_mps2=1.0, doppler_sigma_hz=0.5, aoa_sigma_deg=2.0,
@@ -238,14 +239,41 @@ class FusionEKF:
                 best, best_d2 = k, d2
         return best
 
+    # see step(): the normalized Doppler innovation that marks a manoeuvre, and the largest
+    # factor on the step's process noise (25: 5 x accel_mps2, 15 m/s^2 at the default 3)
+    MANOEUVRE_SIGMA = 3.0
+    MANOEUVRE_Q_MAX = 25.0
+
+    def _max_doppler_innovation(self, meas):
+        """The largest |innovation| / sigma of meas' plain Doppler measurements (not an
+        interval, weight > 0) against the prediction; 0 without one."""
+        z = 0.0
+        for m in meas:
+            if isinstance(m, DopplerMeasurement) and m.interval_hz is None and m.weight > 0 \
+                    and math.isfinite(m.doppler_hz):
+                dm = self._doppler_model(m.receiver, m.offset_s)
+                if dm is not None:
+                    S = float(dm[1] @ self.P @ dm[1]) + self.r_dop / m.weight
+                    z = max(z, abs(m.doppler_hz - dm[0]) / math.sqrt(S))
+        return z
+
     def step(self, t, meas):
         """Predict to t, update with meas (DopplerMeasurement, AoaMeasurement, DetectionSet);
         a DetectionSet updates with the detection the prediction explains best (with the gap
         filler's value at t when that is the same echo). Returns the flags of the step."""
         dt = max(t - self.t, 0.0)
         F, Q = self._FQ(dt)
+        P0 = self.P
         self.x = F @ self.x
-        self.P = F @ self.P @ F.T + Q
+        self.P = F @ P0 @ F.T + Q
+        # a manoeuvre: a Doppler the prediction's spread does not explain (beyond
+        # MANOEUVRE_SIGMA) says the white acceleration's q, a mean over the flight, is too
+        # small for this step (the campaign's accelerations: median 0.05-1.2, p99 2-11 m/s^2);
+        # the step's process noise is scaled so that the spread explains it at that sigma
+        # (at most MANOEUVRE_Q_MAX), instead of the gate rejecting the echo as an outlier
+        z = self._max_doppler_innovation(meas)
+        if z > self.MANOEUVRE_SIGMA:
+            self.P = F @ P0 @ F.T + Q * min((z / self.MANOEUVRE_SIGMA) ** 2, self.MANOEUVRE_Q_MAX)
         xp, Pp = self.x.copy(), self.P.copy()
         self.t = t
         flags = []
