@@ -176,6 +176,26 @@ class qa_tracker(gr_unittest.TestCase):
         self.assertLess(e.max(), 0.05, e.max())
         self.assertIn("rx1:notch_contradicted", {x for r in rows for x in r.flags})
 
+    def test_reversal_crosses_zero_at_every_receiver(self):
+        """A 1-element pair, known start: out and back along y = 30 m at 2 m/s, the reversal
+        taking 4 s. The velocity passes through 0, so both receivers' Doppler (the path
+        length's rate, checked here) cross zero at once, each on its own line, and both are in
+        the 2 Hz notch together. Each receiver's miss then has its crossing line as mean (the
+        notch's spread around it): the track stays within 0.02 m; around 0 Hz, 0.065 m."""
+        rec = preset_receivers(1)
+        traj = scene.WaypointTrajectory([(10.0, 30.0), (30.0, 30.0), (10.0, 30.0)], 2.0,
+                                        turn_s=4.0)
+        dets_, truth = self._path_rate_detections(rec, traj, 0.3, traj.duration_s - 0.1, 2.0)
+        inside = [np.abs(truth[n][:, 1]) < 2.0 for n in ("rx1", "rx2")]
+        both = truth["rx1"][inside[0] & inside[1], 0]
+        self.assertGreater(len(both), 10)
+        crossings = [truth[n][np.flatnonzero(np.diff(np.sign(truth[n][:, 1])) != 0)[0], 0]
+                     for n in ("rx1", "rx2")]
+        self.assertLess(abs(crossings[0] - crossings[1]), 0.1)
+        rows = Tracker(rec, "fusion", traj.position(0.3), initial_time_s=0.3,
+                       notch_hz=2.0).run(dets_)
+        self.assertLess(position_errors_m(rows, traj).max(), 0.02)
+
     def test_long_stay_on_the_zero_doppler_ellipse(self):
         """A 1-element pair, known start: a 6 m leg, then 12 s at 2 m/s along rx1's bistatic
         ellipse (|p - tx| + |p - rx| constant: rx1's Doppler is 0 by construction, checked here

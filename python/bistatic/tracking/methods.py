@@ -124,7 +124,9 @@ class FusionMethod:
     notch tells, an interval: |f| < notch_hz, or 0 < +-f < notch_hz when the echo went in and
     came out on one side (``notch_one_sided``); when every receiver is in the notch at once,
     also that interval's mean and spread (0 Hz, notch_hz / sqrt 3: the velocity is then only
-    known to lie in a set symmetric about 0). A detection that shows the echo beyond the notch
+    known to lie in a set symmetric about 0; the filler's line for a ``notch_crossing``), and
+    for a receiver without an array in the notch for over a CAF window, 0 Hz with the notch's
+    spread once per window. A detection that shows the echo beyond the notch
     there (an echo crossing zero faster than the filler's gate follows,
     FusionEKF.outside_notch) is taken instead (row flag ``<receiver>:notch_contradicted``)."""
 
@@ -246,9 +248,13 @@ class FusionMethod:
                     interval = (-c, c)
                 meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0, 0.0, interval))
                 if all_in_notch:
-                    # the mean and spread of that symmetric set: 0 Hz, notch_hz / sqrt(3)
+                    # the mean and spread of that symmetric set: 0 Hz, notch_hz / sqrt(3); for a
+                    # receiver whose echo crosses at about the rate it went in (the velocity
+                    # passing through 0 in a reversal makes every receiver's Doppler cross at
+                    # once, each on its own line), that line's value is the mean instead
                     w = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / c ** 2
-                    meas.append(DopplerMeasurement(i, 0.0, w, 0.0))
+                    mean = s.doppler_hz if "notch_crossing" in s.flags else 0.0
+                    meas.append(DopplerMeasurement(i, mean, w, 0.0))
                 elif self.links[i].estimator is None and t - self.last_detected_s[i] > \
                         self.ekf.window_s and not ({"notch_one_sided", "notch_crossing"} & s.flags):
                     # a stay of more than a CAF window (neither a crossing at the rate the echo
