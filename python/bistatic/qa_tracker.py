@@ -32,7 +32,7 @@ from gnuradio.bistatic.tracking.engine import Tracker
 from gnuradio.bistatic.tracking.fusion import FusionEKF
 from gnuradio.bistatic.tracking.links import make_links, velocity_from_doppler
 from gnuradio.bistatic.tracking.methods import METHODS
-from gnuradio.bistatic.tracking.records import Detections
+from gnuradio.bistatic.tracking.records import Detections, DopplerMeasurement
 
 REC = preset_receivers(8, axes_deg=(0.0, 10.0))
 TRAJ = {n: preset_trajectory(n) for n in scene.PRESETS}
@@ -150,6 +150,83 @@ class qa_tracker(gr_unittest.TestCase):
         dets_.sort(key=lambda d: d.time_s)
         return dets_, truth
 
+    def test_fast_notch_crossing_followed(self):
+        """A 1-element pair, known start: a straight flight at 8 m/s (no manoeuvre) that passes
+        2 m from rx1's antenna, across the line to its eNB. There rx1's path length changes
+        its rate by v^2 / d = 32 m/s^2 (the receiver leg's curvature at the closest approach;
+        the eNB leg is almost still), so its Doppler crosses the 2 Hz notch at v^2 / (d
+        lambda) = 198 Hz/s (truth from the path length's rate, checked here): five times
+        the gap filler's 40 Hz/s, whose gate loses the echo on the far side and whose value
+        stays at the notch for a few hops. The detections beyond the notch that the
+        prediction explains are the echo: taken, the track stays within 5 cm (the filler's
+        notch taken as an interval instead: 2.3 m at the end)."""
+        rec = preset_receivers(1)
+        u, n = np.array([1.0, 1.0]) / math.sqrt(2), np.array([1.0, -1.0]) / math.sqrt(2)
+        d0, v = 2.0, 8.0
+        traj = scene.WaypointTrajectory([tuple(d0 * n - 18 * u), tuple(d0 * n + 18 * u)], v)
+        dets_, truth = self._path_rate_detections(rec, traj, 0.3, 36.0 / v - 0.1, 2.0)
+        f1 = truth["rx1"]
+        k = int(np.argmin(np.abs(f1[:, 1])))
+        rate = (f1[k + 1, 1] - f1[k - 1, 1]) / (f1[k + 1, 0] - f1[k - 1, 0])
+        lam = 299792458.0 / rec[0]["carrier_hz"]
+        self.assertAlmostEqual(abs(rate) / (v ** 2 / (d0 * lam)), 1.0, delta=0.1)
+        rows = Tracker(rec, "fusion", traj.position(0.3), initial_time_s=0.3,
+                       notch_hz=2.0).run(dets_)
+        e = position_errors_m(rows, traj)
+        self.assertLess(e.max(), 0.05, e.max())
+        self.assertIn("rx1:notch_contradicted", {x for r in rows for x in r.flags})
+
+    def test_reversal_crosses_zero_at_every_receiver(self):
+        """A 1-element pair, known start: out and back along y = 30 m at 2 m/s, the reversal
+        taking 4 s. The velocity passes through 0, so both receivers' Doppler (the path
+        length's rate, checked here) cross zero at once, each on its own line, and both are in
+        the 2 Hz notch together. Each receiver's miss then has its crossing line as mean (the
+        notch's spread around it): the track stays within 0.02 m; around 0 Hz, 0.065 m."""
+        rec = preset_receivers(1)
+        traj = scene.WaypointTrajectory([(10.0, 30.0), (30.0, 30.0), (10.0, 30.0)], 2.0,
+                                        turn_s=4.0)
+        dets_, truth = self._path_rate_detections(rec, traj, 0.3, traj.duration_s - 0.1, 2.0)
+        inside = [np.abs(truth[n][:, 1]) < 2.0 for n in ("rx1", "rx2")]
+        both = truth["rx1"][inside[0] & inside[1], 0]
+        self.assertGreater(len(both), 10)
+        crossings = [truth[n][np.flatnonzero(np.diff(np.sign(truth[n][:, 1])) != 0)[0], 0]
+                     for n in ("rx1", "rx2")]
+        self.assertLess(abs(crossings[0] - crossings[1]), 0.1)
+        rows = Tracker(rec, "fusion", traj.position(0.3), initial_time_s=0.3,
+                       notch_hz=2.0).run(dets_)
+        self.assertLess(position_errors_m(rows, traj).max(), 0.02)
+
+    def test_long_stay_on_the_zero_doppler_ellipse(self):
+        """A 1-element pair, known start: a 6 m leg, then 12 s at 2 m/s along rx1's bistatic
+        ellipse (|p - tx| + |p - rx| constant: rx1's Doppler is 0 by construction, checked here
+        from the path length's rate), so rx1's echo stays in the 2 Hz notch while rx2 sees it.
+        Inside, a miss tells only |f| < 2 Hz; after a CAF window the echo is no longer near
+        the edge it went in at, and each window's miss is one observation of mean 0 and
+        variance c^2 / 3: taken so (once per window), the track stays within 0.1 m (as no news,
+        the velocity component rx1 sees drifts inside the notch: 1.5 m)."""
+        rec = preset_receivers(1)
+        tx, rx = np.asarray(rec[0]["illuminator_m"], float), np.asarray(rec[0]["position_m"], float)
+        p = np.array([20.0, 25.0])
+        a = 0.5 * (np.linalg.norm(p - tx) + np.linalg.norm(p - rx))
+        b = math.sqrt(a * a - 0.25 * np.linalg.norm(tx - rx) ** 2)
+        u = (rx - tx) / np.linalg.norm(rx - tx)
+        w = np.array([-u[1], u[0]])
+        q = p - 0.5 * (tx + rx)
+        th0 = math.atan2(q @ w / b, q @ u / a)
+        ellipse = [tuple(0.5 * (tx + rx) + a * math.cos(th) * u + b * math.sin(th) * w)
+                   for th in np.linspace(th0, th0 + 0.3, 60)]
+        traj = scene.WaypointTrajectory([tuple(p - 6.0 / math.sqrt(2))] + ellipse, 2.0,
+                                        turn_s=0.2)
+        dets_, truth = self._path_rate_detections(rec, traj, 0.3, traj.duration_s - 0.1, 2.0)
+        f1 = truth["rx1"]
+        on = f1[(f1[:, 0] > 3.5) & (f1[:, 0] < traj.duration_s - 0.5)]
+        self.assertGreater(on[-1, 0] - on[0, 0], 12.0)
+        self.assertLess(np.abs(on[:, 1]).max(), 0.3)
+        rows = Tracker(rec, "fusion", traj.position(0.3), initial_time_s=0.3,
+                       notch_hz=2.0).run(dets_)
+        e = position_errors_m(rows, traj)
+        self.assertLess(e.max(), 0.1, e.max())
+
     def test_notch_stay_on_one_side_is_not_zero(self):
         """The demo's U-shape flight, 1-element pair, known start: rx1's echo comes to the 2 Hz
         notch from below at about 23.6 s, stays between -2 and 0 Hz (touching 0 at ~24.7 s,
@@ -201,6 +278,34 @@ class qa_tracker(gr_unittest.TestCase):
         f1 = geometry.doppler_and_gradient(x[0], x[1], x[2], x[3], l.tx, l.doppler_rx,
                                            l.wavelength)[0]
         self.assertLess(abs(f1 - f_meas), 0.5 * abs(f0 - f_meas))
+
+    def test_manoeuvre_widens_the_prediction_not_rejected(self):
+        """The EKF after a straight leg east at 5 m/s (its velocity known to 0.05 m/s) while
+        the drone has turned north at the same speed: the Doppler of the turned flight (the
+        path length's rate by central differences, not the tracker's model) is 8-10 sigma of
+        the prediction's spread off at rx2. Taken as a manoeuvre (the step's process noise
+        scaled until the spread explains it), the track is within 0.25 m after 0.5 s;
+        rejected as an outlier for two steps, 0.44 m."""
+        rec = preset_receivers(1)
+        links = make_links(rec)
+
+        def doppler(r, p, v):
+            tx, rx = np.asarray(r["illuminator_m"], float), np.asarray(r["position_m"], float)
+            path = [np.linalg.norm(q - tx) + np.linalg.norm(q - rx)
+                    for q in (p - v * 1e-3, p + v * 1e-3)]
+            return -(path[1] - path[0]) / 2e-3 / (299792458.0 / r["carrier_hz"])
+
+        p0, v_old, v_new = np.array([20.0, 30.0]), np.array([5.0, 0.0]), np.array([0.0, 5.0])
+        ekf = FusionEKF(links, [1, 1], accel_mps2=3.0, doppler_sigma_hz=0.5)
+        ekf.start(0.0, p0, 0.05, v_old, 0.05)
+        flags = []
+        for k in range(1, 11):
+            t = 0.05 * k
+            flags += ekf.step(t, [DopplerMeasurement(i, doppler(r, p0 + v_new * t, v_new))
+                                  for i, r in enumerate(rec)])
+        self.assertEqual(flags, [])
+        self.assertLess(np.linalg.norm(ekf.x[:2] - (p0 + v_new * 0.5)), 0.25)
+        self.assertLess(np.linalg.norm(ekf.x[2:] - v_new), 0.1)
 
     def test_truncated_normal_moments(self):
         """The interval update's moments against closed forms and scipy's truncnorm (an
