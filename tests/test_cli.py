@@ -305,13 +305,16 @@ class test_interrupt(CliCase):
 
     def test_sigint_during_track_keeps_the_rows(self):
         # SIGINT after about 3 s of the 24 s recording, whatever the machine's speed: the
-        # receivers' rasters stream to disk hop by hop, so their size says how far it got
+        # receivers' rasters stream to disk hop by hop, so their size says how far it got;
+        # the track reaches only as far as the slowest receiver (on a loaded machine one
+        # chain may run seconds behind the other), so every receiver's raster is waited for
         self.run_cli("track", "long/scenario.yml", "--out", "full.csv", "--raster-dir", "full")
         full_bytes = os.path.getsize(os.path.join(self.cwd, "full", "rx1_caf_db.f32"))
         proc = interruptible("track", "long/scenario.yml", "--out", "t.csv", "--raster-dir",
                              "part", cwd=self.cwd)
-        self.wait_for_progress(os.path.join(self.cwd, "part", "rx1_caf_db.f32"),
-                               lambda n: n >= full_bytes / 8, size=True)
+        for rx in ("rx1", "rx2"):
+            self.wait_for_progress(os.path.join(self.cwd, "part", f"{rx}_caf_db.f32"),
+                                   lambda n: n >= full_bytes / 8, size=True)
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=120)
         self.assertEqual(proc.returncode, 130, err)
