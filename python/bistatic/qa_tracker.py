@@ -174,6 +174,50 @@ class qa_tracker(gr_unittest.TestCase):
         self.assertGreater(after.sum(), 100)
         self.assertLess(e[after].max(), 0.25, e[after].max())
 
+    def test_ghost_start_rewritten_when_the_echo_emerges(self):
+        """A 1-element pair, known start at (10, 35): the first leg (1.8 s at 2 m/s) runs
+        along rx2's iso-Doppler line (perpendicular to its bistatic bisector u_tx + u_rx), so
+        rx2's echo is inside the 2 Hz notch (undetected) for its first ~1.4 s, then the drone
+        turns along the bisector and rx2's Doppler falls to -25 Hz. An LTE ghost line sits at
+        a constant -165 Hz, 25 dB below the echo (|R| 0.056 against 1), in every rx2 hop, so
+        rx2's gap filler can only start on the ghost. Truth Doppler: the path length's rate
+        (_path_rate_detections). Offline, the segment started on the ghost is rewritten as
+        the notch's once the echo emerges 25 dB stronger at the notch edge: the track stays
+        within 0.3 m; taken as a Doppler, -165 Hz for 1.4 s is a 13 m/s velocity along the
+        bisector and the track is 25.6 m off at p90 without the rewrite."""
+        rec = preset_receivers(1)
+        r2 = rec[1]
+        tx2, rx2 = np.asarray(r2["illuminator_m"], float), np.asarray(r2["position_m"], float)
+        p0 = np.array([10.0, 35.0])
+        b = (p0 - tx2) / np.linalg.norm(p0 - tx2) + (p0 - rx2) / np.linalg.norm(p0 - rx2)
+        b /= np.linalg.norm(b)
+        p1 = p0 + 3.6 * np.array([-b[1], b[0]])
+        traj = scene.WaypointTrajectory([tuple(p0), tuple(p1), tuple(p1 + 14.0 * b)], 2.0,
+                                        turn_s=0.3)
+        dets_, truth = self._path_rate_detections(rec, traj, 0.0, 8.0, 2.0)
+        f2 = truth["rx2"]
+        first_out = f2[np.abs(f2[:, 1]) >= 2.0][0, 0]
+        # the geometry this test is about: rx2 in the notch for over a second at the start,
+        # rx1 out of it
+        self.assertGreater(first_out, 1.0)
+        self.assertGreater(np.abs(truth["rx1"][:, 1]).min(), 3.0)
+        ghost = -165.0
+        with_ghost = []
+        for d in dets_:
+            if d.receiver == "rx2":
+                f = np.append(d.doppler_hz, ghost)
+                n = len(f)
+                d = Detections("rx2", d.time_s, d.hop_index, True, (), f,
+                               np.append(d.magnitude, 0.056), np.full(n, 0.1), np.full(n, 30.0),
+                               np.zeros(n, np.int32), float(f[0]), 1.0,
+                               np.ones((n, 1), np.complex64))
+            with_ghost.append(d)
+        rows = Tracker(rec, "fusion", p0, initial_time_s=0.0, notch_hz=2.0).run(with_ghost)
+        e = position_errors_m(rows, traj)
+        self.assertLess(np.percentile(e, 90), 0.3, np.percentile(e, 90))
+        early = [r for r in rows if r.time_s < first_out - 0.3]
+        self.assertTrue(early and all("rx2:notch" in r.flags for r in early))
+
     def test_biased_bearing_keeps_its_doppler(self):
         """A 4-element array whose bearings are biased 15 deg (element phase errors), the
         echo's Doppler 0.3 Hz off the prediction (1.3 sigma of the 0.5 Hz Doppler noise):

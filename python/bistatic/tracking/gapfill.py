@@ -38,7 +38,8 @@ reacquired, before_start, invalid, after_time_backwards, notch (a miss bridged w
 estimate was at the detector's notch: the echo is most likely inside it; between two edges on
 the same side it is half the notch, the mean of that side, and flagged notch_one_sided),
 notch_crossing (such a miss between the two edges at about the rate the echo went in: the
-straight line is an estimate);
+straight line is an estimate), ghost_rewritten (offline: a hop of a segment that began on an LTE ghost
+line while the echo was in the notch, rewritten as a miss in the notch once the echo emerged);
 the snapshot of the chosen detection, the strongest one kept, None for a miss) whose ``candidates`` hold every detection of the hop,
 for a tracker that associates detections itself (not in the block's PMT message).
 """
@@ -82,6 +83,11 @@ DOMINANT_SHARE = 0.9
 # the track has taken, must persist to replace the track (see DopplerGapFiller._emerged)
 EMERGE_HOPS = 4
 
+# offline, the hops of a track segment (from its start or re-acquisition) younger than this wait
+# in the filler: a segment that began on an LTE ghost line while the echo was in the notch is
+# rewritten as the notch's when the echo emerges (see DopplerGapFiller._rewrite_ghost_segment)
+HOLD_S = 8.0
+
 
 class DopplerGapFiller:
     """Plain per-receiver gap filler: ``push(Detections) -> [records.Hop]``.
@@ -100,6 +106,9 @@ class DopplerGapFiller:
     start_check: optional ``f(time_s, snapshot) -> bool``; before the start, only
     detections it accepts count (the tracker passes the AoA a known start implies,
     so that a stronger walker or car is not taken for the drone).
+    Offline (latency_hops None) the hops of a track segment younger than HOLD_S are held: when
+    the echo emerges from the notch (_emerged) while the whole segment is still held, the
+    segment was a ghost line's and its hops become what the notch says (_rewrite_ghost_segment).
     """
 
     def __init__(self, receiver="rx", alpha=0.5, gate_hz=4.0, max_rate_hz_per_s=40.0,
@@ -136,6 +145,10 @@ class DopplerGapFiller:
         self._dominant = None   # (time, f) of the last hop's dominant detection
         self._peak_mag = 0.0    # strongest |R| the track has taken since its (re)start
         self._emerging = []     # (time, f) of a stronger echo out of the notch, in a row
+        self._emerged_run = []  # the _emerging run that made the last re-acquisition
+        self._held = []         # offline: output hops of the current segment (HOLD_S)
+        self._segment_t = None  # time of the current segment's first estimate
+        self._segment_from = None   # index in _held of the segment's first hop (None: released)
         self._started = False
         self._last_time = -math.inf
         self._backwards_flag = False
@@ -213,15 +226,28 @@ class DopplerGapFiller:
         if self._backwards_flag:
             hop.flags.append("after_time_backwards")
             self._backwards_flag = False
-        out = self._process(hop)
+        out = self._hold(self._process(hop))
         if "eos" in det.flags:
             out += self.flush()
+        return out
+
+    def _hold(self, hops):
+        """Offline: the segment's hops wait while it is younger than HOLD_S; returns the hops
+        released now."""
+        if self.latency_hops is not None:
+            return hops
+        self._held += hops
+        if self._held and self._segment_t is not None and \
+                self._held[-1].time_s - self._segment_t < HOLD_S:
+            return []
+        self._segment_from = None
+        out, self._held = self._held, []
         return out
 
     def flush(self):
         """End of stream: resolve everything still waiting (extrapolated)."""
         self.eos = True
-        out = []
+        out, self._held = self._held, []
         while self._pending:
             out.append(self._extrapolate(self._pending.pop(0)))
         if self._prestart:
@@ -326,6 +352,7 @@ class DopplerGapFiller:
 
     def _start(self, hop, f, chosen):
         self._started = True
+        self._new_segment(hop.time_s)
         out = []
         for h in self._prestart:
             out.append(self._emit_before(h, f))
@@ -360,11 +387,20 @@ class DopplerGapFiller:
         if lone is not None and self._in_notch() and \
                 hop.mag[lone] < self._last_mag * NOTCH_REACQUIRE_RATIO:
             lone = None     # far weaker than the echo that went into the notch: a ghost
-        if (gated and not keep and lone is not None and self._track_moved(hop, hop.f[lone])) \
-                or self._emerged(hop, keep, lone):
+        moved = gated and not keep and lone is not None and self._track_moved(hop, hop.f[lone])
+        emerged = not moved and self._emerged(hop, keep, lone)
+        if moved or emerged:
             out = []
             while self._pending:
                 out.append(self._extrapolate(self._pending.pop(0)))
+            if emerged and self._segment_from is not None:
+                k = self._segment_from
+                out = self._rewrite_ghost_segment(self._held[k:] + out, float(hop.f[lone]))
+                del self._held[k:]
+            if self.latency_hops is None:   # the old segment's hops: held before the new one's
+                self._held += out
+                out = []
+            self._new_segment(hop.time_s)
             self._history = []
             self._peak_mag = 0.0
             self._rejected = []
@@ -386,6 +422,34 @@ class DopplerGapFiller:
         if self.latency_hops is not None:
             while len(self._pending) > self.latency_hops:
                 out.append(self._extrapolate(self._pending.pop(0)))
+        return out
+
+    def _new_segment(self, t):
+        self._segment_t = t
+        self._segment_from = len(self._held) if self.latency_hops is None else None
+
+    def _rewrite_ghost_segment(self, hops, f_echo):
+        """The hops of a segment that the echo emerging from the notch (at f_echo) showed to be
+        an LTE ghost line's: the echo was inside the notch all along until it emerged, so the
+        hops become misses bridged in the notch (flags interpolated, notch, ghost_rewritten;
+        the middle of the side it came out on, +-notch_hz / 2, as a value), except the hops of
+        the emerging run itself, which take its detections (single)."""
+        run = {t: f for t, f in self._emerged_run}
+        keep = ("invalid", "after_time_backwards")
+        out = []
+        for h in hops:
+            base = tuple(x for x in h.flags if x in keep)
+            c = h.candidates
+            f = run.get(h.time_s)
+            if f is not None and c is not None and len(c.doppler_hz):
+                k = int(np.argmin(np.abs(np.asarray(c.doppler_hz) - f)))
+                snap = None if c.snapshots is None else np.asarray(c.snapshots[k])
+                out.append(dataclasses.replace(h, doppler_hz=float(f), flags=base + ("single",),
+                                               snapshot=snap, magnitude=float(c.magnitude[k])))
+                continue
+            out.append(dataclasses.replace(
+                h, doppler_hz=math.copysign(0.5 * self.notch_hz, f_echo), snapshot=None,
+                magnitude=0.0, flags=base + ("interpolated", "notch", "ghost_rewritten")))
         return out
 
     def _crossing(self, t_next, f_next):
@@ -423,7 +487,7 @@ class DopplerGapFiller:
             return False
         self._emerging.append((t, f))
         if len(self._emerging) >= EMERGE_HOPS:
-            self._emerging = []
+            self._emerged_run, self._emerging = self._emerging, []
             return True
         return False
 
