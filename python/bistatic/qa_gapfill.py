@@ -188,6 +188,23 @@ class qa_gapfill(gr_unittest.TestCase):
         for h, f in zip(out[30:], truth[30:]):
             self.assertAlmostEqual(h.doppler_hz, f, places=6)
 
+    def test_fast_crossing_followed_out_of_the_notch(self):
+        """The echo crosses a 2 Hz notch at 80 Hz/s (a drone passing close to a receiver:
+        shapes-03's figure-eight crosses at 70 Hz/s, above the filler's 40 Hz/s bound for a
+        drone's acceleration; the bistatic geometry turns fast there): -3 Hz, a miss at
+        +1 Hz, then 5, 9, 13 ... Hz, one detection per hop. Once a detection 5 Hz out of the
+        notch moving away has been taken, the echo is out: every later detection is taken;
+        held to the notch-edge gate it was bridged as inside the notch (2 Hz) while the echo
+        ran to 60 Hz."""
+        truth = [-23.0 + 4.0 * k for k in range(16)]
+        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        self.assertIn("notch", out[6].flags)
+        for h, f in zip(out[7:], truth[7:]):
+            self.assertEqual(h.flags, ("single",))
+            self.assertAlmostEqual(h.doppler_hz, f, places=9)
+
     def test_gate_rejects_a_ghost_jump(self):
         """A lone detection 90 Hz from the echo one hop (0.05 s) later is a jump of 1800 Hz/s,
         50 times what a drone's 3 m/s^2 gives at 1.85 GHz (2 a / lambda = 37 Hz/s): gated, the

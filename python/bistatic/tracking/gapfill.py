@@ -142,6 +142,7 @@ class DopplerGapFiller:
         self._prestart = []     # hops before the first single detection
         self._rejected = []     # lone gated detections in a row: (time, f)
         self._last_mag = 0.0    # |R| of the last estimate's detection
+        self._last_detected = False   # whether the last estimate is a detection's
         self._dominant = None   # (time, f) of the last hop's dominant detection
         self._peak_mag = 0.0    # strongest |R| the track has taken since its (re)start
         self._emerging = []     # (time, f) of a stronger echo out of the notch, in a row
@@ -280,6 +281,7 @@ class DopplerGapFiller:
     def _emit(self, hop, f, flags, chosen=None):
         snap = None
         mag = 0.0
+        self._last_detected = chosen is not None
         if chosen is not None:
             mag = float(hop.mag[chosen])
             self._last_mag = mag
@@ -464,8 +466,18 @@ class DopplerGapFiller:
         return f0 * f_next < 0 and rate >= 0.5 * abs(self._slope())
 
     def _in_notch(self):
-        return self.notch_hz > 0 and bool(self._history) and \
-            abs(self._history[-1][1]) <= self.notch_hz + self.gate_hz
+        """Whether the echo is (most likely) inside the notch: the estimate is within gate_hz
+        of it, unless the estimate is a detection clearly out of the notch (beyond its edge by
+        half the gate, more than a detection at the edge is biased) moving away from it: the
+        echo came out, and its Doppler may already move faster than the notch-edge gate allows
+        (a fast zero crossing near a receiver)."""
+        if not (self.notch_hz > 0 and self._history):
+            return False
+        f1 = self._history[-1][1]
+        if abs(f1) > self.notch_hz + self.gate_hz:
+            return False
+        return not (self._last_detected and abs(f1) > self.notch_hz + 0.5 * self.gate_hz
+                    and f1 * self._slope() > 0)
 
     def _emerged(self, hop, keep, lone):
         """Whether the track started on an LTE ghost line while the echo was in the notch: a
