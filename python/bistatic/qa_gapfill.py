@@ -205,6 +205,24 @@ class qa_gapfill(gr_unittest.TestCase):
             self.assertEqual(h.flags, ("single",))
             self.assertAlmostEqual(h.doppler_hz, f, places=9)
 
+    def test_echo_turning_faster_than_the_gate_taken_back(self):
+        """The echo sweeps at 120 Hz/s (6 Hz per hop: known-start-M1-09 passes a receiver so,
+        -35 -> +59 Hz in 1.1 s), is missed for 10 hops (the CAF loses a sweeping echo), then
+        slows to 20 Hz/s at 40 Hz. The forward gate, grown at 40 Hz/s from the last estimate
+        (-26 Hz), reaches the echo only 6 hops later; those 6 hops hold the echo alone, 1 Hz
+        apart at the same |R|: they are taken back from the first estimate the gate accepts
+        (flag backward), and the misses are bridged from -26 to 40 Hz, the sweep's line
+        (main: the 6 hops were interpolated up to 19 Hz below the echo)."""
+        truth = [-50.0 + 6.0 * k if k <= 15 else 40.0 + (k - 15) for k in range(26)]
+        seq = [([], None) if 5 <= k <= 14 else ([f], None) for k, f in enumerate(truth)]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        for h, f in zip(out[15:21], truth[15:21]):
+            self.assertIn("backward", h.flags)
+            self.assertAlmostEqual(h.doppler_hz, f, places=9)
+        for h, f in zip(out[5:15], truth[5:15]):
+            self.assertAlmostEqual(h.doppler_hz, f, places=6)
+
     def test_gate_rejects_a_ghost_jump(self):
         """A lone detection 90 Hz from the echo one hop (0.05 s) later is a jump of 1800 Hz/s,
         50 times what a drone's 3 m/s^2 gives at 1.85 GHz (2 a / lambda = 37 Hz/s): gated, the

@@ -38,8 +38,11 @@ reacquired, before_start, invalid, after_time_backwards, notch (a miss bridged w
 estimate was at the detector's notch: the echo is most likely inside it; between two edges on
 the same side it is half the notch, the mean of that side, and flagged notch_one_sided),
 notch_crossing (such a miss between the two edges at about the rate the echo went in: the
-straight line is an estimate), ghost_rewritten (offline: a hop of a segment that began on an LTE ghost
-line while the echo was in the notch, rewritten as a miss in the notch once the echo emerged);
+straight line is an estimate), ghost_rewritten (offline: a hop of a segment that began on
+an LTE ghost line while the echo was in the notch, rewritten as a miss in the notch once the
+echo emerged), backward (a hop before a gap's end whose lone detection, of the echo's power,
+continues back from the estimate that ended the gap: the echo turned faster than the forward
+gate grew);
 the snapshot of the chosen detection, the strongest one kept, None for a miss) whose ``candidates`` hold every detection of the hop,
 for a tracker that associates detections itself (not in the block's PMT message).
 """
@@ -313,8 +316,45 @@ class DopplerGapFiller:
         strongest = keep[int(np.argmax(hop.mag[keep]))]
         return self._emit(hop, f, ["averaged"] + extra, strongest)
 
-    def _interpolate_to(self, t_next, f_next):
-        """Resolve the pending hops toward the single detection f_next at t_next."""
+    def _interpolate_to(self, t_next, f_next, mag_next=None):
+        """Resolve the pending hops toward the single detection f_next (|R| mag_next) at
+        t_next; the hops just before it whose detections the backward chain takes
+        (_backward_chain) are that echo's, and the gap ends at the first of them."""
+        acc = self._backward_chain(t_next, f_next, mag_next) if mag_next is not None else {}
+        if not acc:
+            return self._interpolate_plain(t_next, f_next)
+        j = min(acc)
+        tail, self._pending = self._pending[j:], self._pending[:j]
+        out = self._interpolate_plain(tail[0].time_s, float(tail[0].f[acc[j]])) \
+            if self._pending else []
+        for i, hop in enumerate(tail):
+            out.append(self._emit(hop, hop.f[acc[j + i]], ["single", "backward"], acc[j + i]))
+        return out
+
+    def _backward_chain(self, t_next, f_next, mag_next):
+        """{pending index: detection index} of the pending hops, back from the detection at
+        t_next, that hold exactly one detection within the gate of the one after it (the gate
+        grown by max_rate_hz_per_s over the hop) and within NOTCH_REACQUIRE_RATIO of its |R|:
+        the same echo seen before the gate from the old estimate took it again (a Doppler
+        turning faster than the forward gate grows, near a receiver). Contiguous from the end,
+        on one side of the notch (an echo crossing it is missed there; a peak on the other
+        side is the crossing window's mirror); the LTE ghost lines (15-25 dB down) never
+        qualify."""
+        acc = {}
+        tb, fb = t_next, float(f_next)
+        floor = float(mag_next) * NOTCH_REACQUIRE_RATIO
+        for idx in range(len(self._pending) - 1, -1, -1):
+            hop = self._pending[idx]
+            w = self.gate_hz + self.max_rate * (tb - hop.time_s)
+            inside = [k for k in range(len(hop.f)) if abs(hop.f[k] - fb) <= w and
+                      hop.mag[k] >= floor and (self.notch_hz <= 0 or hop.f[k] * fb > 0)]
+            if len(inside) != 1:
+                break
+            acc[idx] = inside[0]
+            tb, fb = hop.time_s, float(hop.f[inside[0]])
+        return acc
+
+    def _interpolate_plain(self, t_next, f_next):
         out = []
         crossing = self._crossing(t_next, f_next)
         # in and out of the notch on the same side: the echo stayed within (0, notch) there,
@@ -414,7 +454,7 @@ class DopplerGapFiller:
         out = []
         if len(keep) == 1:
             if self._pending:
-                out += self._interpolate_to(hop.time_s, hop.f[keep[0]])
+                out += self._interpolate_to(hop.time_s, hop.f[keep[0]], hop.mag[keep[0]])
             out.append(self._resolve(hop, keep, gated))
             return out
         if len(keep) > 1 and not self._pending:

@@ -71,8 +71,8 @@ class Hop:
     """One receiver's Doppler at one hop.
 
     flags: single, averaged, interpolated, extrapolated, gated, reacquired, before_start,
-    invalid, after_time_backwards, notch, notch_crossing, notch_one_sided, ghost_rewritten
-    (gap filler), baseline_held,
+    invalid, after_time_backwards, notch, notch_crossing, notch_one_sided, ghost_rewritten,
+    backward (gap filler), baseline_held,
     smoothed.
     count: detections in the hop; snapshot and magnitude: of the chosen detection (None and
     0 for a miss); aoa_deg: the engine's AoA of the snapshot (NaN without one);
