@@ -223,6 +223,21 @@ class qa_gapfill(gr_unittest.TestCase):
         for h, f in zip(out[5:15], truth[5:15]):
             self.assertAlmostEqual(h.doppler_hz, f, places=6)
 
+    def test_weak_peak_in_the_gate_is_not_the_echo_beyond_it(self):
+        """The sweep of test_echo_turning_faster_than_the_gate_taken_back, and in the 6 hops
+        the forward gate misses, a peak 20 dB below the echo (|R| 0.1, a ghost or sidelobe)
+        at -10 Hz, inside that gate: the hop's echo-power detection is beyond the gate, so
+        the weak peak is not taken (3rx-03 rx2 at 15.05 s bridged toward one, 58 Hz off for
+        1.4 s); the hops are the echo's, taken back at the gap's end."""
+        truth = [-50.0 + 6.0 * k if k <= 15 else 40.0 + (k - 15) for k in range(26)]
+        seq = [([], None) if 5 <= k <= 14 else
+               ([f, -10.0], [1.0, 0.1]) if 15 <= k <= 20 else ([f], None)
+               for k, f in enumerate(truth)]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        for h, f in zip(out[5:], truth[5:]):
+            self.assertAlmostEqual(h.doppler_hz, f, places=6)
+
     def test_gate_rejects_a_ghost_jump(self):
         """A lone detection 90 Hz from the echo one hop (0.05 s) later is a jump of 1800 Hz/s,
         50 times what a drone's 3 m/s^2 gives at 1.85 GHz (2 a / lambda = 37 Hz/s): gated, the

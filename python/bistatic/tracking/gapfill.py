@@ -199,6 +199,14 @@ class DopplerGapFiller:
                 # or a sidelobe, not the echo
                 floor = self._last_mag * NOTCH_REACQUIRE_RATIO
                 keep = [i for i in keep if mags[i] >= floor]
+        if keep and mags is not None and self._last_mag > 0:
+            # only peaks 10 dB below the echo inside, one of the echo's power beyond: that is
+            # the echo, turning faster than the gate grows (near a receiver), and the weak
+            # ones a ghost or sidelobe; the hop is a miss (the gap's end takes the echo back)
+            floor = self._last_mag * NOTCH_REACQUIRE_RATIO
+            if all(mags[i] < floor for i in keep) and \
+                    any(mags[i] >= floor for i in idx if i not in keep):
+                keep = []
         return keep, len(keep) < len(idx)
 
     # -- input ----------------------------------------------------------------
