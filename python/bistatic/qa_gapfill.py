@@ -238,6 +238,20 @@ class qa_gapfill(gr_unittest.TestCase):
         for h, f in zip(out[5:], truth[5:]):
             self.assertAlmostEqual(h.doppler_hz, f, places=6)
 
+    def test_reacquired_track_takes_its_lone_detections_back(self):
+        """The filler starts on a line at -90 Hz (5 hops) that then vanishes; the echo is at
+        10-12 Hz, alone in every hop, 100 Hz beyond a gate that grows at 40 Hz/s. After
+        reacquire_hops (10) lone gated detections that agree the filler re-acquires; the 9
+        hops before, which hold those very detections, are the new track's (flag backward),
+        not the old line extrapolated (-90 Hz, 100 Hz off)."""
+        seq = [([-90.0], None)] * 5 + [([10.0 + 0.1 * k], None) for k in range(20)]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        self.assertIn("reacquired", out[14].flags)
+        for k, h in enumerate(out[5:]):
+            self.assertAlmostEqual(h.doppler_hz, 10.0 + 0.1 * k, places=9)
+        self.assertTrue(all("backward" in h.flags for h in out[5:14]))
+
     def test_gate_rejects_a_ghost_jump(self):
         """A lone detection 90 Hz from the echo one hop (0.05 s) later is a jump of 1800 Hz/s,
         50 times what a drone's 3 m/s^2 gives at 1.85 GHz (2 a / lambda = 37 Hz/s): gated, the

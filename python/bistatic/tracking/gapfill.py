@@ -441,6 +441,10 @@ class DopplerGapFiller:
         emerged = not moved and self._emerged(hop, keep, lone)
         if moved or emerged:
             out = []
+            # the lone detections that made the move are pending: the new track's, back from it
+            acc = self._backward_chain(hop.time_s, hop.f[lone], hop.mag[lone]) if moved else {}
+            j = min(acc) if acc else len(self._pending)
+            tail, self._pending = self._pending[j:], self._pending[:j]
             while self._pending:
                 out.append(self._extrapolate(self._pending.pop(0)))
             if emerged and self._segment_from is not None:
@@ -450,13 +454,15 @@ class DopplerGapFiller:
             if self.latency_hops is None:   # the old segment's hops: held before the new one's
                 self._held += out
                 out = []
-            self._new_segment(hop.time_s)
+            self._new_segment(tail[0].time_s if tail else hop.time_s)
             self._history = []
             self._peak_mag = 0.0
             self._rejected = []
             self._emerging = []
             hop.flags.append("reacquired")
-            return out + [self._emit(hop, hop.f[lone], ["single"], lone)]
+            back = [self._emit(h, h.f[acc[j + i]], ["single", "backward"], acc[j + i])
+                    for i, h in enumerate(tail)]
+            return out + back + [self._emit(hop, hop.f[lone], ["single"], lone)]
         elif keep:
             self._rejected = []
         out = []
