@@ -188,6 +188,70 @@ class qa_gapfill(gr_unittest.TestCase):
         for h, f in zip(out[30:], truth[30:]):
             self.assertAlmostEqual(h.doppler_hz, f, places=6)
 
+    def test_fast_crossing_followed_out_of_the_notch(self):
+        """The echo crosses a 2 Hz notch at 80 Hz/s (a drone passing close to a receiver:
+        shapes-03's figure-eight crosses at 70 Hz/s, above the filler's 40 Hz/s bound for a
+        drone's acceleration; the bistatic geometry turns fast there): -3 Hz, a miss at
+        +1 Hz, then 5, 9, 13 ... Hz, one detection per hop. Once a detection 5 Hz out of the
+        notch moving away has been taken, the echo is out: every later detection is taken;
+        held to the notch-edge gate it was bridged as inside the notch (2 Hz) while the echo
+        ran to 60 Hz."""
+        truth = [-23.0 + 4.0 * k for k in range(16)]
+        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        self.assertIn("notch", out[6].flags)
+        for h, f in zip(out[7:], truth[7:]):
+            self.assertEqual(h.flags, ("single",))
+            self.assertAlmostEqual(h.doppler_hz, f, places=9)
+
+    def test_echo_turning_faster_than_the_gate_taken_back(self):
+        """The echo sweeps at 120 Hz/s (6 Hz per hop: known-start-M1-09 passes a receiver so,
+        -35 -> +59 Hz in 1.1 s), is missed for 10 hops (the CAF loses a sweeping echo), then
+        slows to 20 Hz/s at 40 Hz. The forward gate, grown at 40 Hz/s from the last estimate
+        (-26 Hz), reaches the echo only 6 hops later; those 6 hops hold the echo alone, 1 Hz
+        apart at the same |R|: they are taken back from the first estimate the gate accepts
+        (flag backward), and the misses are bridged from -26 to 40 Hz, the sweep's line
+        (main: the 6 hops were interpolated up to 19 Hz below the echo)."""
+        truth = [-50.0 + 6.0 * k if k <= 15 else 40.0 + (k - 15) for k in range(26)]
+        seq = [([], None) if 5 <= k <= 14 else ([f], None) for k, f in enumerate(truth)]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        for h, f in zip(out[15:21], truth[15:21]):
+            self.assertIn("backward", h.flags)
+            self.assertAlmostEqual(h.doppler_hz, f, places=9)
+        for h, f in zip(out[5:15], truth[5:15]):
+            self.assertAlmostEqual(h.doppler_hz, f, places=6)
+
+    def test_weak_peak_in_the_gate_is_not_the_echo_beyond_it(self):
+        """The sweep of test_echo_turning_faster_than_the_gate_taken_back, and in the 6 hops
+        the forward gate misses, a peak 20 dB below the echo (|R| 0.1, a ghost or sidelobe)
+        at -10 Hz, inside that gate: the hop's echo-power detection is beyond the gate, so
+        the weak peak is not taken (3rx-03 rx2 at 15.05 s bridged toward one, 58 Hz off for
+        1.4 s); the hops are the echo's, taken back at the gap's end."""
+        truth = [-50.0 + 6.0 * k if k <= 15 else 40.0 + (k - 15) for k in range(26)]
+        seq = [([], None) if 5 <= k <= 14 else
+               ([f, -10.0], [1.0, 0.1]) if 15 <= k <= 20 else ([f], None)
+               for k, f in enumerate(truth)]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        for h, f in zip(out[5:], truth[5:]):
+            self.assertAlmostEqual(h.doppler_hz, f, places=6)
+
+    def test_reacquired_track_takes_its_lone_detections_back(self):
+        """The filler starts on a line at -90 Hz (5 hops) that then vanishes; the echo is at
+        10-12 Hz, alone in every hop, 100 Hz beyond a gate that grows at 40 Hz/s. After
+        reacquire_hops (10) lone gated detections that agree the filler re-acquires; the 9
+        hops before, which hold those very detections, are the new track's (flag backward),
+        not the old line extrapolated (-90 Hz, 100 Hz off)."""
+        seq = [([-90.0], None)] * 5 + [([10.0 + 0.1 * k], None) for k in range(20)]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        self.assertIn("reacquired", out[14].flags)
+        for k, h in enumerate(out[5:]):
+            self.assertAlmostEqual(h.doppler_hz, 10.0 + 0.1 * k, places=9)
+        self.assertTrue(all("backward" in h.flags for h in out[5:14]))
+
     def test_gate_rejects_a_ghost_jump(self):
         """A lone detection 90 Hz from the echo one hop (0.05 s) later is a jump of 1800 Hz/s,
         50 times what a drone's 3 m/s^2 gives at 1.85 GHz (2 a / lambda = 37 Hz/s): gated, the

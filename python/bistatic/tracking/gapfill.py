@@ -38,7 +38,11 @@ reacquired, before_start, invalid, after_time_backwards, notch (a miss bridged w
 estimate was at the detector's notch: the echo is most likely inside it; between two edges on
 the same side it is half the notch, the mean of that side, and flagged notch_one_sided),
 notch_crossing (such a miss between the two edges at about the rate the echo went in: the
-straight line is an estimate);
+straight line is an estimate), ghost_rewritten (offline: a hop of a segment that began on
+an LTE ghost line while the echo was in the notch, rewritten as a miss in the notch once the
+echo emerged), backward (a hop before a gap's end whose lone detection, of the echo's power,
+continues back from the estimate that ended the gap: the echo turned faster than the forward
+gate grew);
 the snapshot of the chosen detection, the strongest one kept, None for a miss) whose ``candidates`` hold every detection of the hop,
 for a tracker that associates detections itself (not in the block's PMT message).
 """
@@ -82,6 +86,11 @@ DOMINANT_SHARE = 0.9
 # the track has taken, must persist to replace the track (see DopplerGapFiller._emerged)
 EMERGE_HOPS = 4
 
+# offline, the hops of a track segment (from its start or re-acquisition) younger than this wait
+# in the filler: a segment that began on an LTE ghost line while the echo was in the notch is
+# rewritten as the notch's when the echo emerges (see DopplerGapFiller._rewrite_ghost_segment)
+HOLD_S = 8.0
+
 
 class DopplerGapFiller:
     """Plain per-receiver gap filler: ``push(Detections) -> [records.Hop]``.
@@ -100,6 +109,9 @@ class DopplerGapFiller:
     start_check: optional ``f(time_s, snapshot) -> bool``; before the start, only
     detections it accepts count (the tracker passes the AoA a known start implies,
     so that a stronger walker or car is not taken for the drone).
+    Offline (latency_hops None) the hops of a track segment younger than HOLD_S are held: when
+    the echo emerges from the notch (_emerged) while the whole segment is still held, the
+    segment was a ghost line's and its hops become what the notch says (_rewrite_ghost_segment).
     """
 
     def __init__(self, receiver="rx", alpha=0.5, gate_hz=4.0, max_rate_hz_per_s=40.0,
@@ -133,9 +145,14 @@ class DopplerGapFiller:
         self._prestart = []     # hops before the first single detection
         self._rejected = []     # lone gated detections in a row: (time, f)
         self._last_mag = 0.0    # |R| of the last estimate's detection
+        self._last_detected = False   # whether the last estimate is a detection's
         self._dominant = None   # (time, f) of the last hop's dominant detection
         self._peak_mag = 0.0    # strongest |R| the track has taken since its (re)start
         self._emerging = []     # (time, f) of a stronger echo out of the notch, in a row
+        self._emerged_run = []  # the _emerging run that made the last re-acquisition
+        self._held = []         # offline: output hops of the current segment (HOLD_S)
+        self._segment_t = None  # time of the current segment's first estimate
+        self._segment_from = None   # index in _held of the segment's first hop (None: released)
         self._started = False
         self._last_time = -math.inf
         self._backwards_flag = False
@@ -182,6 +199,14 @@ class DopplerGapFiller:
                 # or a sidelobe, not the echo
                 floor = self._last_mag * NOTCH_REACQUIRE_RATIO
                 keep = [i for i in keep if mags[i] >= floor]
+        if keep and mags is not None and self._last_mag > 0:
+            # only peaks 10 dB below the echo inside, one of the echo's power beyond: that is
+            # the echo, turning faster than the gate grows (near a receiver), and the weak
+            # ones a ghost or sidelobe; the hop is a miss (the gap's end takes the echo back)
+            floor = self._last_mag * NOTCH_REACQUIRE_RATIO
+            if all(mags[i] < floor for i in keep) and \
+                    any(mags[i] >= floor for i in idx if i not in keep):
+                keep = []
         return keep, len(keep) < len(idx)
 
     # -- input ----------------------------------------------------------------
@@ -213,15 +238,28 @@ class DopplerGapFiller:
         if self._backwards_flag:
             hop.flags.append("after_time_backwards")
             self._backwards_flag = False
-        out = self._process(hop)
+        out = self._hold(self._process(hop))
         if "eos" in det.flags:
             out += self.flush()
+        return out
+
+    def _hold(self, hops):
+        """Offline: the segment's hops wait while it is younger than HOLD_S; returns the hops
+        released now."""
+        if self.latency_hops is not None:
+            return hops
+        self._held += hops
+        if self._held and self._segment_t is not None and \
+                self._held[-1].time_s - self._segment_t < HOLD_S:
+            return []
+        self._segment_from = None
+        out, self._held = self._held, []
         return out
 
     def flush(self):
         """End of stream: resolve everything still waiting (extrapolated)."""
         self.eos = True
-        out = []
+        out, self._held = self._held, []
         while self._pending:
             out.append(self._extrapolate(self._pending.pop(0)))
         if self._prestart:
@@ -254,6 +292,7 @@ class DopplerGapFiller:
     def _emit(self, hop, f, flags, chosen=None):
         snap = None
         mag = 0.0
+        self._last_detected = chosen is not None
         if chosen is not None:
             mag = float(hop.mag[chosen])
             self._last_mag = mag
@@ -285,8 +324,45 @@ class DopplerGapFiller:
         strongest = keep[int(np.argmax(hop.mag[keep]))]
         return self._emit(hop, f, ["averaged"] + extra, strongest)
 
-    def _interpolate_to(self, t_next, f_next):
-        """Resolve the pending hops toward the single detection f_next at t_next."""
+    def _interpolate_to(self, t_next, f_next, mag_next=None):
+        """Resolve the pending hops toward the single detection f_next (|R| mag_next) at
+        t_next; the hops just before it whose detections the backward chain takes
+        (_backward_chain) are that echo's, and the gap ends at the first of them."""
+        acc = self._backward_chain(t_next, f_next, mag_next) if mag_next is not None else {}
+        if not acc:
+            return self._interpolate_plain(t_next, f_next)
+        j = min(acc)
+        tail, self._pending = self._pending[j:], self._pending[:j]
+        out = self._interpolate_plain(tail[0].time_s, float(tail[0].f[acc[j]])) \
+            if self._pending else []
+        for i, hop in enumerate(tail):
+            out.append(self._emit(hop, hop.f[acc[j + i]], ["single", "backward"], acc[j + i]))
+        return out
+
+    def _backward_chain(self, t_next, f_next, mag_next):
+        """{pending index: detection index} of the pending hops, back from the detection at
+        t_next, that hold exactly one detection within the gate of the one after it (the gate
+        grown by max_rate_hz_per_s over the hop) and within NOTCH_REACQUIRE_RATIO of its |R|:
+        the same echo seen before the gate from the old estimate took it again (a Doppler
+        turning faster than the forward gate grows, near a receiver). Contiguous from the end,
+        on one side of the notch (an echo crossing it is missed there; a peak on the other
+        side is the crossing window's mirror); the LTE ghost lines (15-25 dB down) never
+        qualify."""
+        acc = {}
+        tb, fb = t_next, float(f_next)
+        floor = float(mag_next) * NOTCH_REACQUIRE_RATIO
+        for idx in range(len(self._pending) - 1, -1, -1):
+            hop = self._pending[idx]
+            w = self.gate_hz + self.max_rate * (tb - hop.time_s)
+            inside = [k for k in range(len(hop.f)) if abs(hop.f[k] - fb) <= w and
+                      hop.mag[k] >= floor and (self.notch_hz <= 0 or hop.f[k] * fb > 0)]
+            if len(inside) != 1:
+                break
+            acc[idx] = inside[0]
+            tb, fb = hop.time_s, float(hop.f[inside[0]])
+        return acc
+
+    def _interpolate_plain(self, t_next, f_next):
         out = []
         crossing = self._crossing(t_next, f_next)
         # in and out of the notch on the same side: the echo stayed within (0, notch) there,
@@ -326,6 +402,7 @@ class DopplerGapFiller:
 
     def _start(self, hop, f, chosen):
         self._started = True
+        self._new_segment(hop.time_s)
         out = []
         for h in self._prestart:
             out.append(self._emit_before(h, f))
@@ -360,23 +437,38 @@ class DopplerGapFiller:
         if lone is not None and self._in_notch() and \
                 hop.mag[lone] < self._last_mag * NOTCH_REACQUIRE_RATIO:
             lone = None     # far weaker than the echo that went into the notch: a ghost
-        if (gated and not keep and lone is not None and self._track_moved(hop, hop.f[lone])) \
-                or self._emerged(hop, keep, lone):
+        moved = gated and not keep and lone is not None and self._track_moved(hop, hop.f[lone])
+        emerged = not moved and self._emerged(hop, keep, lone)
+        if moved or emerged:
             out = []
+            # the lone detections that made the move are pending: the new track's, back from it
+            acc = self._backward_chain(hop.time_s, hop.f[lone], hop.mag[lone]) if moved else {}
+            j = min(acc) if acc else len(self._pending)
+            tail, self._pending = self._pending[j:], self._pending[:j]
             while self._pending:
                 out.append(self._extrapolate(self._pending.pop(0)))
+            if emerged and self._segment_from is not None:
+                k = self._segment_from
+                out = self._rewrite_ghost_segment(self._held[k:] + out, float(hop.f[lone]))
+                del self._held[k:]
+            if self.latency_hops is None:   # the old segment's hops: held before the new one's
+                self._held += out
+                out = []
+            self._new_segment(tail[0].time_s if tail else hop.time_s)
             self._history = []
             self._peak_mag = 0.0
             self._rejected = []
             self._emerging = []
             hop.flags.append("reacquired")
-            return out + [self._emit(hop, hop.f[lone], ["single"], lone)]
+            back = [self._emit(h, h.f[acc[j + i]], ["single", "backward"], acc[j + i])
+                    for i, h in enumerate(tail)]
+            return out + back + [self._emit(hop, hop.f[lone], ["single"], lone)]
         elif keep:
             self._rejected = []
         out = []
         if len(keep) == 1:
             if self._pending:
-                out += self._interpolate_to(hop.time_s, hop.f[keep[0]])
+                out += self._interpolate_to(hop.time_s, hop.f[keep[0]], hop.mag[keep[0]])
             out.append(self._resolve(hop, keep, gated))
             return out
         if len(keep) > 1 and not self._pending:
@@ -386,6 +478,34 @@ class DopplerGapFiller:
         if self.latency_hops is not None:
             while len(self._pending) > self.latency_hops:
                 out.append(self._extrapolate(self._pending.pop(0)))
+        return out
+
+    def _new_segment(self, t):
+        self._segment_t = t
+        self._segment_from = len(self._held) if self.latency_hops is None else None
+
+    def _rewrite_ghost_segment(self, hops, f_echo):
+        """The hops of a segment that the echo emerging from the notch (at f_echo) showed to be
+        an LTE ghost line's: the echo was inside the notch all along until it emerged, so the
+        hops become misses bridged in the notch (flags interpolated, notch, ghost_rewritten;
+        the middle of the side it came out on, +-notch_hz / 2, as a value), except the hops of
+        the emerging run itself, which take its detections (single)."""
+        run = {t: f for t, f in self._emerged_run}
+        keep = ("invalid", "after_time_backwards")
+        out = []
+        for h in hops:
+            base = tuple(x for x in h.flags if x in keep)
+            c = h.candidates
+            f = run.get(h.time_s)
+            if f is not None and c is not None and len(c.doppler_hz):
+                k = int(np.argmin(np.abs(np.asarray(c.doppler_hz) - f)))
+                snap = None if c.snapshots is None else np.asarray(c.snapshots[k])
+                out.append(dataclasses.replace(h, doppler_hz=float(f), flags=base + ("single",),
+                                               snapshot=snap, magnitude=float(c.magnitude[k])))
+                continue
+            out.append(dataclasses.replace(
+                h, doppler_hz=math.copysign(0.5 * self.notch_hz, f_echo), snapshot=None,
+                magnitude=0.0, flags=base + ("interpolated", "notch", "ghost_rewritten")))
         return out
 
     def _crossing(self, t_next, f_next):
@@ -400,8 +520,18 @@ class DopplerGapFiller:
         return f0 * f_next < 0 and rate >= 0.5 * abs(self._slope())
 
     def _in_notch(self):
-        return self.notch_hz > 0 and bool(self._history) and \
-            abs(self._history[-1][1]) <= self.notch_hz + self.gate_hz
+        """Whether the echo is (most likely) inside the notch: the estimate is within gate_hz
+        of it, unless the estimate is a detection clearly out of the notch (beyond its edge by
+        half the gate, more than a detection at the edge is biased) moving away from it: the
+        echo came out, and its Doppler may already move faster than the notch-edge gate allows
+        (a fast zero crossing near a receiver)."""
+        if not (self.notch_hz > 0 and self._history):
+            return False
+        f1 = self._history[-1][1]
+        if abs(f1) > self.notch_hz + self.gate_hz:
+            return False
+        return not (self._last_detected and abs(f1) > self.notch_hz + 0.5 * self.gate_hz
+                    and f1 * self._slope() > 0)
 
     def _emerged(self, hop, keep, lone):
         """Whether the track started on an LTE ghost line while the echo was in the notch: a
@@ -423,7 +553,7 @@ class DopplerGapFiller:
             return False
         self._emerging.append((t, f))
         if len(self._emerging) >= EMERGE_HOPS:
-            self._emerging = []
+            self._emerged_run, self._emerging = self._emerging, []
             return True
         return False
 
