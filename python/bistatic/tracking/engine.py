@@ -97,8 +97,9 @@ class Tracker:
     Gap filler: alpha, gate_hz, max_rate_hz_per_s, latency_hops, notch_hz (the detector's
     min_doppler_hz; gapfill.DopplerGapFiller).
     Doppler smoother (paper): doppler_sigma_hz, doppler_accel_hz_per_s2.
-    Fusion EKF: fusion_doppler_sigma_hz, aoa_sigma_deg, accel_mps2, start_sigma_m (the position
-    sigma of a start from AoA), lag_hops; uncalibrated_aoa_sigma_deg: the AoA sigma of the hops
+    Fusion EKF: fusion_doppler_sigma_hz, aoa_sigma_deg, accel_mps2, start_sigma_m (the floor of the
+    position sigma of a start from AoA, whose covariance is the triangulation's:
+    start.aoa_start_covariance), lag_hops; uncalibrated_aoa_sigma_deg: the AoA sigma of the hops
     a receiver's direct-path calibrator marks not calibrated (Detections.array_calibrated
     False: endfire, settling, weak direct path; element phase errors of up to 20 deg bias a
     4-element bearing by degrees, not noise that averages out). Integration: max_cond
@@ -550,7 +551,7 @@ class Tracker:
         sigma = self.start_sigma_m if self._start_from_aoa else self.initial_position_sigma_m
         return FusionMethod(emit, self.links, p, t, self.sides, self.ekf_args, sigma,
                             self.max_cond, self.lag, self.max_speed_mps, self.start_speed_mps,
-                            self.notch_hz)
+                            self.notch_hz, self._start_from_aoa)
 
     def _run_steps(self):
         steps, self._steps = self._steps, []

@@ -71,9 +71,12 @@ class FusionEKF:
         self.t = None
         self.num_rejected = 0
 
-    def start(self, t, p, p_sigma, v, v_sigma):
+    def start(self, t, p, p_sigma, v, v_sigma, p_cov=None):
+        """p_cov: the start's 2 x 2 position covariance (replaces p_sigma's)."""
         self.x = np.array([p[0], p[1], v[0], v[1]], float)
         self.P = np.diag([p_sigma ** 2] * 2 + [v_sigma ** 2] * 2)
+        if p_cov is not None:
+            self.P[:2, :2] = np.asarray(p_cov, float)
         self.t = float(t)
         self.hist = []
 

@@ -24,7 +24,8 @@ from .fusion import FusionEKF
 from .links import velocity_from_doppler
 from .records import AoaMeasurement, DetectionSet, DopplerMeasurement
 from .steps import SmoothedSteps
-from .start import side_of_position, triangulate_sides, velocity_from_aoa_match
+from .start import (AOA_START_MAX_SIGMA_M, aoa_start_covariance, side_of_position, triangulate_sides,
+                    velocity_from_aoa_match)
 from ..names import METHODS  # noqa: F401 (the methods' names, in the engine's order)
 
 
@@ -127,8 +128,11 @@ class FusionMethod:
     known to lie in a set symmetric about 0)."""
 
     def __init__(self, emit, links, p, t, sides, ekf_args, start_sigma_m, max_cond, lag,
-                 max_speed_mps, start_speed_mps, notch_hz=0.0):
+                 max_speed_mps, start_speed_mps, notch_hz=0.0, start_from_aoa=False):
         self.emit, self.links = emit, links
+        # a start triangulated from AoA: the EKF starts with the triangulation's covariance
+        # (start.aoa_start_covariance, start_sigma_m its floor), not a round sigma
+        self.start_from_aoa = bool(start_from_aoa)
         self.notch_hz = float(notch_hz)
         self.p, self.t = np.asarray(p, float), t
         self.sides, self.ekf_args = sides, ekf_args
@@ -152,7 +156,13 @@ class FusionMethod:
         # drone may be turning): left as open as a start's speed, so that a tight known start
         # does not lock a wrong first velocity into the smoothed track
         v_sigma = self.start_speed_mps
-        ekf.start(self.t, self.p, self.start_sigma_m, v0, v_sigma)
+        p_cov = None
+        if self.start_from_aoa:
+            sig = [s.aoa_sigma_deg if math.isfinite(s.aoa_sigma_deg)
+                   else self.ekf_args["aoa_sigma_deg"] for s in samples]
+            p_cov = aoa_start_covariance(self.links, self.p, sig, self.start_sigma_m,
+                                         AOA_START_MAX_SIGMA_M)
+        ekf.start(self.t, self.p, self.start_sigma_m, v0, v_sigma, p_cov)
         if self.record is not None:
             ekf.hist = self.record.hist
         self.ekf = ekf

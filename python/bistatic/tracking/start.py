@@ -20,6 +20,11 @@ from .links import MAX_COND, velocity_from_doppler
 
 # a detection "points at" a known start when its AoA is within this of the start's
 START_AOA_TOLERANCE_DEG = 10.0
+# the largest position sigma a start from AoA is given (m): where the bearings nearly cross
+# in parallel the triangulation knows nothing along them, but the start fitted from the
+# first seconds is not that wrong (campaign: up to 14 m off), and a Doppler update
+# linearized over hundreds of metres throws the EKF away (M4-phase-errors-00: 285 m)
+AOA_START_MAX_SIGMA_M = 20.0
 
 
 def side_of_position(p, link):
@@ -109,6 +114,35 @@ def resolve_mirror(links, times_s, theta_deg, doppler_hz, max_cond=MAX_COND):
     if best is None:
         raise ValueError("AoA: no pairing of array sides triangulates the first hops")
     return best[0], best[1], best[2], scores
+
+
+def aoa_start_covariance(links, p, sides_sigma_deg, floor_sigma_m, max_sigma_m):
+    """Position covariance (2 x 2) of a start triangulated from the arrays' bearings at p:
+    each array knows p across its bearing to range x sigma (the bearing's sigma grown as
+    1/sin(theta) toward endfire, as the fusion EKF's), nothing along it; the arrays'
+    information adds. sides_sigma_deg: per link the bearing sigma (deg; None or NaN for a
+    link without an array). A start from AoA is that uncertain (at 50-80 m and 4 deg, 4-12 m
+    along the weaker axis), however many hops the start was fitted on: the bearings' errors
+    of uncalibrated arrays are biases, not noise that averages out. floor_sigma_m: added on
+    the diagonal; max_sigma_m: the largest sigma along any axis (AOA_START_MAX_SIGMA_M)."""
+    A = np.zeros((2, 2))
+    for l, sig in zip(links, sides_sigma_deg):
+        if l.estimator is None or sig is None or not math.isfinite(sig):
+            continue
+        d = np.asarray(p, float) - l.rx
+        r = float(np.linalg.norm(d))
+        if r < 1e-3:
+            continue
+        n = np.array([-d[1], d[0]]) / r
+        th = float(aoa.true_angle_from_axis_deg(p, l.rx, l.axis_deg))
+        s = r * math.radians(sig) / max(math.sin(math.radians(th)), 0.25)
+        A += np.outer(n, n) / s ** 2
+    floor = float(floor_sigma_m) ** 2
+    cap = float(max_sigma_m) ** 2
+    w, V = np.linalg.eigh(A)
+    # nearly parallel bearings know nothing along them: that axis gets the cap
+    var = 1.0 / np.maximum(w, 1.0 / cap) + floor
+    return (V * var) @ V.T
 
 
 def start_check(link, p_init, t_init, start_speed_mps, tolerance_deg=START_AOA_TOLERANCE_DEG):

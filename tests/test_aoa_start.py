@@ -1,0 +1,82 @@
+#!/usr/bin/env python3
+# Copyright 2026 gr-bistatic authors
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The fusion track started from AoA on 4-element arrays.
+
+The start triangulated from the first seconds' bearings is as uncertain as the triangulation
+(metres to tens of metres along the axis where the bearings cross at a shallow angle); the EKF
+starts with that covariance (start.aoa_start_covariance), not with a 1 m sigma that lets the
+joint (Doppler, bearing) gate reject every later bearing of a start 14 m off.
+
+Scene: the campaign's known-start-M4-01 (tests/data/known-start-M4-01.zip, its detection
+cache: every detections message of the simulated recordings through main's canceller and
+detector, ideal 4-element ULAs, 17 s, cond(D) 11.5; seed 2001). Truth: the scene's
+trajectory (truth.csv), independent of the tracker.
+"""
+
+import json
+import math
+import os
+import sys
+import tempfile
+import unittest
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "bench"))
+
+import campaign  # noqa: E402
+from gnuradio.bistatic.tracking.links import make_links  # noqa: E402
+from gnuradio.bistatic.tracking.start import aoa_start_covariance  # noqa: E402
+
+SCENE = os.path.join(HERE, "data", "known-start-M4-01.zip")
+
+
+def _receiver(name, x, axis_deg=0.0):
+    return dict(name=name, position_m=[x, 0.0], illuminator_m=[x, -200.0], carrier_hz=1.85e9,
+                num_elements=4, array=dict(spacing_m=0.081, axis_deg=axis_deg))
+
+
+class test_start_covariance(unittest.TestCase):
+    def test_crossing_bearings_by_hand(self):
+        """Receivers at (0, 0) and (100, 0), axes along x, target at (50, 50): bearings 45 and
+        135 deg cross at right angles, each 70.7 m long, theta 45 / 135 deg from the axis;
+        across each bearing sigma = 70.71 m x 4 deg (rad) / sin 45 deg = 6.981 m, so the
+        covariance is 6.981^2 I, plus the floor (1 m) squared."""
+        links = make_links([_receiver("a", 0.0), _receiver("b", 100.0)])
+        C = aoa_start_covariance(links, (50.0, 50.0), [4.0, 4.0], 1.0, 20.0)
+        s = math.hypot(50, 50) * math.radians(4.0) / math.sin(math.radians(45.0))
+        np.testing.assert_allclose(C, np.eye(2) * (s ** 2 + 1.0), atol=1e-9)
+        # a 10 deg bearing (an uncalibrated array) on b: its axis 2.5x wider
+        C = aoa_start_covariance(links, (50.0, 50.0), [4.0, 10.0], 1.0, 20.0)
+        w = np.linalg.eigvalsh(C)
+        np.testing.assert_allclose(np.sqrt(w - 1.0), [s, 2.5 * s], rtol=1e-9)
+
+    def test_parallel_bearings_capped(self):
+        """A target far along the receivers' baseline: both bearings along x, so nothing is
+        known along x (the cap, 20 m) and across it the two rays' 1/sin(theta) growth is
+        clipped at sin = 0.25: (150 m and 50 m) x 4 deg / 0.25 combined (13.2 m)."""
+        links = make_links([_receiver("a", 0.0), _receiver("b", 100.0)])
+        C = aoa_start_covariance(links, (150.0, 0.0), [4.0, 4.0], 1.0, 20.0)
+        sa, sb = (r * math.radians(4.0) / 0.25 for r in (150.0, 50.0))
+        cross = 1.0 / (1 / sa ** 2 + 1 / sb ** 2)
+        np.testing.assert_allclose(C, np.diag([400.0 + 1.0, cross + 1.0]), atol=1e-6)
+
+
+class test_fusion_from_aoa(unittest.TestCase):
+    def test_known_start_m4_01(self):
+        """Fusion from AoA: p90 under 0.5 m (0.224 m; 52.6 m with the start's 1 m sigma, the
+        track lost 40-54 m off from 2 s on); the start from AoA is itself 13.1 m off (1.1
+        sigma of the triangulation along its weak axis, 11.5 m), the AoA-only track 0.94 m
+        p90. With the known start: 0.094 m."""
+        with tempfile.TemporaryDirectory() as out:
+            info = campaign.retrack_scene(SCENE, out, methods=("fusion", "aoa"))
+        res = {(r["method"], r["start"]): r for r in info["results"]}
+        fusion = res[("fusion", "aoa")]
+        self.assertLess(fusion["p90_m"], 0.5, json.dumps(fusion))
+        self.assertLess(res[("fusion", "scenario")]["p90_m"], 0.15)
+
+
+if __name__ == "__main__":
+    unittest.main()
