@@ -65,6 +65,9 @@ class FusionEKF:
         self.doppler_rate_hz_per_s = [0.0] * len(links)
         # the gap filler's value stands for a detection within this of it (same echo)
         self.same_echo_hz = 2.0
+        # the sigma of a bearing the joint gate rejected while its Doppler fits (deg): as an
+        # uncalibrated array's (engine.Tracker's uncalibrated_aoa_sigma_deg)
+        self.inconsistent_aoa_sigma_deg = 10.0
         self.hist = []          # per step one array: t, x_pred, P_pred, x_filt, P_filt, F
         self.x = None
         self.P = None
@@ -239,6 +242,14 @@ class FusionEKF:
                     # bearing does not: an array's element phase errors bias every bearing by
                     # degrees, a systematic error no gate on noise allows for. Its Doppler alone.
                     expanded.append(DopplerMeasurement(i, f_t, 1.0, 0.0))
+                    # and its bearing as one biased by degrees, not dropped: when it is the
+                    # track that is off (a start from AoA, a receiver's first second unseen),
+                    # the bearings of a calibrated array are what brings it back
+                    if math.isfinite(m.aoa_at_t_deg):
+                        sg = self.inconsistent_aoa_sigma_deg
+                        expanded.append(AoaMeasurement(
+                            i, float(m.aoa_at_t_deg), 0.0,
+                            max(sg, m.aoa_sigma_deg) if math.isfinite(m.aoa_sigma_deg) else sg))
                     flags.append(f"{self.links[i].name}:aoa_inconsistent")
                 else:
                     flags.append(f"{self.links[i].name}:unassociated")
