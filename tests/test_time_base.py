@@ -85,9 +85,21 @@ class test_time_base(SimulatedScene):
         # origin moves the track by < 2 cm at the drone's <= 10 m/s
         ref = os.path.join(self.tmp, "plain.csv")
         # the graph above has no array calibrator: the CLI's track without it
-        cli("track", self.scenario, "--out", ref)
+        cli("track", self.scenario, "--out", ref, "--no-calibrate")
         self.assertLess(self.p90(out), 1.0)
         self.assertLess(abs(self.p90(out) - self.p90(ref)), 0.02)
+
+    def test_calibration_costs_nothing_on_ideal_arrays(self):
+        """The simulator's arrays here are ideal (no phase errors): the calibration from the
+        direct path (on by default) finds them aligned to within its accuracy (rx2's element
+        1 estimated +0.7 deg off, from clutter near the direct path) and leaves the snapshots
+        as they are, so the track is as good as without it: p90 0.011 m against 0.010 m
+        (dividing by the estimate: 0.057 m)."""
+        cal = os.path.join(self.tmp, "calibrated.csv")
+        raw = os.path.join(self.tmp, "uncalibrated.csv")
+        cli("track", self.scenario, "--out", cal)
+        cli("track", self.scenario, "--out", raw, "--no-calibrate")
+        self.assertLess(self.p90(cal), self.p90(raw) + 0.01)
 
     def shifted_copy(self, name, datetimes):
         """The scenario with rx2's first 0.5 s cut off; core:datetime per receiver (or None)."""

@@ -73,6 +73,9 @@ class ArrayCalibration:
     enb_angle_from_axis_deg: float = math.nan
     coefficient_snr_db: np.ndarray = field(default_factory=lambda: np.zeros(0))
     since_s: float = math.nan  # centre of the oldest sub-CIT since the last restart (the tune)
+    # valid, and some element's phase at least min_correction_deg: the gains are applied
+    # (a valid calibration below it says the array is aligned as well as it can tell)
+    applied: bool = False
 
 
 class DirectPathCalibrator:
@@ -119,13 +122,20 @@ class DirectPathCalibrator:
         weak and mixed with ground and mast reflections); an eNB above the array's plane
         also shifts the cone angle a ULA measures most near endfire (cos psi = cos el
         cos az), so the known steering vector is wrong there first.
+    min_correction_deg : a valid calibration is applied only when some element's phase
+        |arg g_m| reaches this (3 deg); below it the snapshots pass unchanged (still
+        calibrated: the array is aligned to within what the calibration can tell). Clutter
+        within ~2 samples of the direct path biases the estimate (not separable at this
+        bandwidth): on the campaign's ideal arrays it came out 0.2-3.1 deg off, and dividing
+        by it biased their bearings by up to 0.36 deg (a known-start track on 4-element
+        arrays 0.004 -> 0.061 m); an array 3 deg off loses about as much uncorrected.
     """
 
     def __init__(self, num_elements, spacing_m, carrier_hz, enb_angle_from_axis_deg,
                  window_sub_cits=20, min_sub_cits=3, step_sigma=6.0, step_min_relative=0.05,
                  min_coefficient_snr_db=10.0, max_phase_std_deg=1.0, max_misfit=0.1,
                  expected_lag_samples=None, max_lag_error_samples=1.0,
-                 min_angle_from_axis_deg=20.0):
+                 min_angle_from_axis_deg=20.0, min_correction_deg=3.0):
         if int(num_elements) < 2:
             raise ValueError(f"num_elements must be >= 2 to calibrate, got {num_elements}")
         if not (math.isfinite(spacing_m) and spacing_m > 0):
@@ -148,6 +158,7 @@ class DirectPathCalibrator:
         self.max_phase_std_deg = float(max_phase_std_deg)
         self.max_misfit = float(max_misfit)
         self.min_angle_from_axis_deg = float(min_angle_from_axis_deg)
+        self.min_correction_deg = float(min_correction_deg)
         self.expected_lag_samples = (None if expected_lag_samples is None
                                      else float(expected_lag_samples))
         self.max_lag_error_samples = float(max_lag_error_samples)
@@ -237,7 +248,7 @@ class DirectPathCalibrator:
         calibration is not valid."""
         x = np.asarray(snapshots, complex)
         c = self._calibration
-        if not c.valid:
+        if not c.applied:
             return x
         return x / c.gains
 
@@ -282,9 +293,11 @@ class DirectPathCalibrator:
             reason = WEAK
         elif np.any(misfit > self.max_misfit):
             reason = MISFIT
+        applied = reason == "" and bool(
+            np.max(np.abs(np.degrees(np.angle(g)))) >= self.min_correction_deg)
         return ArrayCalibration(time_s, g, scatter, expected, phase_std, misfit, n,
                                 self.restarts, reason == "", reason,
-                                self.enb_angle_from_axis_deg, snr_db, self._since_s)
+                                self.enb_angle_from_axis_deg, snr_db, self._since_s, applied)
 
 
 class direct_path_calibrator(gr.basic_block):
@@ -387,8 +400,11 @@ class direct_path_calibrator(gr.basic_block):
                           cal.since_s)
         if cal.valid != self._valid and not self.calibrator.endfire:
             if cal.valid:
-                self.log.info("calibrated at %.2f s from %d sub-CITs: %s", cal.time_s,
-                              cal.sub_cits, self.describe(cal))
+                self.log.info("calibrated at %.2f s from %d sub-CITs: %s%s", cal.time_s,
+                              cal.sub_cits, self.describe(cal),
+                              "" if cal.applied else
+                              f" (aligned within {self.calibrator.min_correction_deg:g} deg: "
+                              f"not applied)")
             elif self._valid:
                 self.log.warning("calibration not valid at %.2f s (%s): bearings down-weighted",
                                  cal.time_s, cal.reason, key=f"calibration {cal.reason}")
@@ -435,7 +451,7 @@ class direct_path_calibrator(gr.basic_block):
         key = pmt.intern("snapshots")
         snaps = pmt.dict_ref(msg, key, pmt.PMT_NIL)
         M = self.calibrator.num_elements
-        if ok and pmt.is_c32vector(snaps) and pmt.length(snaps) % M == 0 and pmt.length(snaps):
+        if ok and cal.applied and pmt.is_c32vector(snaps) and pmt.length(snaps) % M == 0 and pmt.length(snaps):
             x = np.asarray(pmt.c32vector_elements(snaps), np.complex64).reshape(-1, M)
             x = (x / cal.gains).astype(np.complex64).ravel()
             msg = pmt.dict_add(msg, key, pmt.init_c32vector(len(x), x.tolist()))

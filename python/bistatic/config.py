@@ -24,7 +24,7 @@ OVERRIDABLE = {
     "direct_path_calibrator": ("window_sub_cits", "min_sub_cits", "step_sigma",
                                "step_min_relative", "min_coefficient_snr_db", "max_phase_std_deg",
                                "max_misfit", "expected_lag_samples", "max_lag_error_samples",
-                               "min_angle_from_axis_deg"),
+                               "min_angle_from_axis_deg", "min_correction_deg"),
 }
 
 
