@@ -31,6 +31,10 @@ from gnuradio.bistatic.tracking.links import make_links  # noqa: E402
 from gnuradio.bistatic.tracking.start import aoa_start_covariance  # noqa: E402
 
 SCENE = os.path.join(HERE, "data", "known-start-M4-01.zip")
+# M4-phase-errors-00 (seed 5000) replayed with the arrays calibrated from the direct path:
+# rx1's eNB 12.9 deg from its axis (endfire: not calibrated, its bearings at 10 deg), rx2's
+# calibrated; rx1 sees the echo only from ~1 s on
+CALIBRATED = os.path.join(HERE, "data", "M4-phase-errors-00-calibrated.zip")
 
 
 def _receiver(name, x, axis_deg=0.0):
@@ -76,6 +80,16 @@ class test_fusion_from_aoa(unittest.TestCase):
         fusion = res[("fusion", "aoa")]
         self.assertLess(fusion["p90_m"], 0.5, json.dumps(fusion))
         self.assertLess(res[("fusion", "scenario")]["p90_m"], 0.15)
+
+    def test_rejected_bearings_bring_a_lost_track_back(self):
+        """Known start, calibrated detections: fusion p90 3.8 m; with the bearings the joint
+        gate rejected dropped (Doppler alone, flag aoa_inconsistent) the track left by 15 m
+        in the first second and never came back (17.7 m)."""
+        with tempfile.TemporaryDirectory() as out:
+            info = campaign.retrack_scene(CALIBRATED, out, methods=("fusion",))
+        res = {(r["method"], r["start"]): r for r in info["results"]}
+        self.assertLess(res[("fusion", "scenario")]["p90_m"], 6.0)
+        self.assertLess(res[("fusion", "aoa")]["p90_m"], 2.5)
 
 
 if __name__ == "__main__":
