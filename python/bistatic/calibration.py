@@ -315,6 +315,8 @@ class direct_path_calibrator(gr.basic_block):
     causal, and the same in every run whatever order the two ports' messages are handled in.
     A hop waits until a sub-CIT after it has been taken (the canceller runs ~0.5 s ahead of
     the detector, so it rarely waits), or until the streams end; at most MAX_HELD hops wait.
+    The hops before the first valid calibration (settling: the first ~0.6 s) wait for it, for
+    at most SETTLE_SUB_CITS sub-CITs, and take it: the gains are those of the whole tune.
 
     num_elements, spacing_m, carrier_hz: the ULA; receiver_m, axis_deg, illuminator_m: the
     scenario's receiver (element 0), array axis (deg) and eNB position (m). hop_s, window_s:
@@ -331,6 +333,9 @@ class direct_path_calibrator(gr.basic_block):
     """
 
     MAX_HELD = 64
+    # sub-CITs the hops wait for the first valid calibration (3 s at T_c = 0.25 s): a
+    # direct path too weak for it does not delay the hops longer
+    SETTLE_SUB_CITS = 12
 
     def __init__(self, num_elements=4, spacing_m=0.081, carrier_hz=1.85e9,
                  receiver_m=(0.0, 0.0), axis_deg=0.0, illuminator_m=(100.0, 100.0), enabled=True,
@@ -346,6 +351,9 @@ class direct_path_calibrator(gr.basic_block):
         self._history = deque(maxlen=256)
         self.hop_s, self.window_s = float(hop_s), float(window_s)
         self._held = deque()   # (time_s, detections message) waiting for a later sub-CIT
+        # the first valid calibration of the first tune: the hops before it wait for it and
+        # take it (the gains are those of the whole tune; at T_c = 0.25 s the first 0.6 s)
+        self._first_valid = None
         self._valid = None     # validity last logged
         self._endfire_said = False
         self.calibrated_hops = 0
@@ -395,6 +403,8 @@ class direct_path_calibrator(gr.basic_block):
             self.log.warning("%s", err, key="bad direct_path message")
             return
         self._history.append((float(e.time_s), cal))
+        if cal.valid and self._first_valid is None and self.calibrator.restarts == 0:
+            self._first_valid = cal
         if self.calibrator.restarts != before:
             self.log.info("element gains stepped at %.2f s (a retune): calibration restarted",
                           cal.since_s)
@@ -412,7 +422,11 @@ class direct_path_calibrator(gr.basic_block):
         self._release()
 
     def calibration_at(self, time_s):
-        """The calibration after the newest sub-CIT centred at or before time_s, or None."""
+        """The calibration after the newest sub-CIT centred at or before time_s, or None;
+        before the first valid calibration of the first tune, that one."""
+        first = self._first_valid
+        if first is not None and time_s < first.time_s:
+            return first
         for t, cal in reversed(self._history):
             if t <= time_s + 1e-9:
                 return cal
@@ -439,9 +453,12 @@ class direct_path_calibrator(gr.basic_block):
         newest = self._history[-1][0] if self._history else -math.inf
         while self._held:
             t, msg = self._held[0]
-            # a hop without a time goes out with the one before it
+            # a hop without a time goes out with the one before it; before the first valid
+            # calibration a hop waits for it (an endfire array never gets one)
+            settling = self._first_valid is None and not self.calibrator.endfire and \
+                self.calibrator.restarts == 0 and len(self._history) < self.SETTLE_SUB_CITS
             if not (everything or len(self._held) > self.MAX_HELD or not math.isfinite(t)
-                    or newest > t):
+                    or (newest > t and not settling)):
                 break
             self._held.popleft()
             self._publish(msg, self.calibration_at(t) if math.isfinite(t) else None)

@@ -440,12 +440,13 @@ class qa_calibrator_block(unittest.TestCase):
         for x, y in zip(a, b):
             self.assertEqual(x.array_calibrated, y.array_calibrated)
             np.testing.assert_array_equal(x.snapshots, y.snapshots)
-        # valid from the third sub-CIT (0.75 s) on: the hops centred after it are calibrated,
-        # their snapshots the ideal steering vector times g_0 (gains relative to element 0)
+        # valid from the third sub-CIT (0.75 s) on; the hops before it (settling) waited for
+        # it and took it (the gains of the whole tune): every hop calibrated, its snapshot the
+        # ideal steering vector times g_0 (gains relative to element 0)
         for d in a:
-            self.assertEqual(d.array_calibrated, d.time_s >= 0.75, d.time_s)
-            want = steer(108.0, self.M) * (gains[0] if d.array_calibrated else gains)
-            np.testing.assert_allclose(d.snapshots[0], want, atol=1e-5)
+            self.assertTrue(d.array_calibrated, d.time_s)
+            np.testing.assert_allclose(d.snapshots[0], steer(108.0, self.M) * gains[0],
+                                       atol=1e-5)
         self.assertEqual(blk.calibrated_hops + blk.uncalibrated_hops, len(dets))
 
     def test_disabled_or_one_element_passes_through(self):

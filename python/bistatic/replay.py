@@ -22,7 +22,7 @@ from .tracking.blocks import tracker
 
 
 class replay_flowgraph(gr.top_block):
-    def __init__(self, scenario_path, outputs, raster_dir=None, calibrate=False,
+    def __init__(self, scenario_path, outputs, raster_dir=None, calibrate=True,
                  detection_sinks=()):
         """outputs: list of (method, start, csv_path), start "scenario" or "aoa"; calibrate:
         the arrays' calibration from the direct path (receiver_chain's); detection_sinks:
@@ -70,7 +70,7 @@ class ReplayResult:
 
     def calibration_notes(self):
         """One line per receiver whose array was not calibrated for more than a tenth of its
-        hops (the first ~0.6 s always are: the calibration settles)."""
+        hops (endfire, a weak direct path, misfit)."""
         notes = []
         for name, (good, bad, cal) in (self.calibration or {}).items():
             if bad <= 0.1 * (good + bad):
@@ -98,7 +98,7 @@ class ReplayResult:
         return "no track rows (the receivers' detections never overlap in time)"
 
 
-def run(scenario_path, outputs, raster_dir=None, progress=None, calibrate=False,
+def run(scenario_path, outputs, raster_dir=None, progress=None, calibrate=True,
         detection_sinks=()):
     """Runs the replay flowgraph (calibrate, detection_sinks: replay_flowgraph's);
     progress(done_s, total_s) is called twice a second.
@@ -149,6 +149,6 @@ def run(scenario_path, outputs, raster_dir=None, progress=None, calibrate=False,
 
 
 def track(scenario_path, out_csv, method="fusion", start="scenario", raster_dir=None, progress=None,
-          calibrate=False):
+          calibrate=True):
     """The CLI's `track`: one method, one CSV."""
     return run(scenario_path, [(method, start, out_csv)], raster_dir, progress, calibrate)
