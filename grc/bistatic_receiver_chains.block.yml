@@ -15,7 +15,7 @@ parameters:
 - id: calibrate
   label: Array calibration
   dtype: bool
-  default: 'False'
+  default: 'True'
   options: ['True', 'False']
   option_labels: ['On (from the direct path)', 'Off']
 

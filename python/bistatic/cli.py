@@ -233,9 +233,9 @@ def build_parser():
                    help="initial position: the scenario's (if given) or from AoA")
     t.add_argument("--raster-dir", default=None, metavar="DIR",
                    help="also save each receiver's time-Doppler raster (float32 dB) there")
-    t.add_argument("--calibrate", action="store_true",
-                   help="calibrate the arrays from the direct path (off by default: "
-                        "docs/calibration.md says when it helps)")
+    t.add_argument("--calibrate", action=argparse.BooleanOptionalAction, default=True,
+                   help="calibrate the arrays from the direct path (the default; "
+                        "--no-calibrate: the snapshots as recorded, docs/calibration.md)")
     t.set_defaults(func=cmd_track)
 
     e = sub.add_parser("evaluate", parents=[common], help="errors of a track against truth",

@@ -24,13 +24,14 @@ class receiver_chain(gr.hier_block2):
     calibrate: with an array (2 or more elements), a calibration.direct_path_calibrator
     between the canceller's ``direct_path`` and the detector's detections divides every
     snapshot by the element gains estimated from the direct path (the eNB's direction is
-    known from the scenario) and marks each hop ``array_calibrated`` (docs/calibration.md);
-    False passes the detector's snapshots unchanged; the scenario's
+    known from the scenario) and marks each hop ``array_calibrated`` (docs/calibration.md;
+    the default: real arrays are never phase-aligned); False passes the detector's snapshots
+    unchanged; the scenario's
     processing.direct_path_calibrator overrides DirectPathCalibrator's parameters (e.g.
     min_angle_from_axis_deg). ``calibrator``: that block or None.
     """
 
-    def __init__(self, scenario, receiver=0, raster_dir="", calibrate=False):
+    def __init__(self, scenario, receiver=0, raster_dir="", calibrate=True):
         from . import bistatic_python as cpp
         from .config import OVERRIDABLE, block_overrides
         from .scenario import read_scenario
@@ -117,7 +118,7 @@ class receiver_chains(gr.hier_block2):
     reads their detectors' grid). hop_s: the detectors' hop (s).
     """
 
-    def __init__(self, scenario, raster_dir="", calibrate=False):
+    def __init__(self, scenario, raster_dir="", calibrate=True):
         from .scenario import read_scenario
 
         scn = read_scenario(scenario) if isinstance(scenario, (str, os.PathLike)) else scenario

@@ -69,8 +69,8 @@ truth vs tracks of the worst scenes). Scenes already scored in OUT are not run a
 OUT/scenes/ID to redo one; rerunning the same command continues an interrupted campaign);
 --report-only rebuilds the table from what is there; --keep keeps the recordings and --reuse
 replays them instead of simulating again. Every scene runs in its own niced process (--jobs
-at a time). The arrays are not calibrated from the direct path (receiver_chain's default);
-BISTATIC_CAMPAIGN_CALIBRATE=1 in the environment replays with it (before/after).
+at a time). The arrays are calibrated from the direct path (receiver_chain's default);
+BISTATIC_CAMPAIGN_CALIBRATE=0 in the environment replays without it (before/after).
 """
 
 import argparse
@@ -436,7 +436,7 @@ def replay_subsets(runs, outputs_of, recorder=None):
     from gnuradio.bistatic.scenario import read_scenario
     from gnuradio.bistatic.track_sink import track_sink
     from gnuradio.bistatic.tracking.blocks import tracker
-    calibrate = os.environ.get("BISTATIC_CAMPAIGN_CALIBRATE", "0") == "1"
+    calibrate = os.environ.get("BISTATIC_CAMPAIGN_CALIBRATE", "1") == "1"
     sinks = [recorder] if recorder is not None else []
     if len(runs) == 1:
         res = replay.run(runs[0][1], outputs_of(runs[0][0]), calibrate=calibrate,
