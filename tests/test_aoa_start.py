@@ -82,9 +82,9 @@ class test_fusion_from_aoa(unittest.TestCase):
         self.assertLess(res[("fusion", "scenario")]["p90_m"], 0.15)
 
     def test_rejected_bearings_bring_a_lost_track_back(self):
-        """Known start, calibrated detections: fusion p90 3.8 m; with the bearings the joint
+        """Known start, calibrated detections: fusion p90 3.7 m; with the bearings the joint
         gate rejected dropped (Doppler alone, flag aoa_inconsistent) the track left by 15 m
-        in the first second and never came back (17.7 m)."""
+        in the first second and never came back (17.6 m)."""
         with tempfile.TemporaryDirectory() as out:
             info = campaign.retrack_scene(CALIBRATED, out, methods=("fusion",))
         res = {(r["method"], r["start"]): r for r in info["results"]}
