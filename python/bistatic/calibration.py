@@ -73,6 +73,9 @@ class ArrayCalibration:
     enb_angle_from_axis_deg: float = math.nan
     coefficient_snr_db: np.ndarray = field(default_factory=lambda: np.zeros(0))
     since_s: float = math.nan  # centre of the oldest sub-CIT since the last restart (the tune)
+    # valid, and some element's phase at least min_correction_deg: the gains are applied
+    # (a valid calibration below it says the array is aligned as well as it can tell)
+    applied: bool = False
 
 
 class DirectPathCalibrator:
@@ -119,13 +122,20 @@ class DirectPathCalibrator:
         weak and mixed with ground and mast reflections); an eNB above the array's plane
         also shifts the cone angle a ULA measures most near endfire (cos psi = cos el
         cos az), so the known steering vector is wrong there first.
+    min_correction_deg : a valid calibration is applied only when some element's phase
+        |arg g_m| reaches this (3 deg); below it the snapshots pass unchanged (still
+        calibrated: the array is aligned to within what the calibration can tell). Clutter
+        within ~2 samples of the direct path biases the estimate (not separable at this
+        bandwidth): on the campaign's ideal arrays it came out 0.2-3.1 deg off, and dividing
+        by it biased their bearings by up to 0.36 deg (a known-start track on 4-element
+        arrays 0.004 -> 0.061 m); an array 3 deg off loses about as much uncorrected.
     """
 
     def __init__(self, num_elements, spacing_m, carrier_hz, enb_angle_from_axis_deg,
                  window_sub_cits=20, min_sub_cits=3, step_sigma=6.0, step_min_relative=0.05,
                  min_coefficient_snr_db=10.0, max_phase_std_deg=1.0, max_misfit=0.1,
                  expected_lag_samples=None, max_lag_error_samples=1.0,
-                 min_angle_from_axis_deg=20.0):
+                 min_angle_from_axis_deg=20.0, min_correction_deg=3.0):
         if int(num_elements) < 2:
             raise ValueError(f"num_elements must be >= 2 to calibrate, got {num_elements}")
         if not (math.isfinite(spacing_m) and spacing_m > 0):
@@ -148,6 +158,7 @@ class DirectPathCalibrator:
         self.max_phase_std_deg = float(max_phase_std_deg)
         self.max_misfit = float(max_misfit)
         self.min_angle_from_axis_deg = float(min_angle_from_axis_deg)
+        self.min_correction_deg = float(min_correction_deg)
         self.expected_lag_samples = (None if expected_lag_samples is None
                                      else float(expected_lag_samples))
         self.max_lag_error_samples = float(max_lag_error_samples)
@@ -237,7 +248,7 @@ class DirectPathCalibrator:
         calibration is not valid."""
         x = np.asarray(snapshots, complex)
         c = self._calibration
-        if not c.valid:
+        if not c.applied:
             return x
         return x / c.gains
 
@@ -282,9 +293,11 @@ class DirectPathCalibrator:
             reason = WEAK
         elif np.any(misfit > self.max_misfit):
             reason = MISFIT
+        applied = reason == "" and bool(
+            np.max(np.abs(np.degrees(np.angle(g)))) >= self.min_correction_deg)
         return ArrayCalibration(time_s, g, scatter, expected, phase_std, misfit, n,
                                 self.restarts, reason == "", reason,
-                                self.enb_angle_from_axis_deg, snr_db, self._since_s)
+                                self.enb_angle_from_axis_deg, snr_db, self._since_s, applied)
 
 
 class direct_path_calibrator(gr.basic_block):
@@ -302,6 +315,8 @@ class direct_path_calibrator(gr.basic_block):
     causal, and the same in every run whatever order the two ports' messages are handled in.
     A hop waits until a sub-CIT after it has been taken (the canceller runs ~0.5 s ahead of
     the detector, so it rarely waits), or until the streams end; at most MAX_HELD hops wait.
+    The hops before the first valid calibration (settling: the first ~0.6 s) wait for it, for
+    at most SETTLE_SUB_CITS sub-CITs, and take it: the gains are those of the whole tune.
 
     num_elements, spacing_m, carrier_hz: the ULA; receiver_m, axis_deg, illuminator_m: the
     scenario's receiver (element 0), array axis (deg) and eNB position (m). hop_s, window_s:
@@ -318,6 +333,9 @@ class direct_path_calibrator(gr.basic_block):
     """
 
     MAX_HELD = 64
+    # sub-CITs the hops wait for the first valid calibration (3 s at T_c = 0.25 s): a
+    # direct path too weak for it does not delay the hops longer
+    SETTLE_SUB_CITS = 12
 
     def __init__(self, num_elements=4, spacing_m=0.081, carrier_hz=1.85e9,
                  receiver_m=(0.0, 0.0), axis_deg=0.0, illuminator_m=(100.0, 100.0), enabled=True,
@@ -333,6 +351,9 @@ class direct_path_calibrator(gr.basic_block):
         self._history = deque(maxlen=256)
         self.hop_s, self.window_s = float(hop_s), float(window_s)
         self._held = deque()   # (time_s, detections message) waiting for a later sub-CIT
+        # the first valid calibration of the first tune: the hops before it wait for it and
+        # take it (the gains are those of the whole tune; at T_c = 0.25 s the first 0.6 s)
+        self._first_valid = None
         self._valid = None     # validity last logged
         self._endfire_said = False
         self.calibrated_hops = 0
@@ -382,13 +403,18 @@ class direct_path_calibrator(gr.basic_block):
             self.log.warning("%s", err, key="bad direct_path message")
             return
         self._history.append((float(e.time_s), cal))
+        if cal.valid and self._first_valid is None and self.calibrator.restarts == 0:
+            self._first_valid = cal
         if self.calibrator.restarts != before:
             self.log.info("element gains stepped at %.2f s (a retune): calibration restarted",
                           cal.since_s)
         if cal.valid != self._valid and not self.calibrator.endfire:
             if cal.valid:
-                self.log.info("calibrated at %.2f s from %d sub-CITs: %s", cal.time_s,
-                              cal.sub_cits, self.describe(cal))
+                self.log.info("calibrated at %.2f s from %d sub-CITs: %s%s", cal.time_s,
+                              cal.sub_cits, self.describe(cal),
+                              "" if cal.applied else
+                              f" (aligned within {self.calibrator.min_correction_deg:g} deg: "
+                              f"not applied)")
             elif self._valid:
                 self.log.warning("calibration not valid at %.2f s (%s): bearings down-weighted",
                                  cal.time_s, cal.reason, key=f"calibration {cal.reason}")
@@ -396,7 +422,11 @@ class direct_path_calibrator(gr.basic_block):
         self._release()
 
     def calibration_at(self, time_s):
-        """The calibration after the newest sub-CIT centred at or before time_s, or None."""
+        """The calibration after the newest sub-CIT centred at or before time_s, or None;
+        before the first valid calibration of the first tune, that one."""
+        first = self._first_valid
+        if first is not None and time_s < first.time_s:
+            return first
         for t, cal in reversed(self._history):
             if t <= time_s + 1e-9:
                 return cal
@@ -423,9 +453,12 @@ class direct_path_calibrator(gr.basic_block):
         newest = self._history[-1][0] if self._history else -math.inf
         while self._held:
             t, msg = self._held[0]
-            # a hop without a time goes out with the one before it
+            # a hop without a time goes out with the one before it; before the first valid
+            # calibration a hop waits for it (an endfire array never gets one)
+            settling = self._first_valid is None and not self.calibrator.endfire and \
+                self.calibrator.restarts == 0 and len(self._history) < self.SETTLE_SUB_CITS
             if not (everything or len(self._held) > self.MAX_HELD or not math.isfinite(t)
-                    or newest > t):
+                    or (newest > t and not settling)):
                 break
             self._held.popleft()
             self._publish(msg, self.calibration_at(t) if math.isfinite(t) else None)
@@ -435,7 +468,7 @@ class direct_path_calibrator(gr.basic_block):
         key = pmt.intern("snapshots")
         snaps = pmt.dict_ref(msg, key, pmt.PMT_NIL)
         M = self.calibrator.num_elements
-        if ok and pmt.is_c32vector(snaps) and pmt.length(snaps) % M == 0 and pmt.length(snaps):
+        if ok and cal.applied and pmt.is_c32vector(snaps) and pmt.length(snaps) % M == 0 and pmt.length(snaps):
             x = np.asarray(pmt.c32vector_elements(snaps), np.complex64).reshape(-1, M)
             x = (x / cal.gains).astype(np.complex64).ravel()
             msg = pmt.dict_add(msg, key, pmt.init_c32vector(len(x), x.tolist()))
