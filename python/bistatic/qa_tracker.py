@@ -157,9 +157,9 @@ class qa_tracker(gr_unittest.TestCase):
         the eNB leg is almost still), so its Doppler crosses the 2 Hz notch at v^2 / (d
         lambda) = 198 Hz/s (truth from the path length's rate, checked here): five times
         the gap filler's 40 Hz/s, whose gate loses the echo on the far side and whose value
-        stays at the notch for a few hops. The detections beyond the notch that the
-        prediction explains are the echo: taken, the track stays within 5 cm (the filler's
-        notch taken as an interval instead: 2.3 m at the end)."""
+        stays at the notch for a few hops. The detections beyond the notch are the echo:
+        taken, the track stays within 5 cm (the filler's notch taken as an interval instead:
+        2.3 m at the end)."""
         rec = preset_receivers(1)
         u, n = np.array([1.0, 1.0]) / math.sqrt(2), np.array([1.0, -1.0]) / math.sqrt(2)
         d0, v = 2.0, 8.0
@@ -174,7 +174,13 @@ class qa_tracker(gr_unittest.TestCase):
                        notch_hz=2.0).run(dets_)
         e = position_errors_m(rows, traj)
         self.assertLess(e.max(), 0.05, e.max())
-        self.assertIn("rx1:notch_contradicted", {x for r in rows for x in r.flags})
+        # no row says "in the notch" for rx1 while its echo is clearly out of it (the gap
+        # filler's backward chain or the fusion's notch_contradicted takes those detections)
+        t_rows = np.array([r.time_s for r in rows])
+        f_true = np.interp(t_rows, f1[:, 0], f1[:, 1])
+        bridged = [r.time_s for r, f in zip(rows, f_true)
+                   if abs(f) > 4.0 and "rx1:notch" in r.flags]
+        self.assertEqual(bridged, [])
 
     def test_reversal_crosses_zero_at_every_receiver(self):
         """A 1-element pair, known start: out and back along y = 30 m at 2 m/s, the reversal
