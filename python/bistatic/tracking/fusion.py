@@ -199,10 +199,9 @@ class FusionEKF:
         gate, is the echo: the notch's interval there would be a false statement."""
         if self.notch_hz <= 0 or not len(freqs):
             return None
-        # the prediction to the step's time t (step() makes the same one)
+        # the prediction to the step's time t (step()'s, before a manoeuvre widens it)
         x, P = self.x, self.P
-        F, Q = self._FQ(max(t - self.t, 0.0))
-        self.x, self.P = F @ x, F @ P @ F.T + Q
+        _, _, self.x, self.P = self._predicted(t)
         try:
             dm = self._doppler_model(i, off)
             if dm is None:
@@ -253,25 +252,26 @@ class FusionEKF:
     def _max_doppler_innovation(self, meas):
         """The largest |innovation| / sigma of meas' plain Doppler measurements (not an
         interval, weight > 0) against the prediction; 0 without one."""
-        z = 0.0
+        d2 = 0.0
         for m in meas:
             if isinstance(m, DopplerMeasurement) and m.interval_hz is None and m.weight > 0 \
                     and math.isfinite(m.doppler_hz):
                 dm = self._doppler_model(m.receiver, m.offset_s)
                 if dm is not None:
-                    S = float(dm[1] @ self.P @ dm[1]) + self.r_dop / m.weight
-                    z = max(z, abs(m.doppler_hz - dm[0]) / math.sqrt(S))
-        return z
+                    d2 = max(d2, self._distance2(m.doppler_hz, dm[0], dm[1], self.r_dop / m.weight))
+        return math.sqrt(d2)
+
+    def _predicted(self, t):
+        """F and Q of the step to t, and the state and covariance predicted with them."""
+        F, Q = self._FQ(max(t - self.t, 0.0))
+        return F, Q, F @ self.x, F @ self.P @ F.T + Q
 
     def step(self, t, meas):
         """Predict to t, update with meas (DopplerMeasurement, AoaMeasurement, DetectionSet);
         a DetectionSet updates with the detection the prediction explains best (with the gap
         filler's value at t when that is the same echo). Returns the flags of the step."""
-        dt = max(t - self.t, 0.0)
-        F, Q = self._FQ(dt)
         P0 = self.P
-        self.x = F @ self.x
-        self.P = F @ P0 @ F.T + Q
+        F, Q, self.x, self.P = self._predicted(t)
         # a manoeuvre: a Doppler the prediction's spread does not explain (beyond
         # MANOEUVRE_SIGMA) says the white acceleration's q, a mean over the flight, is too
         # small for this step (the campaign's accelerations: median 0.05-1.2, p99 2-11 m/s^2);

@@ -185,6 +185,9 @@ class DopplerGapFiller:
         width = self.gate_hz + self.max_rate * dt
         pred = self._predict(t)
         keep = [i for i in idx if abs(freqs[i] - pred) <= width]
+        # the echo's power less 10 dB: below it a peak is a ghost, residue or sidelobe
+        floor = self._last_mag * NOTCH_REACQUIRE_RATIO \
+            if mags is not None and self._last_mag > 0 else None
         if self._in_notch():
             # the echo went into the notch: it comes out at its edge, at the rate it went in,
             # and is detected again within NOTCH_FADE_S of the edge (the canceller fades a slow
@@ -193,17 +196,15 @@ class DopplerGapFiller:
             edge = self.notch_hz + self.gate_hz + min((abs(self._slope()) + self.gate_hz) * dt,
                                                       self.max_rate * NOTCH_FADE_S)
             keep = [i for i in keep if abs(freqs[i]) <= edge]
-            if mags is not None and self._last_mag > 0:
+            if floor is not None:
                 # and at about the power it went in with (the canceller's loss outside the
                 # notch is small): a peak 10 dB weaker next to the notch edge is its residue
                 # or a sidelobe, not the echo
-                floor = self._last_mag * NOTCH_REACQUIRE_RATIO
                 keep = [i for i in keep if mags[i] >= floor]
-        if keep and mags is not None and self._last_mag > 0:
+        if keep and floor is not None:
             # only peaks 10 dB below the echo inside, one of the echo's power beyond: that is
             # the echo, turning faster than the gate grows (near a receiver), and the weak
             # ones a ghost or sidelobe; the hop is a miss (the gap's end takes the echo back)
-            floor = self._last_mag * NOTCH_REACQUIRE_RATIO
             if all(mags[i] < floor for i in keep) and \
                     any(mags[i] >= floor for i in idx if i not in keep):
                 keep = []

@@ -194,8 +194,7 @@ class FusionMethod:
         """Whether a sample is a miss bridged inside the detector's notch; also a miss before
         the receiver's first detection when that came at the notch edge (within two Doppler
         sigmas of it): the echo was not seen because it was coming out of the notch."""
-        filled = "interpolated" in s.flags or "extrapolated" in s.flags
-        if not filled or self.notch_hz <= 0:
+        if not s.filled or self.notch_hz <= 0:
             return False
         if "before_start" in s.flags:
             return abs(s.doppler_hz) <= self.notch_hz + 2.0 * self.ekf_args["doppler_sigma_hz"]
@@ -224,10 +223,9 @@ class FusionMethod:
                         else None
                         for i, s in enumerate(samples)]
         for i, s in enumerate(samples):
-            filled = "interpolated" in s.flags or "extrapolated" in s.flags
-            if seen_outside[i] is not None or not filled:
+            if seen_outside[i] is not None or not s.filled:
                 self.last_detected_s[i] = t
-            if not filled:
+            if not s.filled:
                 self.last_rate_hz_per_s[i] = abs(self.ekf.doppler_rate_hz_per_s[i])
         in_notch = [n and k is None for n, k in zip(in_notch, seen_outside)]
         # every receiver in the notch at once: the velocity is only known to lie in
@@ -288,8 +286,7 @@ class FusionMethod:
                 meas.append(DetectionSet(i, n.doppler_hz, n.aoa_deg, n.offset_s, s.doppler_hz,
                                          s.aoa_deg, s.aoa_sigma_deg))
                 continue
-            filled = "interpolated" in s.flags or "extrapolated" in s.flags
-            meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0 if filled else 1.0, 0.0))
+            meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0 if s.filled else 1.0, 0.0))
             if self.links[i].estimator is not None:
                 meas.append(AoaMeasurement(i, s.aoa_deg, 0.0, s.aoa_sigma_deg))
         flags = flags + self.ekf.step(t, meas)

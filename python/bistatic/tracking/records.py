@@ -116,6 +116,11 @@ class Sample:
     nearby: Optional[Nearby] = None
     aoa_sigma_deg: float = math.nan
 
+    @property
+    def filled(self):
+        """Whether the Doppler is a miss the gap filler bridged (interpolated, extrapolated)."""
+        return "interpolated" in self.flags or "extrapolated" in self.flags
+
 
 @dataclass
 class DopplerMeasurement:
