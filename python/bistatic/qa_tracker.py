@@ -49,6 +49,14 @@ def dets(name, noisy, seed=0, rec=None):
     return _cache[key]
 
 
+def path_rate_doppler_hz(r, p_before, p_after, dt_s):
+    """The Doppler of receiver dict r from the bistatic path length's rate between two
+    positions dt_s apart, -(d/dt)(|p - tx| + |p - rx|) / lambda (not the tracker's model)."""
+    tx, rx = np.asarray(r["illuminator_m"], float), np.asarray(r["position_m"], float)
+    path = [np.linalg.norm(q - tx) + np.linalg.norm(q - rx) for q in (p_before, p_after)]
+    return -(path[1] - path[0]) / dt_s / (299792458.0 / r["carrier_hz"])
+
+
 def errors(rows, name):
     return position_errors_m(rows, TRAJ[name])
 
@@ -102,21 +110,8 @@ class qa_tracker(gr_unittest.TestCase):
         rec = preset_receivers(1)
         traj = scene.WaypointTrajectory([(14.0, 30.0), (26.0, 30.0), (26.0, 40.0)], 3.0,
                                         turn_s=0.3, hold_s=[0.0, 4.0, 0.0])
-        hop, dets_ = 0.05, []
-        for r in rec:
-            tx, rx = np.asarray(r["illuminator_m"], float), np.asarray(r["position_m"], float)
-            lam = 299792458.0 / r["carrier_hz"]
-            for k in range(int(10.5 / hop)):
-                t = 0.3 + k * hop
-                path = [np.linalg.norm(traj.position(u) - tx) + np.linalg.norm(traj.position(u) - rx)
-                        for u in (t - 1e-3, t + 1e-3)]
-                f = -(path[1] - path[0]) / 2e-3 / lam
-                fs = [f] if abs(f) >= 2.0 else []
-                dets_.append(Detections(r["name"], t, k, True, (), np.array(fs), np.ones(len(fs)),
-                                        np.full(len(fs), 0.1), np.full(len(fs), 30.0),
-                                        np.zeros(len(fs), np.int32), fs[0] if fs else np.nan,
-                                        1.0, np.ones((len(fs), 1), np.complex64)))
-        dets_.sort(key=lambda d: d.time_s)
+        dets_, _ = self._path_rate_detections(rec, traj, 0.3, 10.8, 2.0)
+        self.assertEqual(len(dets_), 2 * 210)
         p0 = traj.position(0.3)
         rows = Tracker(rec, "fusion", p0, initial_time_s=0.3, notch_hz=2.0).run(dets_)
         t = np.array([r.time_s for r in rows])
@@ -132,14 +127,10 @@ class qa_tracker(gr_unittest.TestCase):
         none where |f| < notch_hz; the truth Doppler per receiver too."""
         dets_, truth = [], {}
         for r in rec:
-            tx, rx = np.asarray(r["illuminator_m"], float), np.asarray(r["position_m"], float)
-            lam = 299792458.0 / r["carrier_hz"]
             fr = []
             for k in range(int((t1 - t0) / hop)):
                 t = t0 + k * hop
-                path = [np.linalg.norm(traj.position(u) - tx) + np.linalg.norm(traj.position(u) - rx)
-                        for u in (t - 1e-3, t + 1e-3)]
-                f = -(path[1] - path[0]) / 2e-3 / lam
+                f = path_rate_doppler_hz(r, traj.position(t - 1e-3), traj.position(t + 1e-3), 2e-3)
                 fr.append((t, f))
                 fs = [f] if abs(f) >= notch_hz else []
                 dets_.append(Detections(r["name"], t, k, True, (), np.array(fs), np.ones(len(fs)),
@@ -341,10 +332,7 @@ class qa_tracker(gr_unittest.TestCase):
         links = make_links(rec)
 
         def doppler(r, p, v):
-            tx, rx = np.asarray(r["illuminator_m"], float), np.asarray(r["position_m"], float)
-            path = [np.linalg.norm(q - tx) + np.linalg.norm(q - rx)
-                    for q in (p - v * 1e-3, p + v * 1e-3)]
-            return -(path[1] - path[0]) / 2e-3 / (299792458.0 / r["carrier_hz"])
+            return path_rate_doppler_hz(r, p - v * 1e-3, p + v * 1e-3, 2e-3)
 
         p0, v_old, v_new = np.array([20.0, 30.0]), np.array([5.0, 0.0]), np.array([0.0, 5.0])
         ekf = FusionEKF(links, [1, 1], accel_mps2=3.0, doppler_sigma_hz=0.5)

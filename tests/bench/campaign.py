@@ -571,6 +571,17 @@ def _offline_tracker_class():
     return offline_tracker
 
 
+def track_cached(msgs, config, method, start):
+    """The rows of the tracker block (driven by hand: _offline_tracker_class) on the recorded
+    detections messages msgs of config's receivers (a cache's detections(config.names)), in
+    their recorded order; start "scenario" or "aoa"."""
+    trk = _offline_tracker_class()(config, method, "scenario" if start == "scenario" else None)
+    for m in msgs:
+        trk.handle_detections(m)
+    trk.finish()
+    return trk.rows_out
+
+
 def retrack_scene(cache_path, out_dir, methods=None):
     """The replay's trackers on a scene's cached detections: the same tracker block (its
     configuration, decoding and finish), fed the recorded messages in their recorded order,
@@ -578,7 +589,6 @@ def retrack_scene(cache_path, out_dir, methods=None):
     the cases' methods to run (default every case the scene was replayed with)."""
     import detection_cache
     from gnuradio.bistatic.track_sink import write_csv
-    offline_tracker = _offline_tracker_class()
     cache = detection_cache.read(cache_path)
     info = dict(cache.info)
     folder = os.path.join(out_dir, "scenes", info["id"])
@@ -591,11 +601,7 @@ def retrack_scene(cache_path, out_dir, methods=None):
     for subset, config in cache.configs.items():
         msgs = cache.detections(config.names)
         for method, start, csv_path in _outputs(folder, subset, cases):
-            trk = offline_tracker(config, method, "scenario" if start == "scenario" else None)
-            for m in msgs:
-                trk.handle_detections(m)
-            trk.finish()
-            write_csv(csv_path, trk.rows_out, config.names)
+            write_csv(csv_path, track_cached(msgs, config, method, start), config.names)
     info["retrack_s"] = round(time.monotonic() - t0, 1)
     info["retrack_cpu_s"] = round(time.process_time() - c0, 1)
     info["results"] = score(folder, out_dir, list(cache.configs), cases)

@@ -15,30 +15,19 @@ both Doppler errors. The scene runs with the known start (the campaign's "scenar
 """
 
 import argparse
-import io
 import os
 import sys
+import tempfile
 
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 
-def run(cache, method):
-    """Rows of method on the cache's "all" subset, with the known start."""
-    import campaign
-    tracker = campaign._offline_tracker_class()
-    config = cache.configs["all"]
-    trk = tracker(config, method, "scenario")
-    for m in cache.detections(config.names):
-        trk.handle_detections(m)
-    trk.finish()
-    return trk.rows_out
-
-
 def main(argv=None):
+    import campaign
     import detection_cache
-    from gnuradio.bistatic import geometry
+    from gnuradio.bistatic import evaluate, geometry
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("cache", help="a scene's detection cache (ID.zip)")
     ap.add_argument("--methods", default="fusion,baseline")
@@ -48,25 +37,31 @@ def main(argv=None):
     a = ap.parse_args(argv)
     try:
         cache = detection_cache.read(a.cache)
-    except (OSError, ValueError) as e:
-        sys.exit(f"fusion_residuals: {e}")
-    truth = np.genfromtxt(io.StringIO(cache.files["truth.csv"]), delimiter=",", names=True)
+        with tempfile.TemporaryDirectory() as tmp:
+            truth_csv = os.path.join(tmp, "truth.csv")
+            with open(truth_csv, "w") as f:
+                f.write(cache.files["truth.csv"])
+            truth = evaluate.read_truth(truth_csv)
+    except (OSError, ValueError, KeyError) as e:
+        sys.exit(f"fusion_residuals: {a.cache}: {e}")
     config = cache.configs["all"]
     names = config.names
+    msgs = cache.detections(names)
     out = {}
     for method in a.methods.split(","):
-        rows = run(cache, method)
+        # the campaign's "scenario" case: the known start
+        rows = campaign.track_cached(msgs, config, method, "scenario")
         t = np.array([r.time_s for r in rows])
         p = np.array([[r.x_m, r.y_m] for r in rows])
         v = np.array([[r.vx_mps, r.vy_mps] for r in rows])
         given = np.array([[r.doppler_hz[n] for n in names] for r in rows])
-        err = np.hypot(p[:, 0] - np.interp(t, truth["time_s"], truth["x_m"]),
-                       p[:, 1] - np.interp(t, truth["time_s"], truth["y_m"]))
-        f_true = np.stack([np.interp(t, truth["time_s"], truth[f"doppler_{n}_hz"])
+        x_true, y_true = evaluate.truth_at(truth, t)
+        err = np.hypot(p[:, 0] - x_true, p[:, 1] - y_true)
+        f_true = np.stack([np.interp(t, truth["time_s"], truth["doppler_hz"][n])
                            for n in names], 1)
         f_state = np.array([[geometry.doppler_and_gradient(
             pp[0], pp[1], vv[0], vv[1], np.asarray(rx.illuminator_m, float),
-            np.asarray(rx.position_m, float), 299792458.0 / rx.carrier_hz)[0]
+            np.asarray(rx.position_m, float), geometry.wavelength_m(rx.carrier_hz))[0]
             for rx in config.receivers] for pp, vv in zip(p, v)])
         out[method] = (t, err, given - f_true, f_state - f_true, f_true, rows)
         print(f"{method}: p90 {np.percentile(err, 90):.3f} m; Doppler error p90 per receiver "
