@@ -5,7 +5,8 @@
 (campaign.py --retrack): the cache keeps every message and configuration exactly, and the
 tracker run offline on it writes the same track, byte for byte, as the replay's trackers did
 on the recordings (one scene, every method and start, through replay.run and through the
-campaign's own multi-scenario graph)."""
+campaign's own multi-scenario graph); and the campaign's unobservable flag on a hand-made
+geometry."""
 
 import filecmp
 import os
@@ -130,6 +131,32 @@ class test_retrack_equals_replay(unittest.TestCase):
 
     def test_campaign_graph(self):
         self.check(*self.multi, ["all", "again"])
+
+
+class test_observability(unittest.TestCase):
+    """The campaign's unobservable flag on a hand-made truth: rx1 at (0, 0) with its eNB at
+    (-100, 0), rx2 at (50, 0) with its eNB at (150, 0). On the x axis every bistatic bisector
+    is the axis (cond(D) infinite); at (25, 30) the two rows mirror each other about x = 25,
+    (-1.612, -1.001) and (1.612, -1.001) / lambda, so cond(D) = 1.612 / 1.001 = 1.6."""
+
+    def test_seconds_and_longest_stretch(self):
+        t = np.round(np.arange(1000) * 0.01, 2)
+        x = np.full(t.size, 25.0)
+        y = np.where(t < 2.0, 0.0, 30.0)              # 2 s on the axis
+        f = np.where((t >= 3.0) & (t < 4.5), 0.5, 10.0)   # 1.5 s of both in the notch
+        cfg = ResolvedConfig("s.yml", [Receiver("rx1", [0.0, 0.0], [-100.0, 0.0], 1.86e9),
+                                       Receiver("rx2", [50.0, 0.0], [150.0, 0.0], 1.86e9)])
+        with tempfile.TemporaryDirectory() as tmp:
+            with open(os.path.join(tmp, "truth.csv"), "w") as fh:
+                fh.write("time_s,x_m,y_m,doppler_rx1_hz,doppler_rx2_hz\n")
+                for row in zip(t, x, y, f, -f):
+                    fh.write(",".join(f"{v:.2f}" for v in row) + "\n")
+            got = campaign.observability(tmp, cfg)
+        self.assertAlmostEqual(got["cond_over_s"], 2.0, places=6)
+        self.assertAlmostEqual(got["unobservable_s"], 3.5, places=6)
+        self.assertAlmostEqual(got["unobservable_run_s"], 2.0, places=6)
+        self.assertTrue(campaign.unobservable(got))
+        self.assertFalse(campaign.unobservable(dict(got, unobservable_run_s=0.99)))
 
 
 if __name__ == "__main__":

@@ -63,9 +63,12 @@ seconds per scene) and makes the same table, for every cached scene (or those of
 
 Per class and case (method-start): p50/p90/max of the position error pooled over the class's
 rows, the fraction of rows within 1 m, the worst scene's p90, and the p90 of the Doppler error
-(the track's doppler_<rx>_hz columns against the truth's). Printed, written to OUT/results.md
-(for docs/results.md) and OUT/results.json, with plots in OUT/plots (error CDFs per class;
-truth vs tracks of the worst scenes). Scenes already scored in OUT are not run again (delete
+(the track's doppler_<rx>_hz columns against the truth's); per scene the seconds unobservable
+from Doppler (observability: cond(D) > MAX_COND or every receiver's true Doppler in the
+notch), and per class the default's p90 without the scenes that stay unobservable for 1 s or
+more (the targets' table; the flag tells a tracker's loss from a flight nobody can follow).
+Printed, written to OUT/results.md (for docs/results.md) and OUT/results.json, with plots in
+OUT/plots (error CDFs per class; truth vs tracks of the worst scenes). Scenes already scored in OUT are not run again (delete
 OUT/scenes/ID to redo one; rerunning the same command continues an interrupted campaign);
 --report-only rebuilds the table from what is there; --keep keeps the recordings and --reuse
 replays them instead of simulating again. Every scene runs in its own niced process (--jobs
@@ -486,6 +489,36 @@ def _outputs(folder, subset, cases):
     return [(m, s, os.path.join(folder, f"track_{subset}_{m}_{s}.csv")) for m, s in cases]
 
 
+# the velocity is unobservable from Doppler when the bisectors are nearly parallel (cond(D)
+# above the trackers' MAX_COND: they regularise toward the previous velocity there) or when
+# every receiver's echo is in the notch (only |D v| < NOTCH_HZ is known); a scene with such a
+# stretch of at least UNOBSERVABLE_RUN_S seconds is flagged: no Doppler tracker can follow it
+# there, only AoA or the motion model carry the state through
+UNOBSERVABLE_RUN_S = 1.0
+
+
+def observability(folder, config):
+    """From the scene's truth.csv (positions, and the true Doppler of the path phases) and the
+    geometry of its resolved configuration (config.ResolvedConfig of every receiver): the
+    seconds in which the velocity is unobservable from Doppler, the longest such stretch, and
+    those of cond(D) > MAX_COND alone."""
+    from gnuradio.bistatic import evaluate, geometry
+    from gnuradio.bistatic.tracking.links import MAX_COND
+    truth = evaluate.read_truth(os.path.join(folder, "truth.csv"))
+    links = [(np.asarray(r.illuminator_m, float), np.asarray(r.array_centre_m, float),
+              geometry.wavelength_m(r.carrier_hz)) for r in config.receivers]
+    p = np.stack([truth["x_m"], truth["y_m"]], axis=1)
+    sv = np.array([np.linalg.svd(geometry.doppler_matrix(q, links), compute_uv=False) for q in p])
+    ill = sv[:, 0] > MAX_COND * sv[:, -1]
+    in_notch = np.all([np.abs(f) < NOTCH_HZ for f in truth["doppler_hz"].values()], axis=0)
+    dt = float(np.median(np.diff(truth["time_s"])))
+    bad = ill | in_notch
+    run = max((len(list(g)) for v, g in itertools.groupby(bad) if v), default=0)
+    return dict(unobservable_s=round(dt * float(np.sum(bad)), 2),
+                unobservable_run_s=round(dt * run, 2),
+                cond_over_s=round(dt * float(np.sum(ill)), 2))
+
+
 def score(folder, out_dir, subsets, cases):
     """Scores every subset's and case's track CSV in folder against its truth.csv: one result
     dict per (subset, case), with the errors saved beside the CSV (_err.npy, _dop.npy)."""
@@ -546,6 +579,7 @@ def run_scene(spec, out_dir, methods, keep, reuse=False, cache_dir=None):
     detection_cache.write(os.path.join(cache_dir, spec["id"] + ".zip"),
                           detection_cache.SceneCache(dict(info), configs, files, rec.messages,
                                                      rec.receivers))
+    info.update(observability(folder, configs["all"]))
     info["results"] = score(folder, out_dir, [r for r, _ in runs], cases)
     if not keep:
         for f in os.listdir(folder):
@@ -604,6 +638,7 @@ def retrack_scene(cache_path, out_dir, methods=None):
             write_csv(csv_path, track_cached(msgs, config, method, start), config.names)
     info["retrack_s"] = round(time.monotonic() - t0, 1)
     info["retrack_cpu_s"] = round(time.process_time() - c0, 1)
+    info.update(observability(folder, cache.configs["all"]))
     info["results"] = score(folder, out_dir, list(cache.configs), cases)
     with open(os.path.join(folder, "result.json"), "w") as f:
         json.dump(info, f, indent=1)
@@ -629,14 +664,23 @@ def _pool(out_dir, entries, kind):
     return np.concatenate(arrs) if arrs else np.zeros(0)
 
 
+def unobservable(info):
+    """Whether the scene has a stretch of UNOBSERVABLE_RUN_S or more unobservable from Doppler
+    (observability); a scene scored before the diagnostic existed counts as observable."""
+    return info.get("unobservable_run_s", 0.0) >= UNOBSERVABLE_RUN_S
+
+
 def class_rows(out_dir, infos):
-    """Per (class label, case) pooled statistics; the 3-receiver class also as best-2."""
+    """Per (class label, case) pooled statistics; the 3-receiver class also as best-2; a class
+    with scenes flagged unobservable also over its other scenes ("observable")."""
     groups = {}
     for info in infos:
         for r in info["results"]:
             case = f"{r['method']}-{r['start']}"
             if r["subset"] == "all":
                 groups.setdefault((info["cls"], case), []).append((info, r))
+                if not unobservable(info):
+                    groups.setdefault((info["cls"] + " observable", case), []).append((info, r))
         if info["receivers"] == 3:
             by_case = {}
             for r in info["results"]:
@@ -645,6 +689,10 @@ def class_rows(out_dir, infos):
             for case, rs in by_case.items():
                 best = min(rs, key=lambda r: r["p90_m"])
                 groups.setdefault((info["cls"] + " best-2", case), []).append((info, best))
+    # a class's observable rows only where some of its scenes are flagged
+    flagged = {i["cls"] for i in infos if unobservable(i)}
+    groups = {k: v for k, v in groups.items()
+              if not k[0].endswith(" observable") or k[0].split()[0] in flagged}
     rows = []
     for (cls, case), items in groups.items():
         good = [r for _, r in items if "error" not in r]
@@ -652,6 +700,7 @@ def class_rows(out_dir, infos):
         dop = _pool(out_dir, good, "dop")
         worst = max(items, key=lambda ir: ir[1].get("p90_m", math.inf))
         rows.append(dict(cls=cls, case=case, scenes=len(items), failed=len(items) - len(good),
+                         unobservable=sum(unobservable(i) for i, _ in items),
                          p50_m=float(np.percentile(err, 50)) if err.size else math.nan,
                          p90_m=float(np.percentile(err, 90)) if err.size else math.nan,
                          max_m=float(err.max()) if err.size else math.nan,
@@ -686,8 +735,11 @@ def targets(rows):
     whether the default (fusion) is within NEVER_LOSES of the best of paper and baseline, per
     start. Returns markdown lines."""
     p90 = {(r["cls"], r["case"]): r["p90_m"] for r in rows}
+    n_obs = {(r["cls"], r["case"]): r["scenes"] for r in rows}
+    n_flagged = {(r["cls"], r["case"]): r["unobservable"] for r in rows}
     out = ["| class | target | default p90 m | holds | fusion vs best of paper/baseline "
-           "(known start; AoA start) | never loses |", "|---|---|---|---|---|---|"]
+           "(known start; AoA start) | never loses | default p90 m without the unobservable "
+           "scenes |", "|---|---|---|---|---|---|---|"]
     for cls, (case, bound, what) in TARGETS.items():
         if (cls, case) not in p90:
             continue
@@ -705,9 +757,21 @@ def targets(rows):
                 continue
             cmp.append(f"{f:.3f} vs {min(best):.3f}")
             ok = ok and f <= NEVER_LOSES * min(best)
+        obs = (cls + " observable", case)
+        if obs in p90:
+            obs = f"{p90[obs]:.3f} ({n_obs[obs]} of {n_obs[(cls, case)]} scenes)"
+        else:
+            obs = "(all flagged)" if n_flagged[(cls, case)] else "(none flagged)"
         out.append(f"| {cls} | {target} | {got:.3f} | {'yes' if holds else '**no**'} | "
-                   f"{'; '.join(cmp)} | {'yes' if ok else '**no**'} |")
+                   f"{'; '.join(cmp)} | {'yes' if ok else '**no**'} | {obs} |")
     return out
+
+
+def _unobservable_cell(info):
+    if "unobservable_s" not in info:
+        return ""
+    flag = "**" if unobservable(info) else ""
+    return f"{flag}{info['unobservable_s']:.1f} ({info['unobservable_run_s']:.1f}){flag}"
 
 
 def markdown(rows, infos, command, wall_s):
@@ -733,11 +797,15 @@ def markdown(rows, infos, command, wall_s):
                      f"{r['doppler_p90_hz']:.2f} | {r['worst_scene']} ({r['worst_p90_m']:.2f}) |")
     lines += ["", "Issue 13's targets (default = fusion), p90 pooled over the class:", ""]
     lines += targets(rows)
+    lines += ["", f"Unobservable: seconds of the flight with cond(D) > MAX_COND or every "
+              f"receiver's true Doppler in the notch (|f| < {NOTCH_HZ:g} Hz), the longest stretch "
+              f"in brackets; in bold (flagged) when that stretch is {UNOBSERVABLE_RUN_S:g} s or "
+              "more."]
     lines += ["", "Scenes (cond = median cond(D) over the flight):", "",
               "| scene | s | rx | M | cond | RCS dBsm | vmax m/s | hover s | near-zero | data | "
-              "illuminator | phase err deg | all in notch s | sim s / CPU-s | replay s / CPU-s | "
-              "fusion-scenario p90 m | paper-scenario p90 m | "
-              "baseline-scenario p90 m |", "|" + "---|" * 18]
+              "illuminator | phase err deg | all in notch s | unobservable s (longest) | "
+              "sim s / CPU-s | replay s / CPU-s | fusion-scenario p90 m | paper-scenario p90 m | "
+              "baseline-scenario p90 m |", "|" + "---|" * 19]
     for i in infos:
         p90 = {f"{r['method']}-{r['start']}": r.get("p90_m", math.nan)
                for r in i["results"] if r["subset"] == "all"}
@@ -746,6 +814,7 @@ def markdown(rows, infos, command, wall_s):
                      f"{i['cond_median']:.1f} | {i['rcs_dbsm']} | {i['speed_max_mps']} | "
                      f"{i['hover_s']} | {nz} | {i['datatype'][:4]} | {i['illuminator'][:12]} | "
                      f"{i['max_phase_error_deg']} | {i.get('all_notch_s', '')} | "
+                     f"{_unobservable_cell(i)} | "
                      f"{i['simulate_s']:.0f} / {i.get('simulate_cpu_s', math.nan):.0f} | "
                      f"{i['replay_s']:.0f} / {i.get('replay_cpu_s', math.nan):.0f} | "
                      + " | ".join(f"{p90.get(c, math.nan):.3f}" for c in
