@@ -580,6 +580,7 @@ def run_scene(spec, out_dir, methods, keep, reuse=False, cache_dir=None):
                           detection_cache.SceneCache(dict(info), configs, files, rec.messages,
                                                      rec.receivers))
     info.update(observability(folder, configs["all"]))
+    info["initial_position_sigma_m"] = configs["all"].initial_position_sigma_m
     info["results"] = score(folder, out_dir, [r for r, _ in runs], cases)
     if not keep:
         for f in os.listdir(folder):
@@ -639,6 +640,7 @@ def retrack_scene(cache_path, out_dir, methods=None):
     info["retrack_s"] = round(time.monotonic() - t0, 1)
     info["retrack_cpu_s"] = round(time.process_time() - c0, 1)
     info.update(observability(folder, cache.configs["all"]))
+    info["initial_position_sigma_m"] = cache.configs["all"].initial_position_sigma_m
     info["results"] = score(folder, out_dir, list(cache.configs), cases)
     with open(os.path.join(folder, "result.json"), "w") as f:
         json.dump(info, f, indent=1)
@@ -701,6 +703,10 @@ def class_rows(out_dir, infos):
         worst = max(items, key=lambda ir: ir[1].get("p90_m", math.inf))
         rows.append(dict(cls=cls, case=case, scenes=len(items), failed=len(items) - len(good),
                          unobservable=sum(unobservable(i) for i, _ in items),
+                         # the first row's error over the known start's sigma, worst scene
+                         first_sigmas=max((r["first_m"] / i["initial_position_sigma_m"]
+                                           for i, r in items if r.get("first_m") is not None
+                                           and i.get("initial_position_sigma_m")), default=None),
                          p50_m=float(np.percentile(err, 50)) if err.size else math.nan,
                          p90_m=float(np.percentile(err, 90)) if err.size else math.nan,
                          max_m=float(err.max()) if err.size else math.nan,
@@ -739,7 +745,9 @@ def targets(rows):
     n_flagged = {(r["cls"], r["case"]): r["unobservable"] for r in rows}
     out = ["| class | target | default p90 m | holds | fusion vs best of paper/baseline "
            "(known start; AoA start) | never loses | default p90 m without the unobservable "
-           "scenes |", "|---|---|---|---|---|---|---|"]
+           "scenes | known start: first row's error, worst, in start sigmas |",
+           "|---|---|---|---|---|---|---|---|"]
+    first = {(r["cls"], r["case"]): r["first_sigmas"] for r in rows}
     for cls, (case, bound, what) in TARGETS.items():
         if (cls, case) not in p90:
             continue
@@ -763,8 +771,13 @@ def targets(rows):
         else:
             obs = "(all flagged)" if n_flagged[(cls, case)] else "(none flagged)"
         out.append(f"| {cls} | {target} | {got:.3f} | {'yes' if holds else '**no**'} | "
-                   f"{'; '.join(cmp)} | {'yes' if ok else '**no**'} | {obs} |")
+                   f"{'; '.join(cmp)} | {'yes' if ok else '**no**'} | {obs} | "
+                   f"{_sigmas(first.get((cls, 'fusion-scenario')))} |")
     return out
+
+
+def _sigmas(x):
+    return "" if x is None else f"{x:.1f}"
 
 
 def _unobservable_cell(info):
