@@ -143,17 +143,41 @@ class qa_gapfill(gr_unittest.TestCase):
         self.assertFalse(any("notch" in h.flags for h in far))
 
     def test_notch_gap_on_one_side_is_half_the_notch(self):
-        """The echo slows from -6 Hz into a 2 Hz notch and comes out at -3 Hz on the same side
-        (in between it was somewhere in (-2, 0) Hz, the notch hides where): the bridged hops
-        are -1 Hz, the middle of that side, not the line between the edges (about -2.5 Hz)."""
-        seq = [([-6.0 + 0.5 * k], None) for k in range(8)] + [([], None)] * 20 + \
+        """The echo slows from -6 Hz into a 2 Hz notch, decaying toward 0 Hz as a drone
+        braking into a hover does (-6 exp(-t / 0.33 s): its rate falls with it), and comes
+        out at -3 Hz on the same side (in between it was somewhere in (-2, 0) Hz, the notch
+        hides where): the bridged hops are -1 Hz, the middle of that side, not the line
+        between the edges (about -2.5 Hz)."""
+        seq = [([-6.0 * np.exp(-0.15 * k)], None) for k in range(8)] + [([], None)] * 20 + \
             [([-3.0 - 0.5 * k], None) for k in range(4)]
         out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
         self.assertEqual(len(out), 32)
         gap = out[8:28]
         self.assertTrue(all("notch" in h.flags and "notch_crossing" not in h.flags for h in gap))
         for h in gap:
+            self.assertIn("notch_one_sided", h.flags)
             self.assertAlmostEqual(h.doppler_hz, -1.0, places=9)
+
+    def test_steady_entry_into_the_notch_may_cross_it(self):
+        """flight-120s-00's rx1: the echo goes into a 2 Hz notch from above at a steady
+        -16 Hz/s (a leg turning across the receiver's iso-Doppler line, not a braking drone),
+        crosses 0 inside it, sits at -1.7 Hz for 4 s and comes back out above. In and out on
+        the same side does not say which side it stayed on: the bridged hops are the notch's
+        two-sided |f| < 2 Hz (flag notch without notch_one_sided) at its middle, 0 Hz, 1.7 Hz
+        from the truth; the one-sided rule's +1 Hz was 2.7 Hz off for the whole stay, and the
+        fusion's interval (0, 2) Hz pushed the track 10 m away."""
+        t = 0.05 * np.arange(140)
+        truth = np.where(t < 0.5, 10.0 - 16.0 * t, -1.7)
+        truth = np.where(t >= 6.0, -1.7 + 16.0 * (t - 6.0), truth)
+        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        stay = [h for h, f in zip(out, truth) if abs(f) < 2.0]
+        self.assertGreater(len(stay), 100)
+        for h in stay:
+            self.assertIn("notch", h.flags)
+            self.assertNotIn("notch_one_sided", h.flags)
+            self.assertAlmostEqual(h.doppler_hz, 0.0, places=9)
 
     def test_weak_peak_at_the_notch_edge_is_not_the_echo(self):
         """The echo (|R| 1) slows from 6 Hz into a 2 Hz notch at -10 Hz/s and stays inside;

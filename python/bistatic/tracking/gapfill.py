@@ -86,6 +86,11 @@ DOMINANT_SHARE = 0.9
 # the track has taken, must persist to replace the track (see DopplerGapFiller._emerged)
 EMERGE_HOPS = 4
 
+# the span (s) of the last estimates whose quadratic tells how the Doppler went into the notch
+# (DopplerGapFiller._entry_turns_before_zero): long enough that the detections' 0.05-0.1 Hz noise
+# leaves its curvature to about 1 Hz/s^2, short against a leg's turn
+ENTRY_FIT_S = 1.0
+
 # offline, the hops of a track segment (from its start or re-acquisition) younger than this wait
 # in the filler: a segment that began on an LTE ghost line while the echo was in the notch is
 # rewritten as the notch's when the echo emerges (see DopplerGapFiller._rewrite_ghost_segment)
@@ -301,8 +306,11 @@ class DopplerGapFiller:
             if hop.snaps is not None:
                 snap = np.asarray(hop.snaps[chosen])
         if not self._history or hop.time_s > self._history[-1][0]:
-            self._history.append((hop.time_s, float(f)))
-            del self._history[:-8]
+            h = self._history
+            h.append((hop.time_s, float(f)))
+            # the last 8, and those within ENTRY_FIT_S (_entry_turns_before_zero)
+            while len(h) > 8 and h[0][0] < h[-1][0] - ENTRY_FIT_S:
+                h.pop(0)
         return Hop(self.receiver, hop.time_s, hop.hop_index, float(f),
                    tuple(hop.flags + flags), hop.count, snap, mag,
                    Candidates(hop.f, hop.snaps, hop.mag))
@@ -370,6 +378,12 @@ class DopplerGapFiller:
         # whose mean is half the notch (the straight line between the edges is biased to them)
         one_sided = self._in_notch() and not crossing and f_next * self._history[-1][1] > 0 \
             and abs(f_next) <= self.notch_hz + self.gate_hz
+        # ... if it went in slowing down (an approach to a hover: its Doppler decays toward 0 and
+        # turns before it), not at a rate that carries it through 0 (a crossing, after which
+        # it may sit on the other side and come back): then the side is unknown, |f| < notch,
+        # and its middle, 0 Hz, the value
+        unknown_side = one_sided and not self._entry_turns_before_zero()
+        one_sided = one_sided and not unknown_side
         for hop in self._pending:
             keep, gated = self._classify(hop)
             if keep:
@@ -379,12 +393,37 @@ class DopplerGapFiller:
             f = f0 + (f_next - f0) * (hop.time_s - t0) / (t_next - t0)
             if one_sided:
                 f = math.copysign(0.5 * self.notch_hz, f_next)
+            elif unknown_side:
+                f = 0.0
             notch = (["notch"] + (["notch_crossing"] if crossing else []) +
                      (["notch_one_sided"] if one_sided else [])) if self._in_notch() else []
             out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if gated else []) +
                                   notch))
         self._pending = []
         return out
+
+    def _entry_turns_before_zero(self):
+        """Whether the Doppler went into the notch slowing down: the quadratic through the
+        last estimates before it (ENTRY_FIT_S; rate and curvature at the last one) turns before
+        reaching 0 Hz. An echo decelerating into a hover decays toward 0 (f f'' > 0: for an
+        exponential approach the quadratic's vertex is at half the last value) and stays on
+        its side; one going in at a steady or growing rate (f'' = 0 or of f's sign: a leg
+        turning across the iso-Doppler line) crosses 0, and coming back out on the side it
+        went in says nothing about where it was in between (it may sit on the other side)."""
+        h = [(t, f) for t, f in self._history if t >= self._history[-1][0] - ENTRY_FIT_S]
+        if len(h) < 3:
+            return False
+        t = np.array([x[0] for x in h]) - h[-1][0]
+        u = np.array([x[1] for x in h]) * math.copysign(1.0, h[-1][1])
+        if np.ptp(t) <= 0:
+            return False
+        c2, c1, c0 = np.polyfit(t, u, 2)
+        s, k = c1, 2.0 * c2      # rate and curvature at the last estimate (toward 0: s < 0)
+        if s >= 0:
+            return True          # not heading into the notch
+        if k <= 0:
+            return False         # steady or accelerating toward 0: it crosses
+        return c0 - s * s / (2.0 * k) > 0.0
 
     def _extrapolate(self, hop):
         keep, gated = self._classify(hop)
