@@ -179,6 +179,24 @@ class qa_gapfill(gr_unittest.TestCase):
             self.assertNotIn("notch_one_sided", h.flags)
             self.assertAlmostEqual(h.doppler_hz, 0.0, places=9)
 
+    def test_short_stay_turned_on_its_side(self):
+        """The echo comes down to a 2 Hz notch at a nearly steady -4 Hz/s and turns inside it
+        at +1 Hz (a rounded turn: f = sqrt(1 + (4 (t - 2 s))^2) Hz; its curvature is 2 Hz/s^2
+        at the edge, too little for the last second before it to show the turn), out again
+        above after 0.87 s. At the rate it went in it could not have reached 0 and come back in
+        that time (4 |f| / |f'| = 2.3 s): the bridged hops are one-sided, +1 Hz (the truth
+        there is 1-2 Hz), not the two-sided |f| < 2 Hz."""
+        t = 0.05 * np.arange(80)
+        truth = np.sqrt(1.0 + (4.0 * (t - 2.0)) ** 2)
+        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        stay = [h for h, f in zip(out, truth) if abs(f) < 2.0]
+        self.assertGreater(len(stay), 10)
+        for h in stay:
+            self.assertIn("notch_one_sided", h.flags)
+            self.assertAlmostEqual(h.doppler_hz, 1.0, places=9)
+
     def test_weak_peak_at_the_notch_edge_is_not_the_echo(self):
         """The echo (|R| 1) slows from 6 Hz into a 2 Hz notch at -10 Hz/s and stays inside;
         during the stay a peak 20 dB weaker (|R| 0.1: canceller residue, a sidelobe) shows

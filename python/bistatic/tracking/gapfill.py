@@ -87,7 +87,7 @@ DOMINANT_SHARE = 0.9
 EMERGE_HOPS = 4
 
 # the span (s) of the last estimates whose quadratic tells how the Doppler went into the notch
-# (DopplerGapFiller._entry_turns_before_zero): long enough that the detections' 0.05-0.1 Hz noise
+# (DopplerGapFiller._stays_on_its_side): long enough that the detections' 0.05-0.1 Hz noise
 # leaves its curvature to about 1 Hz/s^2, short against a leg's turn
 ENTRY_FIT_S = 1.0
 
@@ -308,7 +308,7 @@ class DopplerGapFiller:
         if not self._history or hop.time_s > self._history[-1][0]:
             h = self._history
             h.append((hop.time_s, float(f)))
-            # the last 8, and those within ENTRY_FIT_S (_entry_turns_before_zero)
+            # the last 8, and those within ENTRY_FIT_S (_stays_on_its_side)
             while len(h) > 8 and h[0][0] < h[-1][0] - ENTRY_FIT_S:
                 h.pop(0)
         return Hop(self.receiver, hop.time_s, hop.hop_index, float(f),
@@ -378,11 +378,10 @@ class DopplerGapFiller:
         # whose mean is half the notch (the straight line between the edges is biased to them)
         one_sided = self._in_notch() and not crossing and f_next * self._history[-1][1] > 0 \
             and abs(f_next) <= self.notch_hz + self.gate_hz
-        # ... if it went in slowing down (an approach to a hover: its Doppler decays toward 0 and
-        # turns before it), not at a rate that carries it through 0 (a crossing, after which
-        # it may sit on the other side and come back): then the side is unknown, |f| < notch,
+        # ... if it turned on that side (_stays_on_its_side), not through 0 and back (a crossing
+        # after which it may sit on the other side): else the side is unknown, |f| < notch,
         # and its middle, 0 Hz, the value
-        unknown_side = one_sided and not self._entry_turns_before_zero()
+        unknown_side = one_sided and not self._stays_on_its_side(t_next, f_next)
         one_sided = one_sided and not unknown_side
         for hop in self._pending:
             keep, gated = self._classify(hop)
@@ -402,28 +401,36 @@ class DopplerGapFiller:
         self._pending = []
         return out
 
-    def _entry_turns_before_zero(self):
-        """Whether the Doppler went into the notch slowing down: the quadratic through the
-        last estimates before it (ENTRY_FIT_S; rate and curvature at the last one) turns before
-        reaching 0 Hz. An echo decelerating into a hover decays toward 0 (f f'' > 0: for an
-        exponential approach the quadratic's vertex is at half the last value) and stays on
-        its side; one going in at a steady or growing rate (f'' = 0 or of f's sign: a leg
-        turning across the iso-Doppler line) crosses 0, and coming back out on the side it
-        went in says nothing about where it was in between (it may sit on the other side)."""
+    def _stays_on_its_side(self, t_next, f_next):
+        """Whether an echo that went into the notch and comes out at f_next (t_next) on the
+        side it went in turned on that side, not through 0 and back: either the quadratic
+        through the last estimates before it (ENTRY_FIT_S; rate s and curvature k at the last
+        one) turns before 0 Hz (an echo braking into a hover decays toward 0, f f'' > 0: for an
+        exponential approach the vertex is at half the last value), or the stay is too short
+        for it to reach 0 and come back at the rate it went in (the parabola that leaves the
+        last estimate at rate s and meets f_next at t_next has its vertex on that side; for a
+        symmetric stay: T < 4 |f_0| / |s|). An echo going in at a steady or growing rate that
+        stays longer crosses 0 (a leg turning across the iso-Doppler line), and coming back out
+        on the side it went in says nothing about where it was in between."""
         h = [(t, f) for t, f in self._history if t >= self._history[-1][0] - ENTRY_FIT_S]
         if len(h) < 3:
             return False
         t = np.array([x[0] for x in h]) - h[-1][0]
-        u = np.array([x[1] for x in h]) * math.copysign(1.0, h[-1][1])
+        g = math.copysign(1.0, h[-1][1])
+        u = np.array([x[1] for x in h]) * g
         if np.ptp(t) <= 0:
             return False
         c2, c1, c0 = np.polyfit(t, u, 2)
         s, k = c1, 2.0 * c2      # rate and curvature at the last estimate (toward 0: s < 0)
         if s >= 0:
             return True          # not heading into the notch
-        if k <= 0:
-            return False         # steady or accelerating toward 0: it crosses
-        return c0 - s * s / (2.0 * k) > 0.0
+        if k > 0 and c0 - s * s / (2.0 * k) > 0.0:
+            return True          # slowing down: turns before 0
+        T = t_next - h[-1][0]
+        if not T > 0:
+            return True
+        k_stay = 2.0 * (g * f_next - c0 - s * T) / (T * T)
+        return k_stay > 0 and c0 - s * s / (2.0 * k_stay) > 0.0
 
     def _extrapolate(self, hop):
         keep, gated = self._classify(hop)
