@@ -197,6 +197,24 @@ class qa_gapfill(gr_unittest.TestCase):
             self.assertIn("notch_one_sided", h.flags)
             self.assertAlmostEqual(h.doppler_hz, 1.0, places=9)
 
+    def test_slowing_crossing_follows_its_bend(self):
+        """The echo crosses a 2 Hz notch slowing down (f = 4 - 4 t + 0.6 t^2 Hz: -3.4 Hz/s
+        going in at 0.54 s, -1.3 Hz/s coming out at 2.28 s; known-start-M1-10's two receivers
+        cross so, both at once). The crossing's bridged hops (flag notch_crossing) follow the
+        parabola that leaves the last detection at the rate the echo went in and meets the
+        first one after: the truth here to 0.05 Hz; the straight line between the edges is up
+        to 0.45 Hz off in the middle."""
+        t = 0.05 * np.arange(60)
+        truth = 4.0 - 4.0 * t + 0.6 * t * t
+        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        gap = [(h, f) for h, f in zip(out, truth) if abs(f) < 2.0]
+        self.assertGreater(len(gap), 30)
+        self.assertTrue(all("notch_crossing" in h.flags for h, _ in gap))
+        err = max(abs(h.doppler_hz - f) for h, f in gap)
+        self.assertLess(err, 0.05, err)
+
     def test_weak_peak_at_the_notch_edge_is_not_the_echo(self):
         """The echo (|R| 1) slows from 6 Hz into a 2 Hz notch at -10 Hz/s and stays inside;
         during the stay a peak 20 dB weaker (|R| 0.1: canceller residue, a sidelobe) shows

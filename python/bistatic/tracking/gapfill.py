@@ -383,6 +383,21 @@ class DopplerGapFiller:
         # and its middle, 0 Hz, the value
         unknown_side = one_sided and not self._stays_on_its_side(t_next, f_next)
         one_sided = one_sided and not unknown_side
+        # a crossing: the parabola that leaves the last estimate at the rate the echo went in
+        # and meets f_next (an echo slowing down through 0 moves fastest at the edge it went
+        # in at, and the straight line between the edges is then off by a good part of the
+        # notch in the middle), inside the notch; it comes out at least at half its mean rate
+        # across (as _crossing has it), which bounds the entry rate taken to 1.5 times that
+        t_in, f_in = self._history[-1]
+        bend = 0.0
+        T = t_next - t_in
+        if crossing and T > 0:
+            fit = self._entry_fit()
+            mean_rate = (f_next - f_in) / T
+            s_in = 0.0 if fit is None else fit[1]
+            if s_in * mean_rate > 0:
+                s_in = math.copysign(min(abs(s_in), 1.5 * abs(mean_rate)), s_in)
+                bend = (mean_rate - s_in) / T   # half the curvature
         for hop in self._pending:
             keep, gated = self._classify(hop)
             if keep:
@@ -390,6 +405,11 @@ class DopplerGapFiller:
                 continue
             t0, f0 = self._history[-1]
             f = f0 + (f_next - f0) * (hop.time_s - t0) / (t_next - t0)
+            if bend:
+                tau = hop.time_s - t_in
+                f = f_in + (f_next - f_in) * tau / (t_next - t_in) + \
+                    bend * tau * (tau - (t_next - t_in))
+                f = min(max(f, -self.notch_hz), self.notch_hz)
             if one_sided:
                 f = math.copysign(0.5 * self.notch_hz, f_next)
             elif unknown_side:
@@ -400,6 +420,16 @@ class DopplerGapFiller:
                                   notch))
         self._pending = []
         return out
+
+    def _entry_fit(self):
+        """(value, rate, half the curvature) at the last estimate of the quadratic through the
+        estimates of the last ENTRY_FIT_S before it, or None with fewer than 3."""
+        h = [(t, f) for t, f in self._history if t >= self._history[-1][0] - ENTRY_FIT_S]
+        t = np.array([x[0] for x in h]) - h[-1][0]
+        if len(h) < 3 or np.ptp(t) <= 0:
+            return None
+        c2, c1, c0 = np.polyfit(t, np.array([x[1] for x in h]), 2)
+        return float(c0), float(c1), float(c2)
 
     def _stays_on_its_side(self, t_next, f_next):
         """Whether an echo that went into the notch and comes out at f_next (t_next) on the
@@ -412,15 +442,12 @@ class DopplerGapFiller:
         symmetric stay: T < 4 |f_0| / |s|). An echo going in at a steady or growing rate that
         stays longer crosses 0 (a leg turning across the iso-Doppler line), and coming back out
         on the side it went in says nothing about where it was in between."""
-        h = [(t, f) for t, f in self._history if t >= self._history[-1][0] - ENTRY_FIT_S]
-        if len(h) < 3:
+        fit = self._entry_fit()
+        if fit is None:
             return False
-        t = np.array([x[0] for x in h]) - h[-1][0]
+        h = self._history
         g = math.copysign(1.0, h[-1][1])
-        u = np.array([x[1] for x in h]) * g
-        if np.ptp(t) <= 0:
-            return False
-        c2, c1, c0 = np.polyfit(t, u, 2)
+        c0, c1, c2 = fit[0] * g, fit[1] * g, fit[2] * g
         s, k = c1, 2.0 * c2      # rate and curvature at the last estimate (toward 0: s < 0)
         if s >= 0:
             return True          # not heading into the notch
