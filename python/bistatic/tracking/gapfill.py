@@ -36,9 +36,11 @@ flagged ``extrapolated,before_start``.
 Output per hop: a records.Hop (flags: single, averaged, interpolated, extrapolated, gated,
 reacquired, before_start, invalid, after_time_backwards, notch (a miss bridged while the
 estimate was at the detector's notch: the echo is most likely inside it; between two edges on
-the same side it is half the notch, the mean of that side, and flagged notch_one_sided),
+the same side, when the echo turned on that side (it went in braking, or the stay is too short
+to reach 0 Hz and come back), it is half the notch, the mean of that side, and flagged
+notch_one_sided, else 0 Hz, the middle of the notch, the side unknown),
 notch_crossing (such a miss between the two edges at about the rate the echo went in: the
-straight line is an estimate), ghost_rewritten (offline: a hop of a segment that began on
+parabola from the rate it went in to the edge it came out at is an estimate), ghost_rewritten (offline: a hop of a segment that began on
 an LTE ghost line while the echo was in the notch, rewritten as a miss in the notch once the
 echo emerged), backward (a hop before a gap's end whose lone detection, of the echo's power,
 continues back from the estimate that ended the gap: the echo turned faster than the forward
