@@ -200,10 +200,10 @@ class qa_gapfill(gr_unittest.TestCase):
     def test_slowing_crossing_follows_its_bend(self):
         """The echo crosses a 2 Hz notch slowing down (f = 4 - 4 t + 0.6 t^2 Hz: -3.4 Hz/s
         going in at 0.54 s, -1.3 Hz/s coming out at 2.28 s; known-start-M1-10's two receivers
-        cross so, both at once). The crossing's bridged hops (flag notch_crossing) follow the
-        parabola that leaves the last detection at the rate the echo went in and meets the
-        first one after: the truth here to 0.05 Hz; the straight line between the edges is up
-        to 0.45 Hz off in the middle."""
+        cross so, both at once). Offline the crossing's bridged hops (flag notch_crossing)
+        follow the cubic between the rates the echo went in and came out at (here the
+        parabola itself): the truth to 0.05 Hz; the straight line between the edges is up to
+        0.45 Hz off in the middle."""
         t = 0.05 * np.arange(60)
         truth = 4.0 - 4.0 * t + 0.6 * t * t
         seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
@@ -214,6 +214,29 @@ class qa_gapfill(gr_unittest.TestCase):
         self.assertTrue(all("notch_crossing" in h.flags for h, _ in gap))
         err = max(abs(h.doppler_hz - f) for h, f in gap)
         self.assertLess(err, 0.05, err)
+
+    def test_s_shaped_crossing_follows_both_rates(self):
+        """The echo crosses a 2 Hz notch fast, slow, fast (f = -2 (t - 2) - 0.5 (t - 2)^3 Hz:
+        -3.1 Hz/s at both edges, -2 Hz/s at 0 Hz; 3rx-00's rx3 crosses so). Offline the
+        crossing's misses wait for the rate the echo comes out at and follow the cubic between
+        both rates: the truth to 0.05 Hz (each rate from a quadratic fit of a cubic); the
+        straight line is 0.12 Hz off a quarter of the way across, and a parabola from the
+        entry rate alone bends the other way (0.27 Hz off)."""
+        t = 0.05 * np.arange(80)
+        x = t - 2.0
+        truth = -2.0 * x - 0.5 * x ** 3
+        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        self.assertEqual([h.time_s for h in out], sorted(h.time_s for h in out))
+        gap = [(h, f) for h, f in zip(out, truth) if abs(f) < 2.0]
+        self.assertGreater(len(gap), 30)
+        self.assertTrue(all("notch_crossing" in h.flags for h, _ in gap))
+        err = max(abs(h.doppler_hz - f) for h, f in gap)
+        self.assertLess(err, 0.08, err)
+        for h, f in zip(out, truth):
+            if abs(f) >= 2.0:
+                self.assertAlmostEqual(h.doppler_hz, f, places=9)
 
     def test_weak_peak_at_the_notch_edge_is_not_the_echo(self):
         """The echo (|R| 1) slows from 6 Hz into a 2 Hz notch at -10 Hz/s and stays inside;

@@ -39,8 +39,9 @@ estimate was at the detector's notch: the echo is most likely inside it; between
 the same side, when the echo turned on that side (it went in braking, or the stay is too short
 to reach 0 Hz and come back), it is half the notch, the mean of that side, and flagged
 notch_one_sided, else 0 Hz, the middle of the notch, the side unknown),
-notch_crossing (such a miss between the two edges at about the rate the echo went in: the
-parabola from the rate it went in to the edge it came out at is an estimate), ghost_rewritten (offline: a hop of a segment that began on
+notch_crossing (such a miss between the two edges at about the rate the echo went in: offline
+the cubic between the rates it went in and came out at is an estimate, online the straight
+line), ghost_rewritten (offline: a hop of a segment that began on
 an LTE ghost line while the echo was in the notch, rewritten as a miss in the notch once the
 echo emerged), backward (a hop before a gap's end whose lone detection, of the echo's power,
 continues back from the estimate that ended the gap: the echo turned faster than the forward
@@ -92,6 +93,9 @@ EMERGE_HOPS = 4
 # (DopplerGapFiller._stays_on_its_side): long enough that the detections' 0.05-0.1 Hz noise
 # leaves its curvature to about 1 Hz/s^2, short against a leg's turn
 ENTRY_FIT_S = 1.0
+
+# offline, hops a crossing's misses wait at most for the rate the echo comes out at
+EXIT_WAIT_HOPS = 30
 
 # offline, the hops of a track segment (from its start or re-acquisition) younger than this wait
 # in the filler: a segment that began on an LTE ghost line while the echo was in the notch is
@@ -160,6 +164,8 @@ class DopplerGapFiller:
         self._held = []         # offline: output hops of the current segment (HOLD_S)
         self._segment_t = None  # time of the current segment's first estimate
         self._segment_from = None   # index in _held of the segment's first hop (None: released)
+        self._crossing_wait = None   # offline: a crossing's misses waiting for its exit rate
+        self._after = []        # the hops after them, held in order meanwhile
         self._started = False
         self._last_time = -math.inf
         self._backwards_flag = False
@@ -246,7 +252,7 @@ class DopplerGapFiller:
         if self._backwards_flag:
             hop.flags.append("after_time_backwards")
             self._backwards_flag = False
-        out = self._hold(self._process(hop))
+        out = self._hold(self._after_crossing(self._process(hop)))
         if "eos" in det.flags:
             out += self.flush()
         return out
@@ -268,6 +274,7 @@ class DopplerGapFiller:
         """End of stream: resolve everything still waiting (extrapolated)."""
         self.eos = True
         out, self._held = self._held, []
+        out += self._after_crossing([], final=True)
         while self._pending:
             out.append(self._extrapolate(self._pending.pop(0)))
         if self._prestart:
@@ -385,21 +392,24 @@ class DopplerGapFiller:
         # and its middle, 0 Hz, the value
         unknown_side = one_sided and not self._stays_on_its_side(t_next, f_next)
         one_sided = one_sided and not unknown_side
-        # a crossing: the parabola that leaves the last estimate at the rate the echo went in
-        # and meets f_next (an echo slowing down through 0 moves fastest at the edge it went
-        # in at, and the straight line between the edges is then off by a good part of the
-        # notch in the middle), inside the notch; it comes out at least at half its mean rate
-        # across (as _crossing has it), which bounds the entry rate taken to 1.5 times that
+        # a crossing, offline: its misses wait for the rate the echo comes out at and follow
+        # the cubic between the rate it went in and that one (_resolve_crossing): an echo
+        # slowing down through 0 Hz moves fastest at the edge it went in at, one passing a
+        # receiver fastest in the middle, and the straight line between the edges is then off
+        # by a good part of the notch; one rate alone (a parabola) bends every symmetric
+        # crossing the wrong way. Online, and with detections among the misses: the line
         t_in, f_in = self._history[-1]
-        bend = 0.0
         T = t_next - t_in
-        if crossing and T > 0:
+        if crossing and T > 0 and self.latency_hops is None and self._crossing_wait is None \
+                and not any(self._classify(h)[0] for h in self._pending):
             fit = self._entry_fit()
-            mean_rate = (f_next - f_in) / T
-            s_in = 0.0 if fit is None else fit[1]
-            if s_in * mean_rate > 0:
-                s_in = math.copysign(min(abs(s_in), 1.5 * abs(mean_rate)), s_in)
-                bend = (mean_rate - s_in) / T   # half the curvature
+            m = (f_next - f_in) / T
+            s_in = m if fit is None or fit[1] * m <= 0 else \
+                math.copysign(min(abs(fit[1]), 1.5 * abs(m)), m)
+            self._crossing_wait = (list(self._pending), t_in, f_in, s_in, t_next,
+                                   float(f_next), [self._classify(h)[1] for h in self._pending])
+            self._pending = []
+            return []
         for hop in self._pending:
             keep, gated = self._classify(hop)
             if keep:
@@ -407,11 +417,6 @@ class DopplerGapFiller:
                 continue
             t0, f0 = self._history[-1]
             f = f0 + (f_next - f0) * (hop.time_s - t0) / (t_next - t0)
-            if bend:
-                tau = hop.time_s - t_in
-                f = f_in + (f_next - f_in) * tau / (t_next - t_in) + \
-                    bend * tau * (tau - (t_next - t_in))
-                f = min(max(f, -self.notch_hz), self.notch_hz)
             if one_sided:
                 f = math.copysign(0.5 * self.notch_hz, f_next)
             elif unknown_side:
@@ -421,6 +426,56 @@ class DopplerGapFiller:
             out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if gated else []) +
                                   notch))
         self._pending = []
+        return out
+
+    def _after_crossing(self, out, final=False):
+        """Offline: while a crossing's misses wait for the exit rate (_crossing_wait), the
+        hops after them wait too (in order); once the estimates since the exit span
+        ENTRY_FIT_S (or EXIT_WAIT_HOPS hops passed, or at the end) the misses are resolved
+        (_resolve_crossing) and returned first."""
+        if self._crossing_wait is None:
+            return out
+        self._after += out
+        t_next = self._crossing_wait[4]
+        since = [t for t, _ in self._history if t >= t_next]
+        n_hops = sum(1 for _ in self._after)
+        if not final and (not since or since[-1] - t_next < ENTRY_FIT_S) and \
+                n_hops < EXIT_WAIT_HOPS and not any("reacquired" in h.flags for h in out):
+            return []
+        res, self._after = self._resolve_crossing(final) + self._after, []
+        return res
+
+    def _resolve_crossing(self, final):
+        """The waiting crossing's misses on the cubic between the rate the echo went in at and
+        the rate it came out at (the quadratic fits of the estimates before the entry and after
+        the exit, ENTRY_FIT_S each; each rate of the crossing's sign, else the mean rate
+        across, and at most 1.5 times it: the echo comes out at least at half its mean rate,
+        as _crossing has it), within the notch; the straight line when no exit rate is
+        known."""
+        hops, t_in, f_in, s_in, t_next, f_next, gated = self._crossing_wait
+        self._crossing_wait = None
+        T = t_next - t_in
+        m = (f_next - f_in) / T
+        h = [(t, f) for t, f in self._history if t_next <= t <= t_next + ENTRY_FIT_S]
+        s_out = None
+        if len(h) >= 3 and h[-1][0] > h[0][0]:
+            tt = np.array([x[0] for x in h]) - t_next
+            s_out = float(np.polyfit(tt, np.array([x[1] for x in h]), 2)[1])
+            s_out = math.copysign(min(abs(s_out), 1.5 * abs(m)), m) if s_out * m > 0 else m
+        last_detected = self._last_detected
+        out = []
+        for hop, g in zip(hops, gated):
+            tau = hop.time_s - t_in
+            if s_out is None:
+                f = f_in + m * tau
+            else:
+                x = tau / T     # Hermite: the chord plus each end's rate against it
+                f = f_in + m * tau + T * ((s_in - m) * x * (1 - x) ** 2 +
+                                          (s_out - m) * x * x * (x - 1))
+            f = min(max(f, -self.notch_hz), self.notch_hz)
+            out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if g else []) +
+                                  ["notch", "notch_crossing"]))
+        self._last_detected = last_detected
         return out
 
     def _entry_fit(self):
