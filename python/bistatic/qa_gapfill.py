@@ -143,17 +143,100 @@ class qa_gapfill(gr_unittest.TestCase):
         self.assertFalse(any("notch" in h.flags for h in far))
 
     def test_notch_gap_on_one_side_is_half_the_notch(self):
-        """The echo slows from -6 Hz into a 2 Hz notch and comes out at -3 Hz on the same side
-        (in between it was somewhere in (-2, 0) Hz, the notch hides where): the bridged hops
-        are -1 Hz, the middle of that side, not the line between the edges (about -2.5 Hz)."""
-        seq = [([-6.0 + 0.5 * k], None) for k in range(8)] + [([], None)] * 20 + \
+        """The echo slows from -6 Hz into a 2 Hz notch, decaying toward 0 Hz as a drone
+        braking into a hover does (-6 exp(-t / 0.33 s): its rate falls with it), and comes
+        out at -3 Hz on the same side (in between it was somewhere in (-2, 0) Hz, the notch
+        hides where): the bridged hops are -1 Hz, the middle of that side, not the line
+        between the edges (about -2.5 Hz)."""
+        seq = [([-6.0 * np.exp(-0.15 * k)], None) for k in range(8)] + [([], None)] * 20 + \
             [([-3.0 - 0.5 * k], None) for k in range(4)]
         out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
         self.assertEqual(len(out), 32)
         gap = out[8:28]
         self.assertTrue(all("notch" in h.flags and "notch_crossing" not in h.flags for h in gap))
         for h in gap:
+            self.assertIn("notch_one_sided", h.flags)
             self.assertAlmostEqual(h.doppler_hz, -1.0, places=9)
+
+    def test_steady_entry_into_the_notch_may_cross_it(self):
+        """flight-120s-00's rx1: the echo goes into a 2 Hz notch from above at a steady
+        -16 Hz/s (a leg turning across the receiver's iso-Doppler line, not a braking drone),
+        crosses 0 inside it, sits at -1.7 Hz for 4 s and comes back out above. In and out on
+        the same side does not say which side it stayed on: the bridged hops are the notch's
+        two-sided |f| < 2 Hz (flag notch without notch_one_sided) at its middle, 0 Hz, 1.7 Hz
+        from the truth; the one-sided rule's +1 Hz was 2.7 Hz off for the whole stay, and the
+        fusion's interval (0, 2) Hz pushed the track 10 m away."""
+        t = 0.05 * np.arange(140)
+        truth = np.where(t < 0.5, 10.0 - 16.0 * t, -1.7)
+        truth = np.where(t >= 6.0, -1.7 + 16.0 * (t - 6.0), truth)
+        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        stay = [h for h, f in zip(out, truth) if abs(f) < 2.0]
+        self.assertGreater(len(stay), 100)
+        for h in stay:
+            self.assertIn("notch", h.flags)
+            self.assertNotIn("notch_one_sided", h.flags)
+            self.assertAlmostEqual(h.doppler_hz, 0.0, places=9)
+
+    def test_short_stay_turned_on_its_side(self):
+        """The echo comes down to a 2 Hz notch at a nearly steady -4 Hz/s and turns inside it
+        at +1 Hz (a rounded turn: f = sqrt(1 + (4 (t - 2 s))^2) Hz; its curvature is 2 Hz/s^2
+        at the edge, too little for the last second before it to show the turn), out again
+        above after 0.87 s. At the rate it went in it could not have reached 0 and come back in
+        that time (4 |f| / |f'| = 2.3 s): the bridged hops are one-sided, +1 Hz (the truth
+        there is 1-2 Hz), not the two-sided |f| < 2 Hz."""
+        t = 0.05 * np.arange(80)
+        truth = np.sqrt(1.0 + (4.0 * (t - 2.0)) ** 2)
+        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        stay = [h for h, f in zip(out, truth) if abs(f) < 2.0]
+        self.assertGreater(len(stay), 10)
+        for h in stay:
+            self.assertIn("notch_one_sided", h.flags)
+            self.assertAlmostEqual(h.doppler_hz, 1.0, places=9)
+
+    def test_slowing_crossing_follows_its_bend(self):
+        """The echo crosses a 2 Hz notch slowing down (f = 4 - 4 t + 0.6 t^2 Hz: -3.4 Hz/s
+        going in at 0.54 s, -1.3 Hz/s coming out at 2.28 s; known-start-M1-10's two receivers
+        cross so, both at once). Offline the crossing's bridged hops (flag notch_crossing)
+        follow the cubic between the rates the echo went in and came out at (here the
+        parabola itself): the truth to 0.05 Hz; the straight line between the edges is up to
+        0.45 Hz off in the middle."""
+        t = 0.05 * np.arange(60)
+        truth = 4.0 - 4.0 * t + 0.6 * t * t
+        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        gap = [(h, f) for h, f in zip(out, truth) if abs(f) < 2.0]
+        self.assertGreater(len(gap), 30)
+        self.assertTrue(all("notch_crossing" in h.flags for h, _ in gap))
+        err = max(abs(h.doppler_hz - f) for h, f in gap)
+        self.assertLess(err, 0.05, err)
+
+    def test_s_shaped_crossing_follows_both_rates(self):
+        """The echo crosses a 2 Hz notch fast, slow, fast (f = -2 (t - 2) - 0.5 (t - 2)^3 Hz:
+        -3.1 Hz/s at both edges, -2 Hz/s at 0 Hz; 3rx-00's rx3 crosses so). Offline the
+        crossing's misses wait for the rate the echo comes out at and follow the cubic between
+        both rates: the truth to 0.05 Hz (each rate from a quadratic fit of a cubic); the
+        straight line is 0.12 Hz off a quarter of the way across, and a parabola from the
+        entry rate alone bends the other way (0.27 Hz off)."""
+        t = 0.05 * np.arange(80)
+        x = t - 2.0
+        truth = -2.0 * x - 0.5 * x ** 3
+        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
+        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
+        self.assertEqual(len(out), len(seq))
+        self.assertEqual([h.time_s for h in out], sorted(h.time_s for h in out))
+        gap = [(h, f) for h, f in zip(out, truth) if abs(f) < 2.0]
+        self.assertGreater(len(gap), 30)
+        self.assertTrue(all("notch_crossing" in h.flags for h, _ in gap))
+        err = max(abs(h.doppler_hz - f) for h, f in gap)
+        self.assertLess(err, 0.08, err)
+        for h, f in zip(out, truth):
+            if abs(f) >= 2.0:
+                self.assertAlmostEqual(h.doppler_hz, f, places=9)
 
     def test_weak_peak_at_the_notch_edge_is_not_the_echo(self):
         """The echo (|R| 1) slows from 6 Hz into a 2 Hz notch at -10 Hz/s and stays inside;
