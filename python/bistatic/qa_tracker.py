@@ -32,7 +32,7 @@ from gnuradio.bistatic.tracking.engine import Tracker
 from gnuradio.bistatic.tracking.fusion import FusionEKF
 from gnuradio.bistatic.tracking.links import make_links, velocity_from_doppler
 from gnuradio.bistatic.tracking.methods import METHODS
-from gnuradio.bistatic.tracking.records import Detections, DopplerMeasurement
+from gnuradio.bistatic.tracking.records import AoaMeasurement, Detections, DopplerMeasurement
 
 REC = preset_receivers(8, axes_deg=(0.0, 10.0))
 TRAJ = {n: preset_trajectory(n) for n in scene.PRESETS}
@@ -320,6 +320,45 @@ class qa_tracker(gr_unittest.TestCase):
         f1 = geometry.doppler_and_gradient(x[0], x[1], x[2], x[3], l.tx, l.doppler_rx,
                                            l.wavelength)[0]
         self.assertLess(abs(f1 - f_meas), 0.5 * abs(f0 - f_meas))
+
+    def test_biased_bearings_do_not_move_a_known_start(self):
+        """Two 4-element arrays whose bearings share a bias of 0.5 deg (a calibration
+        residual: the campaign's calibrated arrays measure 0.1-0.5 deg, with 0.02-0.1 deg of
+        scatter about it), a straight flight 40-60 m from them at 3 m/s, 10 s, a known start
+        (0.05 m). Doppler from the path length's rate, bearings from the drone's position by
+        hand (atan2 from each array, not the tracker's model). 200 bearings per array of the
+        same bias say nothing a single one does not: the bias is a state of its own, and the
+        smoothed track stays within 0.1 m of the flight (0.06); with bearings taken as
+        independent noise it is pulled about range x bias (0.39 m)."""
+        rec = preset_receivers(4)
+        links = make_links(rec)
+        p0, v = np.array([10.0, 45.0]), np.array([3.0, -1.0])
+        rng = np.random.default_rng(3)
+
+        def run(bias_sigma_deg):
+            ekf = FusionEKF(links, [1, 1], accel_mps2=3.0, doppler_sigma_hz=0.05,
+                            aoa_sigma_deg=1.0, aoa_bias_sigma_deg=bias_sigma_deg,
+                            aoa_bias_walk_deg=0.05)
+            ekf.start(0.0, p0, 0.05, v, 6.0)
+            truth = []
+            for k in range(1, 201):
+                t = 0.05 * k
+                p = p0 + v * t
+                meas = []
+                for i, (r, l) in enumerate(zip(rec, links)):
+                    meas.append(DopplerMeasurement(
+                        i, path_rate_doppler_hz(r, p - v * 1e-3, p + v * 1e-3, 2e-3) +
+                        rng.normal(0, 0.02)))
+                    d = p - l.rx
+                    theta = abs(math.degrees(math.atan2(d[1], d[0])) - l.axis_deg)
+                    meas.append(AoaMeasurement(i, theta + 0.5 + rng.normal(0, 0.05)))
+                self.assertEqual(ekf.step(t, meas), [])
+                truth.append(p)
+            return np.linalg.norm(FusionEKF.rts(ekf.hist)[:, :2] - np.array(truth), axis=1)
+
+        e = run(1.0)
+        self.assertLess(e.max(), 0.1, e.max())
+        self.assertGreater(run(0.0).max(), 0.2)   # the independent-noise model is pulled
 
     def test_manoeuvre_widens_the_prediction_not_rejected(self):
         """The EKF after a straight leg east at 5 m/s (its velocity known to 0.05 m/s) while

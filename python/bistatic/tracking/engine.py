@@ -118,11 +118,12 @@ class Tracker:
                  offline=True, initial_time_s=0.0, alpha=0.5, gate_hz=4.0,
                  max_rate_hz_per_s=40.0, latency_hops=10, lag_hops=20,
                  doppler_sigma_hz=0.5, doppler_accel_hz_per_s2=100.0,
-                 fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=4.0, accel_mps2=3.0,
+                 fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=1.0, accel_mps2=3.0,
                  start_sigma_m=1.0, max_cond=MAX_COND, aoa_window_s=3.0, mirror_window_s=8.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
                  start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M,
-                 notch_hz=0.0, window_s=0.5, uncalibrated_aoa_sigma_deg=10.0, log=None,
+                 notch_hz=0.0, window_s=0.5, uncalibrated_aoa_sigma_deg=10.0,
+                 aoa_bias_sigma_deg=1.0, aoa_bias_walk_deg=0.05, log=None,
                  batch_rows=BATCH_ROWS):
         single_threaded_blas()  # 4x4 products per hop: BLAS threads cost 30x (blas.py)
         self.log = log or grlog.BlockLog("tracker")
@@ -181,7 +182,9 @@ class Tracker:
         self._offline_smooth = (doppler_sigma_hz, doppler_accel_hz_per_s2)
         self.need_aoa = method in ("aoa", "fusion") or self.p_init is None
         self.ekf_args = dict(accel_mps2=accel_mps2, doppler_sigma_hz=fusion_doppler_sigma_hz,
-                             aoa_sigma_deg=aoa_sigma_deg, notch_hz=notch_hz, window_s=window_s)
+                             aoa_sigma_deg=aoa_sigma_deg, notch_hz=notch_hz, window_s=window_s,
+                             aoa_bias_sigma_deg=aoa_bias_sigma_deg,
+                             aoa_bias_walk_deg=aoa_bias_walk_deg)
         self.uncalibrated_aoa_sigma_deg = float(uncalibrated_aoa_sigma_deg)
         # per receiver, the times its calibration state changed and the states (bisected by
         # the hops' times: the gap filler hands hops over later than their detections)

@@ -47,15 +47,31 @@ class FusionEKF:
     a detection there is the Doppler of that part, not of the window's centre, and a miss
     only says that enough of the window was inside (_half_sweep_hz, _notch_r).
     A Doppler innovation beyond MANOEUVRE_SIGMA scales that step's process noise (step()).
+    aoa_bias_sigma_deg > 0: every array's bearing error has a bias (a calibration residual, an
+    element phase error, the direct path's residue in the snapshot) besides its noise, a state
+    of its own (angle from the axis, deg; prior sigma aoa_bias_sigma_deg, a random walk of
+    aoa_bias_walk_deg per sqrt(s): an element phase error biases every angle differently), so
+    that the hundreds of bearings of a flight, whose errors share that bias, tell the position
+    no better than the bias allows: without it they average to a sigma/sqrt(N) that is not
+    there and pull a known start by the bias times the range. The state is then
+    [x, y, vx, vy, one bias per array] (rows, rts: the first four).
     """
 
     def __init__(self, links, sides, accel_mps2=1.0, doppler_sigma_hz=0.5, aoa_sigma_deg=2.0,
-                 huber_k=2.0, gate_sigma=6.0, associate_chi2=9.2, notch_hz=0.0, window_s=0.0):
+                 huber_k=2.0, gate_sigma=6.0, associate_chi2=9.2, notch_hz=0.0, window_s=0.0,
+                 aoa_bias_sigma_deg=0.0, aoa_bias_walk_deg=0.0):
         self.links = links
         self.sides = sides
         self.q = float(accel_mps2) ** 2
         self.r_dop = float(doppler_sigma_hz) ** 2
         self.r_aoa = math.radians(aoa_sigma_deg) ** 2
+        # per array receiver the index of its bearing bias in the state (none: 0 sigma)
+        self.bias_sigma_rad = math.radians(float(aoa_bias_sigma_deg))
+        self.bias_walk_rad2_per_s = math.radians(float(aoa_bias_walk_deg)) ** 2
+        arrays = [i for i, l in enumerate(links) if getattr(l, "estimator", None) is not None]
+        self.bias_index = {i: 4 + k for k, i in enumerate(arrays)} \
+            if self.bias_sigma_rad > 0 else {}
+        self.n = 4 + len(self.bias_index)
         self.huber_k = float(huber_k)
         self.gate = float(gate_sigma)
         self.associate_chi2 = float(associate_chi2)
@@ -77,21 +93,23 @@ class FusionEKF:
 
     def start(self, t, p, p_sigma, v, v_sigma, p_cov=None):
         """p_cov: the start's 2 x 2 position covariance (replaces p_sigma's)."""
-        self.x = np.array([p[0], p[1], v[0], v[1]], float)
-        self.P = np.diag([p_sigma ** 2] * 2 + [v_sigma ** 2] * 2)
+        nb = self.n - 4
+        self.x = np.array([p[0], p[1], v[0], v[1]] + [0.0] * nb, float)
+        self.P = np.diag([p_sigma ** 2] * 2 + [v_sigma ** 2] * 2 + [self.bias_sigma_rad ** 2] * nb)
         if p_cov is not None:
             self.P[:2, :2] = np.asarray(p_cov, float)
         self.t = float(t)
         self.hist = []
 
     def _FQ(self, dt):
-        F = np.eye(4)
+        F = np.eye(self.n)
         F[0, 2] = F[1, 3] = dt
         q = self.q
-        Q = np.zeros((4, 4))
+        Q = np.zeros((self.n, self.n))
+        Q[4:, 4:] = np.eye(self.n - 4) * self.bias_walk_rad2_per_s * dt
         Q[:2, :2] = np.eye(2) * q * dt ** 3 / 3
-        Q[:2, 2:] = Q[2:, :2] = np.eye(2) * q * dt ** 2 / 2
-        Q[2:, 2:] = np.eye(2) * q * dt
+        Q[:2, 2:4] = Q[2:4, :2] = np.eye(2) * q * dt ** 2 / 2
+        Q[2:4, 2:4] = np.eye(2) * q * dt
         return F, Q
 
     def _update(self, z, h, H, R, angle=False):
@@ -163,31 +181,41 @@ class FusionEKF:
     def _doppler_model(self, i, off):
         """(predicted Doppler, H) of receiver i, or None at a degenerate position."""
         l = self.links[i]
-        x, y, vx, vy = self.x.tolist()
+        x, y, vx, vy = self.x[:4].tolist()
         m = geometry.doppler_and_gradient(x + vx * off, y + vy * off, vx, vy, l.tx, l.doppler_rx,
                                           l.wavelength)
         if m is None:
             return None
         f, (rowx, rowy), (hpx, hpy) = m
-        return f, np.array([hpx, hpy, rowx + hpx * off, rowy + hpy * off])
+        H = np.zeros(self.n)
+        H[:4] = hpx, hpy, rowx + hpx * off, rowy + hpy * off
+        return f, H
 
     def _aoa_model(self, i, theta, off, sigma_deg=math.nan):
         """(measured bearing, predicted bearing, H, R) of receiver i, or None; sigma_deg: the
         measurement's sigma (NaN: aoa_sigma_deg)."""
         l = self.links[i]
-        x, y, vx, vy = self.x.tolist()
+        x, y, vx, vy = self.x[:4].tolist()
         dx, dy = x + vx * off - float(l.rx[0]), y + vy * off - float(l.rx[1])
         r2 = dx * dx + dy * dy
         if r2 < 1e-6 or not math.isfinite(theta):
             return None
         # the ULA's side is the predicted position's: the track may cross the axis line
         bearing = math.atan2(dy, dx)
-        z = math.radians(l.axis_deg + geometry.side_of_axis(bearing, l.axis_deg) * theta)
+        side = geometry.side_of_axis(bearing, l.axis_deg)
+        z = math.radians(l.axis_deg + side * theta)
         hx, hy = -dy / r2, dx / r2
         # a ULA's angle error grows as 1/sin(theta) toward endfire
         r = self.r_aoa if not math.isfinite(sigma_deg) else math.radians(sigma_deg) ** 2
         R = r / max(math.sin(math.radians(theta)), 0.25) ** 2
-        return z, bearing, np.array([hx, hy, hx * off, hy * off]), R
+        H = np.zeros(self.n)
+        H[:4] = hx, hy, hx * off, hy * off
+        b = self.bias_index.get(i)
+        if b is not None:
+            # the measured angle from the axis is the true one plus the bias
+            bearing += side * self.x[b]
+            H[b] = side
+        return z, bearing, H, R
 
     def outside_notch(self, i, freqs, off, t):
         """Index of the detection (Doppler freqs, offset off) that places receiver i's echo
@@ -279,7 +307,9 @@ class FusionEKF:
         # (at most MANOEUVRE_Q_MAX), instead of the gate rejecting the echo as an outlier
         z = self._max_doppler_innovation(meas)
         if z > self.MANOEUVRE_SIGMA:
-            self.P = F @ P0 @ F.T + Q * min((z / self.MANOEUVRE_SIGMA) ** 2, self.MANOEUVRE_Q_MAX)
+            Q = Q.copy()   # the motion's: an array's bias does not turn with the drone
+            Q[:4, :4] *= min((z / self.MANOEUVRE_SIGMA) ** 2, self.MANOEUVRE_Q_MAX)
+            self.P = F @ P0 @ F.T + Q
         xp, Pp = self.x.copy(), self.P.copy()
         self.t = t
         flags = []
@@ -346,20 +376,23 @@ class FusionEKF:
 
     @staticmethod
     def rts(hist):
-        """RTS over stored steps; returns smoothed states (len(hist) x 4)."""
+        """RTS over stored steps; returns smoothed [x, y, vx, vy] (len(hist) x 4)."""
         return np.concatenate(list(FusionEKF.rts_backward([np.array(hist)]))[::-1])
 
     @staticmethod
     def rts_backward(chunks):
         """RTS over stored steps given in chunks of hist rows, the last chunk first (e.g.
         steps.StepLog.chunks_backward(), so that a long record is never in memory at once);
-        yields each chunk's smoothed states (its rows x 4), the last chunk first."""
+        yields each chunk's smoothed [x, y, vx, vy] (its rows x 4), the last chunk first. A row
+        is t, x_pred, P_pred, x_filt, P_filt, F of a d-dimensional state: 1 + 2 d + 3 d^2 wide."""
         after = None   # the first step of the chunk after: x_s, P_s, F, x_pred, P_pred
         for H in chunks:
             n = len(H)
-            xp_all, Pp_all = H[:, 1:5], H[:, 5:21].reshape(n, 4, 4)
-            xs, Ps = H[:, 21:25].copy(), H[:, 25:41].reshape(n, 4, 4).copy()
-            F_all = H[:, 41:57].reshape(n, 4, 4)
+            d = int(round((math.sqrt(12 * H.shape[1] - 8) - 2) / 6))
+            a, b, c = 1 + d, 1 + d + d * d, 1 + 2 * d + d * d
+            xp_all, Pp_all = H[:, 1:a], H[:, a:b].reshape(n, d, d)
+            xs, Ps = H[:, b:c].copy(), H[:, c:c + d * d].reshape(n, d, d).copy()
+            F_all = H[:, c + d * d:c + 2 * d * d].reshape(n, d, d)
             for k in range(n - 1, -1, -1):
                 if k + 1 < n:
                     xs1, Ps1, Fn, xp, Pp = xs[k + 1], Ps[k + 1], F_all[k + 1], xp_all[k + 1], \
@@ -373,4 +406,4 @@ class FusionEKF:
                 Ps[k] = Ps[k] + C @ (Ps1 - Pp) @ C.T
             after = (xs[0].copy(), Ps[0].copy(), F_all[0].copy(), xp_all[0].copy(),
                      Pp_all[0].copy())
-            yield xs
+            yield xs[:, :4]
