@@ -99,7 +99,9 @@ class Tracker:
     Doppler smoother (paper): doppler_sigma_hz, doppler_accel_hz_per_s2.
     Fusion EKF: fusion_doppler_sigma_hz, aoa_sigma_deg, accel_mps2, start_sigma_m (the floor of the
     position sigma of a start from AoA, whose covariance is the triangulation's:
-    start.aoa_start_covariance), lag_hops; uncalibrated_aoa_sigma_deg: the AoA sigma of the hops
+    start.aoa_start_covariance), lag_hops; aoa_bias_sigma_deg, aoa_bias_walk_deg: each array's
+    bearing bias, a state of the EKF (its prior sigma, deg, and random walk, deg/sqrt(s);
+    fusion.FusionEKF; 0: none); uncalibrated_aoa_sigma_deg: the AoA sigma of the hops
     a receiver's direct-path calibrator marks not calibrated (Detections.array_calibrated
     False: endfire, settling, weak direct path; element phase errors of up to 20 deg bias a
     4-element bearing by degrees, not noise that averages out). Integration: max_cond
