@@ -10,6 +10,7 @@ axes 0 and 10 deg; the drone 20-62 m from the receivers at 3-3.5 m/s; hop 0.05 s
 from the tracker's own geometry (qa_fixtures.py): these are tests of the tracking logic.
 """
 
+import dataclasses
 import math
 import os
 import subprocess
@@ -593,6 +594,23 @@ class qa_tracker(gr_unittest.TestCase):
                 self.assertTrue(any("rx1:after_time_backwards" in r.flags for r in rows), method)
             bound = {"aoa": 3.0, "baseline": 10.0}.get(method, 0.5)
             self.assertLess(np.percentile(errors(rows, name), 90), bound, method)
+
+    def test_receiver_starting_late_leaves_the_known_start_known(self):
+        """rx2's stream starts 1 s after rx1's (its first 20 hops missing, hop indices from
+        its own first sample): fusion's grid starts at rx1's first hop, rx2 joining when its
+        first hop comes, so the known start is followed from its own time by rx1's Doppler
+        and bearings. Starting the grid at rx2's first hop instead leaves the EKF 1.25 s of
+        white acceleration between the start and its first measurement, which the bearings'
+        bias state cannot take back."""
+        name = "u-shape"
+        late = [dataclasses.replace(d, time_s=d.time_s, hop_index=d.hop_index - 20)
+                if d.receiver == "rx2" else d
+                for d in dets(name, False) if d.receiver != "rx2" or d.time_s >= 1.0]
+        rows = Tracker(REC, "fusion", start(name)).run(late)
+        e = errors(rows, name)
+        self.assertLess(rows[0].time_s, 0.3)     # rx1's first hop, not rx2's (1.25 s)
+        self.assertIn("rx2:before_start", rows[0].flags)
+        self.assertLess(e.max(), 0.05, e.max())
 
     def test_block_through_message_ports(self):
         name = "triangle"

@@ -197,6 +197,7 @@ class Tracker:
         self._eos = [False] * len(self.names)
         self._baseline_prev = [None] * len(self.names)
         self._grid_t0 = None
+        self._first_hop_s = [None] * len(self.names)   # see _grid_start
         self._next_grid = 0
         self._steps = []         # grid steps not yet used (before the start is known)
         self._started = False
@@ -445,8 +446,13 @@ class Tracker:
 
     def _interp(self, i, t):
         """records.Sample of receiver i at grid time t, or None if not covered; its nearby
-        detections are those of the hop within half a hop of t."""
+        detections are those of the hop within half a hop of t. Before the first hop of a
+        receiver that started later than the grid (fusion, _grid_start): a miss without a
+        value (NaN, flags before_start and extrapolated: the EKF takes nothing from it)."""
         hops = self._hops[i]
+        if hops and hops[0].time_s > t + 1e-9 and self._first_hop_s[i] is not None and \
+                t < self._first_hop_s[i] - 1e-9:
+            return Sample(math.nan, {"before_start", "extrapolated"}, math.nan)
         if not hops or hops[-1].time_s < t - 1e-9 or hops[0].time_s > t + 1e-9:
             return None
         times = self._times[i]
@@ -477,11 +483,25 @@ class Tracker:
             return None
         return Nearby(c.doppler_hz, c.aoa_deg, h.time_s - t, c.magnitude)
 
+    def _grid_start(self):
+        """The grid's first time: the latest receiver's first hop; for fusion the earliest
+        time on that receiver's hop grid not before the earliest receiver's first hop, so
+        that a receiver starting seconds later does not leave the others' first seconds (and
+        the known start's time) without measurements: the EKF's white acceleration would
+        spread the start over them (1.1 m in 0.75 s at 3 m/s^2), and what the others measure
+        meanwhile would be lost. Receivers within a hop of each other start together."""
+        first = [h[0].time_s for h in self._hops]
+        t0 = max(first)
+        if self.method == "fusion":
+            t0 -= self.hop_s * math.floor((t0 - min(first)) / self.hop_s + 1e-9)
+            self._first_hop_s = first
+        return t0
+
     def _advance(self, final=False):
         if self._grid_t0 is None:
             if not all(self._hops):
                 return
-            self._grid_t0 = max(h[0].time_s for h in self._hops)
+            self._grid_t0 = self._grid_start()
         while True:
             t = self._grid_t0 + self._next_grid * self.hop_s
             samples = [self._interp(i, t) for i in range(len(self.names))]

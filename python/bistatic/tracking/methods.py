@@ -157,8 +157,11 @@ class FusionMethod:
             # the detections whose AoA points at the start give the first velocity
             v0 = velocity_from_aoa_match(self.p, samples, self.links, self.max_cond,
                                          self.max_speed_mps)
-        else:
+        elif np.all(np.isfinite(f)):
             v0, _, _ = velocity_from_doppler(self.p, f, self.links, None, self.max_cond)
+        else:
+            # a receiver not started yet (engine._grid_start): the start's speed sigma says it
+            v0 = np.zeros(2)
         # one hop's D^-1 f at the start is only a first guess (D may be ill-conditioned, the
         # drone may be turning): left as open as a start's speed, so that a tight known start
         # does not lock a wrong first velocity into the smoothed track
