@@ -49,7 +49,7 @@ class FusionEKF:
     A Doppler innovation beyond MANOEUVRE_SIGMA scales that step's process noise (step()).
     aoa_bias_sigma_deg > 0: every array's bearing error has a bias (a calibration residual, an
     element phase error, the direct path's residue in the snapshot) besides its noise, a state
-    of its own (angle from the axis, deg; prior sigma aoa_bias_sigma_deg, a random walk of
+    of its own (angle from the axis, rad; prior sigma aoa_bias_sigma_deg, a random walk of
     aoa_bias_walk_deg per sqrt(s): an element phase error biases every angle differently), so
     that the hundreds of bearings of a flight, whose errors share that bias, tell the position
     no better than the bias allows: without it they average to a sigma/sqrt(N) that is not
