@@ -99,7 +99,9 @@ class Tracker:
     Doppler smoother (paper): doppler_sigma_hz, doppler_accel_hz_per_s2.
     Fusion EKF: fusion_doppler_sigma_hz, aoa_sigma_deg, accel_mps2, start_sigma_m (the floor of the
     position sigma of a start from AoA, whose covariance is the triangulation's:
-    start.aoa_start_covariance), lag_hops; uncalibrated_aoa_sigma_deg: the AoA sigma of the hops
+    start.aoa_start_covariance), lag_hops; aoa_bias_sigma_deg, aoa_bias_walk_deg: each array's
+    bearing bias, a state of the EKF (its prior sigma, deg, and random walk, deg/sqrt(s);
+    fusion.FusionEKF; 0: none); uncalibrated_aoa_sigma_deg: the AoA sigma of the hops
     a receiver's direct-path calibrator marks not calibrated (Detections.array_calibrated
     False: endfire, settling, weak direct path; element phase errors of up to 20 deg bias a
     4-element bearing by degrees, not noise that averages out). Integration: max_cond
@@ -118,11 +120,12 @@ class Tracker:
                  offline=True, initial_time_s=0.0, alpha=0.5, gate_hz=4.0,
                  max_rate_hz_per_s=40.0, latency_hops=10, lag_hops=20,
                  doppler_sigma_hz=0.5, doppler_accel_hz_per_s2=100.0,
-                 fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=4.0, accel_mps2=3.0,
+                 fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=1.0, accel_mps2=3.0,
                  start_sigma_m=1.0, max_cond=MAX_COND, aoa_window_s=3.0, mirror_window_s=8.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
                  start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M,
-                 notch_hz=0.0, window_s=0.5, uncalibrated_aoa_sigma_deg=10.0, log=None,
+                 notch_hz=0.0, window_s=0.5, uncalibrated_aoa_sigma_deg=10.0,
+                 aoa_bias_sigma_deg=1.0, aoa_bias_walk_deg=0.05, log=None,
                  batch_rows=BATCH_ROWS):
         single_threaded_blas()  # 4x4 products per hop: BLAS threads cost 30x (blas.py)
         self.log = log or grlog.BlockLog("tracker")
@@ -181,7 +184,9 @@ class Tracker:
         self._offline_smooth = (doppler_sigma_hz, doppler_accel_hz_per_s2)
         self.need_aoa = method in ("aoa", "fusion") or self.p_init is None
         self.ekf_args = dict(accel_mps2=accel_mps2, doppler_sigma_hz=fusion_doppler_sigma_hz,
-                             aoa_sigma_deg=aoa_sigma_deg, notch_hz=notch_hz, window_s=window_s)
+                             aoa_sigma_deg=aoa_sigma_deg, notch_hz=notch_hz, window_s=window_s,
+                             aoa_bias_sigma_deg=aoa_bias_sigma_deg,
+                             aoa_bias_walk_deg=aoa_bias_walk_deg)
         self.uncalibrated_aoa_sigma_deg = float(uncalibrated_aoa_sigma_deg)
         # per receiver, the times its calibration state changed and the states (bisected by
         # the hops' times: the gap filler hands hops over later than their detections)
@@ -192,6 +197,7 @@ class Tracker:
         self._eos = [False] * len(self.names)
         self._baseline_prev = [None] * len(self.names)
         self._grid_t0 = None
+        self._first_hop_s = [None] * len(self.names)   # see _grid_start
         self._next_grid = 0
         self._steps = []         # grid steps not yet used (before the start is known)
         self._started = False
@@ -440,8 +446,13 @@ class Tracker:
 
     def _interp(self, i, t):
         """records.Sample of receiver i at grid time t, or None if not covered; its nearby
-        detections are those of the hop within half a hop of t."""
+        detections are those of the hop within half a hop of t. Before the first hop of a
+        receiver that started later than the grid (fusion, _grid_start): a miss without a
+        value (NaN, flags before_start and extrapolated: the EKF takes nothing from it)."""
         hops = self._hops[i]
+        if hops and hops[0].time_s > t + 1e-9 and self._first_hop_s[i] is not None and \
+                t < self._first_hop_s[i] - 1e-9:
+            return Sample(math.nan, {"before_start", "extrapolated"}, math.nan)
         if not hops or hops[-1].time_s < t - 1e-9 or hops[0].time_s > t + 1e-9:
             return None
         times = self._times[i]
@@ -472,11 +483,25 @@ class Tracker:
             return None
         return Nearby(c.doppler_hz, c.aoa_deg, h.time_s - t, c.magnitude)
 
+    def _grid_start(self):
+        """The grid's first time: the latest receiver's first hop; for fusion the earliest
+        time on that receiver's hop grid not before the earliest receiver's first hop, so
+        that a receiver starting seconds later does not leave the others' first seconds (and
+        the known start's time) without measurements: the EKF's white acceleration would
+        spread the start over them (1.1 m in 0.75 s at 3 m/s^2), and what the others measure
+        meanwhile would be lost. Receivers within a hop of each other start together."""
+        first = [h[0].time_s for h in self._hops]
+        t0 = max(first)
+        if self.method == "fusion":
+            t0 -= self.hop_s * math.floor((t0 - min(first)) / self.hop_s + 1e-9)
+            self._first_hop_s = first
+        return t0
+
     def _advance(self, final=False):
         if self._grid_t0 is None:
             if not all(self._hops):
                 return
-            self._grid_t0 = max(h[0].time_s for h in self._hops)
+            self._grid_t0 = self._grid_start()
         while True:
             t = self._grid_t0 + self._next_grid * self.hop_s
             samples = [self._interp(i, t) for i in range(len(self.names))]
