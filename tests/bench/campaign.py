@@ -743,6 +743,8 @@ def targets(rows):
     p90 = {(r["cls"], r["case"]): r["p90_m"] for r in rows}
     n_obs = {(r["cls"], r["case"]): r["scenes"] for r in rows}
     n_flagged = {(r["cls"], r["case"]): r["unobservable"] for r in rows}
+    # a scene without a track drops out of the pooled errors: it fails the target
+    n_failed = {(r["cls"], r["case"]): r["failed"] for r in rows}
     out = ["| class | target | default p90 m | holds | fusion vs best of paper/baseline "
            "(known start; AoA start) | never loses | default p90 m without the unobservable "
            "scenes | known start: first row's error, worst, in start sigmas |",
@@ -757,6 +759,8 @@ def targets(rows):
             target, holds = f"< best-2 {ref:.3f} m", got < ref
         else:
             target, holds = f"<= {bound} m ({what})", got <= bound
+        if n_failed[(cls, case)]:
+            target, holds = target + f"; {n_failed[(cls, case)]} scene(s) without a track", False
         cmp, ok = [], True
         for start, others in (("scenario", ("paper", "baseline")), ("aoa", ("paper",))):
             f = p90.get((cls, f"fusion-{start}"))
@@ -841,7 +845,8 @@ def print_table(rows):
     for r in rows:
         print(f"{r['cls']:26s} {r['case']:18s} {r['scenes']:3d} {r['p50_m']:7.3f} {r['p90_m']:7.3f} "
               f"{r['max_m']:7.2f} {100 * r['within_1m']:4.0f}% {r['doppler_p90_hz']:7.2f}  "
-              f"{r['worst_scene']} {r['worst_p90_m']:.2f}")
+              f"{r['worst_scene']} {r['worst_p90_m']:.2f}"
+              + (f"  ({r['failed']} without a track)" if r["failed"] else ""))
 
 
 def plots(out_dir, rows, infos):
