@@ -28,7 +28,10 @@ sys.path.insert(0, os.path.join(HERE, "bench"))
 
 import campaign  # noqa: E402
 from gnuradio.bistatic.tracking.links import make_links  # noqa: E402
-from gnuradio.bistatic.tracking.start import aoa_start_covariance  # noqa: E402
+from gnuradio.bistatic import geometry  # noqa: E402
+from gnuradio.bistatic.tracking.aoa import AoaEstimator  # noqa: E402
+from gnuradio.bistatic.tracking.start import (aoa_start_covariance, correct_angle_deg,  # noqa: E402
+                                              fit_bearing_bias, resolve_mirror)
 
 SCENE = os.path.join(HERE, "data", "known-start-M4-01.zip")
 # M4-phase-errors-00 (seed 5000) replayed with the arrays calibrated from the direct path:
@@ -66,6 +69,86 @@ class test_start_covariance(unittest.TestCase):
         sa, sb = (r * math.radians(4.0) / 0.25 for r in (150.0, 50.0))
         cross = 1.0 / (1 / sa ** 2 + 1 / sb ** 2)
         np.testing.assert_allclose(C, np.diag([400.0 + 1.0, cross + 1.0]), atol=1e-6)
+
+
+C_MPS = 299792458.0
+
+
+def _bias_scene(phase_error_deg, gain_error_db, seed, duration_s=8.0, hop_s=0.05):
+    """Two 4-element half-wavelength ULAs with random element phases and gains, a target on a
+    curved path at 60-110 m: per hop each array's angle from its axis, estimated (beamscan)
+    from the plane wave's snapshot g_m exp(j 2 pi m d cos(theta) / lambda) plus noise, theta
+    from the geometry; the Doppler from the bistatic path length's rate (finite differences
+    of |p - tx| + |p - rx|) plus 0.05 Hz noise. Returns (links, t, measured theta, Doppler,
+    true theta, true positions)."""
+    rng = np.random.default_rng(seed)
+    f_c = 1.85e9
+    lam = C_MPS / f_c
+    d = lam / 2
+    rxs = [dict(name="a", position_m=[0.0, 0.0], illuminator_m=[60.0, -250.0], carrier_hz=f_c,
+                num_elements=4, array=dict(spacing_m=d, axis_deg=-10.0)),
+           dict(name="b", position_m=[120.0, 10.0], illuminator_m=[250.0, -120.0],
+                carrier_hz=f_c, num_elements=4, array=dict(spacing_m=d, axis_deg=35.0))]
+    links = make_links(rxs)
+    t = np.arange(0.0, duration_s + 1e-9, hop_s)
+
+    def pos(tt):
+        return np.stack([50.0 + 4.0 * tt + 6.0 * np.sin(0.7 * tt),
+                         70.0 + 3.0 * tt - 8.0 * np.cos(0.5 * tt)], axis=-1)
+    P = pos(t)
+    th_true = np.zeros((len(t), 2))
+    th_meas = np.zeros((len(t), 2))
+    F = np.zeros((len(t), 2))
+    for i, r in enumerate(rxs):
+        rx, tx = np.asarray(r["position_m"]), np.asarray(r["illuminator_m"])
+        axis = r["array"]["axis_deg"]
+        g = (10 ** (rng.uniform(-gain_error_db, gain_error_db, 4) / 20)
+             * np.exp(1j * np.radians(rng.uniform(-phase_error_deg, phase_error_deg, 4))))
+        g /= g[0]
+        est = AoaEstimator(4, d, axis, f_c)
+        for k, p in enumerate(P):
+            ang = math.degrees(math.atan2(p[1] - rx[1], p[0] - rx[0])) - axis
+            th = abs((ang + 180.0) % 360.0 - 180.0)
+            th_true[k, i] = th
+            x = g * np.exp(2j * np.pi * np.arange(4) * d * math.cos(math.radians(th)) / lam)
+            x += 0.01 * (rng.standard_normal(4) + 1j * rng.standard_normal(4))
+            th_meas[k, i] = est.estimate(x)
+        dt = 1e-3
+        for k, tt in enumerate(t):
+            path = [np.linalg.norm(q - tx) + np.linalg.norm(q - rx)
+                    for q in (pos(tt - dt / 2), pos(tt + dt / 2))]
+            F[k, i] = -(path[1] - path[0]) / dt / lam + 0.05 * rng.standard_normal()
+    return links, t, th_meas, F, th_true, P
+
+
+class test_bearing_bias(unittest.TestCase):
+    def test_phase_errors_removed_by_the_doppler(self):
+        """Element phase errors up to 20 deg (and 1 dB gains) bias each 4-element bearing by a
+        constant cos(theta) offset (seed 7: -0.87 and +0.10 deg): the start from AoA is 1.78 m
+        off. The offsets fitted from the Doppler (start.fit_bearing_bias) are the measured
+        ones within 0.002 (0.1 deg; 0.0008 and 0.0015), the bearings corrected with them
+        within 0.15 deg of the truth (0.06, 0.09), and the start from the corrected bearings
+        0.16 m off (without the fit the start fails the 0.3 m bound: 1.78 m)."""
+        links, t, th, F, th_true, P = _bias_scene(20.0, 1.0, seed=7)
+        measured = np.median(np.cos(np.radians(th)) - np.cos(np.radians(th_true)), axis=0)
+        self.assertGreater(np.max(np.abs(measured)), 0.01)  # the errors do bias the bearings
+        sides, start, _, _ = resolve_mirror(links, t, th, F)
+        before = np.linalg.norm(start - P[0])
+        self.assertGreater(before, 0.5)
+        fit = fit_bearing_bias(links, t, th, F, sides, start)
+        np.testing.assert_allclose(fit.cos_offset, measured, atol=0.002)
+        thc = np.stack([correct_angle_deg(th[:, i], fit.cos_offset[i]) for i in range(2)], axis=1)
+        self.assertLess(np.max(np.abs(np.median(thc - th_true, axis=0))), 0.15)
+        _, start2, _, _ = resolve_mirror(links, t, thc, F, sides=sides)
+        self.assertLess(np.linalg.norm(start2 - P[0]), 0.3, (before, start2, P[0]))
+
+    def test_aligned_arrays_left_alone(self):
+        """Aligned arrays (no phase or gain errors): nothing to remove, the offsets stay 0
+        (what the Doppler track's own error is must not become a bias)."""
+        links, t, th, F, th_true, P = _bias_scene(0.0, 0.0, seed=3)
+        sides, start, _, _ = resolve_mirror(links, t, th, F)
+        fit = fit_bearing_bias(links, t, th, F, sides, start)
+        self.assertLess(np.max(np.abs(fit.cos_offset)), 0.001, fit)
 
 
 class test_fusion_from_aoa(unittest.TestCase):

@@ -24,7 +24,8 @@ from .links import MAX_COND, make_links, point
 from .methods import METHODS, AoaMethod, FusionMethod, IntegrationMethod
 from .records import Candidates, Hop, Nearby, Sample, TrackRow
 from ..scenario import DEFAULT_INITIAL_POSITION_SIGMA_M
-from .start import resolve_mirror, side_of_position, start_check
+from .start import (correct_angle_deg, fit_bearing_bias, resolve_mirror, side_of_position,
+                    start_check)
 
 # stream times beyond this are device time (rx_time: Unix or GPS seconds), not a count from
 # the stream's first sample: ~11.6 days, longer than any recording, far below any epoch time
@@ -198,6 +199,10 @@ class Tracker:
         self._start_from_aoa = False
         self._done = False
         self.sides = [1] * len(self.names)
+        # per receiver, the cos(theta) offset removed from its bearings (start.fit_bearing_bias,
+        # fitted with the start from AoA), and the fit
+        self.aoa_cos_offset = [0.0] * len(self.names)
+        self.bearing_bias = None
         self.mirror_scores = None
         self.start_m = None
         self._start_t = None
@@ -335,11 +340,14 @@ class Tracker:
     def _aoa_sigma_deg(self, i, t):
         """NaN (the EKF's aoa_sigma_deg), or uncalibrated_aoa_sigma_deg when receiver i's
         calibration was not valid at time t."""
-        times = self._cal_times[i]
-        if not times:
+        if not self._cal_times[i]:
             return math.nan
-        j = max(bisect.bisect_right(times, t + 1e-9) - 1, 0)
-        return math.nan if self._cal_states[i][j] else self.uncalibrated_aoa_sigma_deg
+        return math.nan if self._calibrated_at(i, t) else self.uncalibrated_aoa_sigma_deg
+
+    def _corrected(self, i, theta_deg):
+        """Receiver i's angle(s) from its axis with its fitted bearing bias removed."""
+        c = self.aoa_cos_offset[i]
+        return theta_deg if c == 0.0 else correct_angle_deg(theta_deg, c)
 
     def _add_hops(self, i, hops):
         l = self.links[i]
@@ -348,7 +356,7 @@ class Tracker:
             th = math.nan
             if self.need_aoa and l.estimator is not None and h.snapshot is not None \
                     and len(h.snapshot) == l.estimator.num_elements:
-                th = l.estimator.estimate(h.snapshot)
+                th = self._corrected(i, l.estimator.estimate(h.snapshot))
             h.aoa_deg = th
             # fusion associates detections itself: every detection's Doppler and AoA
             c = h.candidates
@@ -357,8 +365,8 @@ class Tracker:
                     len(c.snapshots) == len(c.doppler_hz)
                 h.candidates = Candidates(
                     np.asarray(c.doppler_hz, float), c.snapshots, np.asarray(c.magnitude, float),
-                    np.array([l.estimator.estimate(s) for s in c.snapshots] if ok
-                             else [math.nan] * len(c.doppler_hz), float))
+                    self._corrected(i, np.array([l.estimator.estimate(s) for s in c.snapshots])
+                                    if ok else np.full(len(c.doppler_hz), math.nan)))
             self._hops[i].append(h)
             self._times[i].append(h.time_s)
 
@@ -525,12 +533,60 @@ class Tracker:
                 self.log.warning("%s; no track", e, key="no track")
                 self._steps = []
             return False
+        start = self._fit_bearing_bias(t, th, F, sides, start)
         self.sides = sides
         self.mirror_scores = scores
         self.log.debug("array sides %s (scores %s)", sides, scores)
         self.start_m, self._start_t = start, float(t[0])
         self._start_from_aoa = True
         return True
+
+    def _fit_bearing_bias(self, t, th, F, sides, start):
+        """Fit the bearing bias of the arrays whose calibrator did not calibrate them (or of
+        every array without a calibrator: start.fit_bearing_bias), remove it from every AoA
+        the tracker holds and will compute, and return the start triangulated from the
+        corrected bearings."""
+        t0 = float(t[0])
+        free = [i for i, l in enumerate(self.links) if l.estimator is not None and
+                not self._calibrated_at(i, t0)]
+        fit = fit_bearing_bias(self.links, t, th, F, sides, start, free, self.max_cond)
+        self.bearing_bias = fit
+        if fit is None or not any(fit.cos_offset):
+            return start
+        self.aoa_cos_offset = list(fit.cos_offset)
+        self.log.info("bearing bias from the Doppler: cos(theta) offsets %s (%s), misfit "
+                      "%.2f -> %.2f m", ", ".join(f"{c:+.4f}" for c in fit.cos_offset),
+                      ", ".join(self.names), fit.misfit_zero_m, fit.misfit_m)
+        # every angle already computed: the hops' and their candidates' (the steps' nearby
+        # detections share those arrays), and the steps' interpolated ones
+        arrays = {}
+        for i in range(len(self.links)):
+            for h in self._hops[i]:
+                h.aoa_deg = float(self._corrected(i, h.aoa_deg))
+                if h.candidates is not None and h.candidates.aoa_deg is not None:
+                    arrays[id(h.candidates.aoa_deg)] = (i, h.candidates.aoa_deg)
+        for _, samples in self._steps:
+            for i, smp in enumerate(samples):
+                smp.aoa_deg = float(self._corrected(i, smp.aoa_deg))
+                if smp.nearby is not None and smp.nearby.aoa_deg is not None:
+                    arrays[id(smp.nearby.aoa_deg)] = (i, smp.nearby.aoa_deg)
+        for i, a in arrays.values():
+            a[:] = self._corrected(i, a)
+        thc = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
+        try:
+            _, start, _, _ = resolve_mirror(self.links, t, thc, F, self.max_cond, sides)
+        except ValueError:
+            pass
+        return start
+
+    def _calibrated_at(self, i, t):
+        """Whether receiver i's calibrator marked its snapshots calibrated at time t (False
+        for one without a calibrator: nothing removed its element phases)."""
+        times = self._cal_times[i]
+        if not times:
+            return False
+        j = max(bisect.bisect_right(times, t + 1e-9) - 1, 0)
+        return self._cal_states[i][j]
 
     # ---- the method, step by step ------------------------------------------------------
     def _row_flags(self, samples):

@@ -9,6 +9,7 @@ Doppler wins (:func:`resolve_mirror`). A known start tells each array's side dir
 """
 
 import itertools
+from dataclasses import dataclass
 import math
 
 import numpy as np
@@ -61,14 +62,15 @@ def _doppler_misfit_hz(links, t, pc, ok, F, window_s=1.5):
     return float(np.median(res)) if len(res) >= 5 else math.nan
 
 
-def resolve_mirror(links, times_s, theta_deg, doppler_hz, max_cond=MAX_COND):
+def resolve_mirror(links, times_s, theta_deg, doppler_hz, max_cond=MAX_COND, sides=None):
     """Pick the side of every array and the start from AoA + Doppler together.
 
     For every pairing of sides, the hops are triangulated; the track integrated
     from the measured Doppler is fitted to those positions (its start moved by
     the median residual, three times); the pairing with the smallest median
-    residual wins. Returns (sides, start position at times_s[0], score_m,
-    {sides: score}) or raises ValueError if no pairing triangulates.
+    residual wins; sides (one per link) given: only that pairing. Returns (sides, start
+    position at times_s[0], score_m, {sides: score}) or raises ValueError if no pairing
+    triangulates.
     """
     t = np.asarray(times_s, float)
     th = np.asarray(theta_deg, float).reshape(len(t), len(links))
@@ -76,7 +78,9 @@ def resolve_mirror(links, times_s, theta_deg, doppler_hz, max_cond=MAX_COND):
     arrays = [i for i, l in enumerate(links) if l.estimator is not None]
     scores = {}
     best = None
-    for combo in itertools.product((1, -1), repeat=len(arrays)):
+    combos = (itertools.product((1, -1), repeat=len(arrays)) if sides is None
+              else [tuple(sides[i] for i in arrays)])
+    for combo in combos:
         sides = [1] * len(links)
         for i, s in zip(arrays, combo):
             sides[i] = s
@@ -178,3 +182,153 @@ def velocity_from_aoa_match(p, samples, links, max_cond, max_speed_mps,
     if not (np.all(np.isfinite(v0)) and np.linalg.norm(v0) <= max_speed_mps):
         return np.zeros(2)
     return v0
+
+
+# -- bearing bias of each array, from the Doppler ---------------------------------------------
+# A ULA's element phase errors that the calibration leaves (endfire: none removed) shift its
+# spatial frequency psi = k d cos(theta) by the errors' least-squares slope across the
+# elements: a constant offset c of cos(theta) per array, the same for every target direction.
+# Such a bias does not average out over hops and carries the start (and the track) range x
+# bias off. It is observable from the Doppler: the triangulated positions, biased, move with
+# the right velocity but at the wrong place, where D(p) v differs from the measured Doppler of
+# every receiver (at 100 m, 1 deg is 1.7 m, ~0.5 Hz at 5 m/s against the detector's ~0.1 Hz).
+BIAS_MAX_COS = 0.08       # |c| searched: 4.6 deg at broadside (20 deg element phase errors)
+BIAS_COARSE_STEP = 0.004  # the coarse grid of c (0.23 deg at broadside), then 10x finer
+# the bias is taken only when removing it explains at least this fraction of the misfit of the
+# triangulated hops to the Doppler track; otherwise the misfit is mostly the Doppler track's
+# own error (hover, the notch, integration drift), which a fitted bias would only copy into
+# the bearings
+BIAS_MIN_EXPLAINED = 0.5
+
+
+def correct_angle_deg(theta_deg, cos_offset):
+    """The angle from the axis (deg) of an array whose cos(theta) reads cos_offset high."""
+    th = np.asarray(theta_deg, float)
+    return np.degrees(np.arccos(np.clip(np.cos(np.radians(th)) - cos_offset, -1.0, 1.0)))
+
+
+def _triangulate_all(links, theta_deg, sides, min_angle_deg=2.0):
+    """Every row of theta_deg (N x L) triangulated (least squares over the arrays with a
+    finite angle): positions (N, 2) and a mask of the rows that cross (two bearings at least
+    min_angle_deg apart, the point in front of every receiver)."""
+    N = len(theta_deg)
+    A = np.zeros((N, 2, 2))
+    c = np.zeros((N, 2))
+    us, rxs, oks = [], [], []
+    for i, l in enumerate(links):
+        if l.estimator is None:
+            continue
+        th = theta_deg[:, i]
+        ok = np.isfinite(th)
+        b = np.radians(l.axis_deg + sides[i] * np.where(ok, th, 0.0))
+        u = np.stack([np.cos(b), np.sin(b)], axis=1)
+        P = np.eye(2)[None] - u[:, :, None] * u[:, None, :]
+        P[~ok] = 0.0
+        A += P
+        c += P @ l.rx
+        us.append(u)
+        rxs.append(l.rx)
+        oks.append(ok)
+    n_ok = np.sum(oks, axis=0)
+    det = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
+    good = (n_ok >= 2) & (det > math.sin(math.radians(min_angle_deg)) ** 2 * 0.5)
+    Ainv_det = np.where(good, det, 1.0)
+    p = np.stack([(A[:, 1, 1] * c[:, 0] - A[:, 0, 1] * c[:, 1]) / Ainv_det,
+                  (A[:, 0, 0] * c[:, 1] - A[:, 1, 0] * c[:, 0]) / Ainv_det], axis=1)
+    for u, r, ok in zip(us, rxs, oks):
+        good &= ~ok | (np.sum((p - r) * u, axis=1) > 0)
+    return p, good
+
+
+def _linearized_track(links, t, F, p0, max_cond, dp_m=0.5):
+    """The track integrated from the Doppler F from p0 at t[0], Q0 (N, 2), and its Jacobian
+    dQ/dp0 (N, 2, 2) by finite differences of dp_m."""
+    Q0, _, _ = integrate_doppler(t, F, p0, t[0], links, max_cond)
+    J = np.zeros((len(t), 2, 2))
+    for a in range(2):
+        d = np.zeros(2)
+        d[a] = dp_m
+        Q, _, _ = integrate_doppler(t, F, np.asarray(p0, float) + d, t[0], links, max_cond)
+        J[:, :, a] = (Q - Q0) / dp_m
+    return Q0, J
+
+
+def _bias_cost(links, th, sides, offsets, Q0, J, block_hops=10):
+    """How far the hops triangulated with the arrays' cos(theta) offsets removed are from the
+    Doppler track (Q0 + J dp, dp fitted by least squares): the median over blocks of
+    block_hops hops of the block-mean residual (m), and the dp."""
+    thc = th.copy()
+    for i, c in offsets.items():
+        thc[:, i] = correct_angle_deg(th[:, i], c)
+    pc, ok = _triangulate_all(links, thc, sides)
+    if ok.sum() < 20:
+        return math.inf, np.zeros(2)
+    r = pc[ok] - Q0[ok]
+    Jk = J[ok]
+    A = np.einsum("kia,kib->ab", Jk, Jk)
+    g = np.einsum("kia,ki->a", Jk, r)
+    dp = np.linalg.lstsq(A, g, rcond=None)[0]
+    e = np.full((len(th), 2), np.nan)
+    e[ok] = r - Jk @ dp
+    nb = max(1, len(th) // block_hops)
+    blocks = [np.nanmean(b, axis=0) for b in np.array_split(e, nb) if np.any(np.isfinite(b[:, 0]))]
+    return float(np.median(np.linalg.norm(np.array(blocks), axis=1))), dp
+
+
+@dataclass
+class BearingBias:
+    """Per link the fitted cos(theta) offset (0 for a link not fitted), and the misfit
+    (start._bias_cost, m) of the triangulated hops to the Doppler track with and without it."""
+    cos_offset: list
+    misfit_m: float
+    misfit_zero_m: float
+
+
+def fit_bearing_bias(links, times_s, theta_deg, doppler_hz, sides, start_m, free=None,
+                     max_cond=MAX_COND, max_cos=BIAS_MAX_COS, coarse_step=BIAS_COARSE_STEP):
+    """The cos(theta) offset of each array in free (link indices; None: every array) that
+    brings the hops triangulated from every array onto the track integrated from the measured
+    Doppler (from start_m at times_s[0], moved as fits best): a grid over [-max_cos, max_cos]
+    (jointly for two arrays, coordinate-wise for more), then one ten times finer around the
+    best. Returns a :class:`BearingBias` (its offsets all 0 when they explain less than
+    BIAS_MIN_EXPLAINED of the misfit), or None when nothing is to be fitted, fewer than two
+    arrays triangulate or too few hops cross."""
+    t = np.asarray(times_s, float)
+    th = np.asarray(theta_deg, float).reshape(len(t), len(links))
+    F = np.asarray(doppler_hz, float).reshape(len(t), len(links))
+    arrays = [i for i, l in enumerate(links) if l.estimator is not None]
+    free = [i for i in (arrays if free is None else free) if i in arrays]
+    if len(arrays) < 2 or not free:
+        return None
+    try:
+        Q0, J = _linearized_track(links, t, F, start_m, max_cond)
+    except ValueError:
+        return None
+    zero, _ = _bias_cost(links, th, sides, {}, Q0, J)
+    if not math.isfinite(zero):
+        return None
+    best = {i: 0.0 for i in free}
+    best_cost = zero
+    for step in (coarse_step, coarse_step / 10):
+        half = max_cos if step == coarse_step else coarse_step
+        grid = np.arange(-half, half + step / 2, step)
+        if len(free) <= 2:
+            centre = dict(best)
+            for d in itertools.product(grid, repeat=len(free)):
+                trial = {i: centre[i] + di for i, di in zip(free, d)}
+                cost, _ = _bias_cost(links, th, sides, trial, Q0, J)
+                if cost < best_cost:
+                    best_cost, best = cost, trial
+        else:
+            for _ in range(2):
+                for i in free:
+                    c0 = best[i]
+                    for d in grid:
+                        trial = dict(best)
+                        trial[i] = c0 + d
+                        cost, _ = _bias_cost(links, th, sides, trial, Q0, J)
+                        if cost < best_cost:
+                            best_cost, best = cost, trial
+    if best_cost > (1.0 - BIAS_MIN_EXPLAINED) * zero:
+        best = {}
+    return BearingBias([float(best.get(i, 0.0)) for i in range(len(links))], best_cost, zero)
