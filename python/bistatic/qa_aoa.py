@@ -33,6 +33,41 @@ class qa_aoa(gr_unittest.TestCase):
                 got = est.estimate(snapshot(theta, rng=rng))
                 self.assertLess(abs(got - theta), 0.5, (method, theta, got))
 
+    def test_phase_errors_measured_on_the_echo(self):
+        """Random element phases (rms 10 deg) and gains (+-1 dB) on 4-element half-wavelength
+        arrays, the echo from angles spread over 60-120 deg: the monitor's phase rms is that
+        of the drawn phases' part no plane wave fits (their least-squares line across the
+        elements removed by np.polyfit), within 0.5 deg; over 300 arrays the bias sigma it
+        predicts at broadside matches the spread of the beamscan bearing errors there, within
+        20 % (the errors: estimate minus the true angle). Aligned arrays: under 0.1 deg."""
+        rng = np.random.default_rng(11)
+        d = LAM / 2
+        m = np.arange(4)
+        predicted, errors = [], []
+        for _ in range(300):
+            phi = rng.normal(0.0, np.radians(10.0), 4)
+            g = 10 ** (rng.uniform(-1, 1, 4) / 20) * np.exp(1j * phi)
+            est = aoa.AoaEstimator(4, d, 0.0, 1.85e9)
+            mon = aoa.PhaseErrorMonitor(est)
+            for th in rng.uniform(60.0, 120.0, 30):
+                x = g * geometry.steering_vector(th, 4, d, LAM) * np.exp(1j * rng.uniform(0, 6.28))
+                x += (rng.normal(size=4) + 1j * rng.normal(size=4)) * 1e-3
+                mon.push(x, est.estimate(x))
+            rest = phi - np.polyval(np.polyfit(m, phi, 1), m)
+            expected = np.degrees(np.sqrt(np.sum(rest ** 2) / 2))
+            self.assertLess(abs(mon.phase_sigma_deg() - expected), 0.5)
+            predicted.append(mon.bias_sigma_deg(90.0))
+            x = g * geometry.steering_vector(90.0, 4, d, LAM)
+            errors.append(est.estimate(x) - 90.0)
+        ratio = np.sqrt(np.mean(np.square(predicted))) / np.std(errors)
+        self.assertLess(abs(ratio - 1.0), 0.2, ratio)
+        est = aoa.AoaEstimator(4, d, 0.0, 1.85e9)
+        mon = aoa.PhaseErrorMonitor(est)
+        for th in rng.uniform(60.0, 120.0, 30):
+            x = snapshot(th, m=4, spacing=d, rng=rng)
+            mon.push(x, est.estimate(x))
+        self.assertLess(mon.bias_sigma_deg(), 0.1)
+
     def test_music_several_snapshots(self):
         rng = np.random.default_rng(6)
         est = aoa.AoaEstimator(8, 0.081, 0.0, 1.85e9, "music")

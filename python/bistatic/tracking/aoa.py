@@ -18,6 +18,7 @@ Both search a 0.5 deg grid, then a 0.01 deg grid around the peak and a parabola.
 """
 
 import math
+from collections import deque
 
 import numpy as np
 import pmt
@@ -116,6 +117,62 @@ class AoaEstimator:
             if den < 0:
                 th += 0.5 * float(s[j - 1] - s[j + 1]) / float(den) * FINE_STEP_DEG
         return min(max(th, 0.0), 180.0)
+
+
+class PhaseErrorMonitor:
+    """How far an array's element phases are from a plane wave, measured on the echo itself,
+    and the bearing bias that implies.
+
+    Element phase errors phi_m split into a mean, a slope across the elements and the rest.
+    The slope shifts the spatial frequency psi = k d cos(theta): a bearing bias the echo
+    cannot tell from the angle. The rest (M - 2 degrees of freedom) does not fit any plane
+    wave: the snapshot's phases, relative to the steering vector of the estimated angle, keep
+    it. For phase errors independent across elements with rms sigma the rest has
+    E[sum r_m^2] = (M - 2) sigma^2 and the slope's standard deviation is
+    sigma / sqrt(sum (m - mean)^2); the bias sigma is that over k d sin(theta). The pattern of
+    a fixed array is the same on every hop: the per-element median of the newest
+    window_hops residuals (a clutter hop's does not count) is the measurement. Needs M >= 3.
+    """
+
+    def __init__(self, estimator, window_hops=200, min_hops=20):
+        self.estimator = estimator
+        M = estimator.num_elements
+        self._m = np.arange(M) - (M - 1) / 2.0
+        self._A = np.stack([np.ones(M), self._m], axis=1)
+        self._pinv = np.linalg.pinv(self._A)
+        self._res = deque(maxlen=int(window_hops))
+        self.min_hops = int(min_hops)
+
+    def push(self, snapshot, theta_deg):
+        """One hop's snapshot of the echo and its estimated angle from the axis (deg)."""
+        e = self.estimator
+        x = np.asarray(snapshot, complex)
+        if e.num_elements < 3 or x.shape != (e.num_elements,) or not math.isfinite(theta_deg):
+            return
+        y = x * np.conj(e._steer(theta_deg)[0])
+        if not np.all(np.abs(y) > 0):
+            return
+        ph = np.unwrap(np.angle(y * np.conj(y[0])))
+        self._res.append(ph - self._A @ (self._pinv @ ph))
+
+    def phase_sigma_deg(self):
+        """The rms element phase error (deg) that does not fit a plane wave, or NaN."""
+        M = self.estimator.num_elements
+        if M < 3 or len(self._res) < self.min_hops:
+            return math.nan
+        r = np.median(np.array(self._res), axis=0)
+        return math.degrees(math.sqrt(float(np.sum(r ** 2)) / (M - 2)))
+
+    def bias_sigma_deg(self, theta_deg=90.0):
+        """The standard deviation (deg) of the bearing bias that such phase errors give at
+        theta_deg from the axis (sin clipped at 0.25 as the EKF's endfire growth), or NaN."""
+        s = self.phase_sigma_deg()
+        if not math.isfinite(s):
+            return math.nan
+        e = self.estimator
+        kd = 2 * math.pi * e.spacing_m / e.wavelength
+        slope = math.radians(s) / math.sqrt(float(np.sum(self._m ** 2)))
+        return math.degrees(slope / (kd * max(math.sin(math.radians(theta_deg)), 0.25)))
 
 
 def true_angle_from_axis_deg(p, rx, axis_deg):

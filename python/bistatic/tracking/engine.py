@@ -18,7 +18,7 @@ import numpy as np
 
 from .. import grlog
 from ..blas import single_threaded_blas
-from . import doppler_kalman, gapfill
+from . import aoa, doppler_kalman, gapfill
 from .integration import INTEGRATIONS
 from .links import MAX_COND, make_links, point
 from .methods import METHODS, AoaMethod, FusionMethod, IntegrationMethod
@@ -32,6 +32,13 @@ from .start import (correct_angle_deg, fit_bearing_bias, resolve_mirror, side_of
 DEVICE_TIME_MIN_S = 1e6
 # rows per batch handed to finish()'s on_batch: a few hundred kB of PMT at a time
 BATCH_ROWS = 500
+# an uncalibrated array's bearing bias is the same on all its hops (its element phases are
+# fixed until a retune), and the smoother combines the hops of the whole record as
+# independent: a hop's sigma is the bias's times sqrt(the hops in this long, s; a record of
+# the campaign is 15-22 s, the paper's flights 16-48 s). Campaign (28 array scenes, fusion
+# p90, M4-phase-errors known start): 5 s 1.06 m, 10 s 0.87 m, 20 s 0.70 m (fixed 10 deg:
+# 0.94 m)
+BIAS_CORRELATION_S = 20.0
 
 
 class RowEmitter:
@@ -103,7 +110,10 @@ class Tracker:
     start.aoa_start_covariance), lag_hops; uncalibrated_aoa_sigma_deg: the AoA sigma of the hops
     a receiver's direct-path calibrator marks not calibrated (Detections.array_calibrated
     False: endfire, settling, weak direct path; element phase errors of up to 20 deg bias a
-    4-element bearing by degrees, not noise that averages out). Integration: max_cond
+    4-element bearing by degrees, not noise that averages out) until the array's phase
+    errors are measured on the echo (aoa.PhaseErrorMonitor, arrays of 3 or more elements);
+    then the sigma they imply (_aoa_sigma_deg). With the start from AoA, the bearing bias of
+    those arrays is fitted from the Doppler and removed (start.fit_bearing_bias). Integration: max_cond
     (links.MAX_COND), integration ("trapezoid" or the paper's "euler"). aoa_method:
     "beamscan" or "music". max_speed_mps: a faster jump is implausible; start_speed_mps: the
     speed a start's AoA check allows for (and the fusion EKF's sigma of its first velocity). initial_position_sigma_m: the known start's
@@ -184,6 +194,11 @@ class Tracker:
         self.ekf_args = dict(accel_mps2=accel_mps2, doppler_sigma_hz=fusion_doppler_sigma_hz,
                              aoa_sigma_deg=aoa_sigma_deg, notch_hz=notch_hz, window_s=window_s)
         self.uncalibrated_aoa_sigma_deg = float(uncalibrated_aoa_sigma_deg)
+        # per receiver, its element phase errors measured on the echo (aoa.PhaseErrorMonitor):
+        # the sigma of an uncalibrated array's bearings
+        self._phase_monitors = [aoa.PhaseErrorMonitor(l.estimator)
+                                if l.estimator is not None and l.estimator.num_elements >= 3
+                                else None for l in self.links]
         # per receiver, the times its calibration state changed and the states (bisected by
         # the hops' times: the gap filler hands hops over later than their detections)
         self._cal_times = [[] for _ in self.names]
@@ -338,11 +353,20 @@ class Tracker:
         return [Hop(det.receiver, t, det.hop_index, f, tuple(flags), det.count, snap, 0.0)]
 
     def _aoa_sigma_deg(self, i, t):
-        """NaN (the EKF's aoa_sigma_deg), or uncalibrated_aoa_sigma_deg when receiver i's
-        calibration was not valid at time t."""
-        if not self._cal_times[i]:
+        """NaN (the EKF's aoa_sigma_deg) for a calibrated array (or one without calibrator);
+        when receiver i's calibration was not valid at time t, the sigma its measured element
+        phase errors imply (aoa.PhaseErrorMonitor): the bias's standard deviation times
+        sqrt(hops in BIAS_CORRELATION_S), at least the EKF's aoa_sigma_deg, as the hops are
+        independent to the EKF but share the bias; uncalibrated_aoa_sigma_deg before it is
+        measured (or for a 2-element array)."""
+        if not self._cal_times[i] or self._calibrated_at(i, t):
             return math.nan
-        return math.nan if self._calibrated_at(i, t) else self.uncalibrated_aoa_sigma_deg
+        mon = self._phase_monitors[i]
+        b = mon.bias_sigma_deg() if mon is not None else math.nan
+        if not math.isfinite(b):
+            return self.uncalibrated_aoa_sigma_deg
+        n = max(1.0, BIAS_CORRELATION_S / self.hop_s)
+        return max(self.ekf_args["aoa_sigma_deg"], math.sqrt(n) * b)
 
     def _corrected(self, i, theta_deg):
         """Receiver i's angle(s) from its axis with its fitted bearing bias removed."""
@@ -352,12 +376,16 @@ class Tracker:
     def _add_hops(self, i, hops):
         l = self.links[i]
         for h in hops:
-            h.aoa_sigma_deg = self._aoa_sigma_deg(i, h.time_s)
             th = math.nan
             if self.need_aoa and l.estimator is not None and h.snapshot is not None \
                     and len(h.snapshot) == l.estimator.num_elements:
-                th = self._corrected(i, l.estimator.estimate(h.snapshot))
+                raw = l.estimator.estimate(h.snapshot)
+                if self._phase_monitors[i] is not None and not (
+                        {"interpolated", "extrapolated"} & set(h.flags)):
+                    self._phase_monitors[i].push(h.snapshot, raw)
+                th = self._corrected(i, raw)
             h.aoa_deg = th
+            h.aoa_sigma_deg = self._aoa_sigma_deg(i, h.time_s)
             # fusion associates detections itself: every detection's Doppler and AoA
             c = h.candidates
             if self.method == "fusion" and c is not None:
