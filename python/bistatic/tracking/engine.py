@@ -540,8 +540,19 @@ class Tracker:
     def _try_start(self, force=False):
         if self.p_init is not None:
             # a known start also tells each array's side: no need to resolve the mirror
+            sides = [side_of_position(self.p_init, l) for l in self.links]
+            if self._uncalibrated_arrays() and self.offline and self.method == "fusion":
+                # their bearing bias, fitted from the Doppler integrated from the known start
+                # over the first aoa_window_s, before the EKF takes any of their bearings
+                span = self._steps[-1][0] - self._steps[0][0] if self._steps else 0.0
+                if span < self.aoa_window_s and not force:
+                    return
+                t = np.array([s[0] for s in self._steps])
+                th = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
+                F = np.array([[x.doppler_hz for x in s[1]] for s in self._steps])
+                self._fit_bearing_bias(t, th, F, sides, self.p_init, known_start=True)
             self.start_m, self._start_t = self.p_init, self.t_init
-            self.sides = [side_of_position(self.p_init, l) for l in self.links]
+            self.sides = sides
             self._started = True
             return
         if self._resolve_sides(force):
@@ -569,15 +580,23 @@ class Tracker:
         self._start_from_aoa = True
         return True
 
-    def _fit_bearing_bias(self, t, th, F, sides, start):
+    def _uncalibrated_arrays(self, t=None):
+        """The receivers with an array their calibrator did not calibrate at time t (the
+        first step's if None), or that have no calibrator."""
+        if t is None:
+            t = self._steps[0][0] if self._steps else -math.inf
+        return [i for i, l in enumerate(self.links) if l.estimator is not None and
+                not self._calibrated_at(i, t)]
+
+    def _fit_bearing_bias(self, t, th, F, sides, start, known_start=False):
         """Fit the bearing bias of the arrays whose calibrator did not calibrate them (or of
-        every array without a calibrator: start.fit_bearing_bias), remove it from every AoA
-        the tracker holds and will compute, and return the start triangulated from the
-        corrected bearings."""
-        t0 = float(t[0])
-        free = [i for i, l in enumerate(self.links) if l.estimator is not None and
-                not self._calibrated_at(i, t0)]
-        fit = fit_bearing_bias(self.links, t, th, F, sides, start, free, self.max_cond)
+        every array without a calibrator: start.fit_bearing_bias; known_start: from the
+        Doppler integrated from the start as given, at t_init), remove it from every AoA the
+        tracker holds and will compute, and return the start (from AoA: triangulated again
+        from the corrected bearings)."""
+        free = self._uncalibrated_arrays(float(t[0]))
+        fit = fit_bearing_bias(self.links, t, th, F, sides, start, free, self.max_cond,
+                               start_time_s=self.t_init if known_start else None)
         self.bearing_bias = fit
         if fit is None or not any(fit.cos_offset):
             return start
@@ -600,6 +619,8 @@ class Tracker:
                     arrays[id(smp.nearby.aoa_deg)] = (i, smp.nearby.aoa_deg)
         for i, a in arrays.values():
             a[:] = self._corrected(i, a)
+        if known_start:
+            return start
         thc = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
         try:
             _, start, _, _ = resolve_mirror(self.links, t, thc, F, self.max_cond, sides)

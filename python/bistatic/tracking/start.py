@@ -240,11 +240,14 @@ def _triangulate_all(links, theta_deg, sides, min_angle_deg=2.0):
     return p, good
 
 
-def _linearized_track(links, t, F, p0, max_cond, dp_m=0.5):
-    """The track integrated from the Doppler F from p0 at t[0], Q0 (N, 2), and its Jacobian
-    dQ/dp0 (N, 2, 2) by finite differences of dp_m."""
-    Q0, _, _ = integrate_doppler(t, F, p0, t[0], links, max_cond)
+def _linearized_track(links, t, F, p0, max_cond, t0=None, dp_m=0.5):
+    """The track integrated from the Doppler F from p0 at t0 (t[0] if None), Q0 (N, 2), and
+    its Jacobian dQ/dp0 (N, 2, 2) by finite differences of dp_m; t0 given: the start is
+    known, the Jacobian 0 (the start does not move)."""
+    Q0, _, _ = integrate_doppler(t, F, p0, t[0] if t0 is None else t0, links, max_cond)
     J = np.zeros((len(t), 2, 2))
+    if t0 is not None:
+        return Q0, J
     for a in range(2):
         d = np.zeros(2)
         d[a] = dp_m
@@ -285,10 +288,12 @@ class BearingBias:
 
 
 def fit_bearing_bias(links, times_s, theta_deg, doppler_hz, sides, start_m, free=None,
-                     max_cond=MAX_COND, max_cos=BIAS_MAX_COS, coarse_step=BIAS_COARSE_STEP):
+                     max_cond=MAX_COND, max_cos=BIAS_MAX_COS, coarse_step=BIAS_COARSE_STEP,
+                     start_time_s=None):
     """The cos(theta) offset of each array in free (link indices; None: every array) that
     brings the hops triangulated from every array onto the track integrated from the measured
-    Doppler (from start_m at times_s[0], moved as fits best): a grid over [-max_cos, max_cos]
+    Doppler (from start_m at times_s[0], moved as fits best; start_time_s given: from the
+    known start start_m at start_time_s, not moved): a grid over [-max_cos, max_cos]
     (jointly for two arrays, coordinate-wise for more), then one ten times finer around the
     best. Returns a :class:`BearingBias` (its offsets all 0 when they explain less than
     BIAS_MIN_EXPLAINED of the misfit), or None when nothing is to be fitted, fewer than two
@@ -301,7 +306,7 @@ def fit_bearing_bias(links, times_s, theta_deg, doppler_hz, sides, start_m, free
     if len(arrays) < 2 or not free:
         return None
     try:
-        Q0, J = _linearized_track(links, t, F, start_m, max_cond)
+        Q0, J = _linearized_track(links, t, F, start_m, max_cond, start_time_s)
     except ValueError:
         return None
     zero, _ = _bias_cost(links, th, sides, {}, Q0, J)
