@@ -31,6 +31,7 @@ from gnuradio.bistatic.tracking.links import make_links  # noqa: E402
 from gnuradio.bistatic import geometry  # noqa: E402
 from gnuradio.bistatic.tracking.aoa import AoaEstimator  # noqa: E402
 from gnuradio.bistatic.tracking.start import (aoa_start_covariance, correct_angle_deg,  # noqa: E402
+                                              side_of_position,
                                               fit_bearing_bias, resolve_mirror)
 
 SCENE = os.path.join(HERE, "data", "known-start-M4-01.zip")
@@ -141,6 +142,21 @@ class test_bearing_bias(unittest.TestCase):
         self.assertLess(np.max(np.abs(np.median(thc - th_true, axis=0))), 0.15)
         _, start2, _, _ = resolve_mirror(links, t, thc, F, sides=sides)
         self.assertLess(np.linalg.norm(start2 - P[0]), 0.3, (before, start2, P[0]))
+
+    def test_known_start_pins_the_bias(self):
+        """With the start known (the Doppler track not moved), both arrays' offsets are the
+        measured ones within 0.001 on four random arrays (seeds 1, 2, 3, 7; biases up to
+        3.1 deg; the largest miss 0.0006); aligned arrays: 0."""
+        for seed in (1, 2, 3, 7):
+            links, t, th, F, th_true, P = _bias_scene(20.0, 1.0, seed=seed)
+            measured = np.median(np.cos(np.radians(th)) - np.cos(np.radians(th_true)), axis=0)
+            sides = [side_of_position(P[0], l) for l in links]
+            fit = fit_bearing_bias(links, t, th, F, sides, P[0], start_time_s=t[0])
+            np.testing.assert_allclose(fit.cos_offset, measured, atol=0.001, err_msg=str(seed))
+        links, t, th, F, th_true, P = _bias_scene(0.0, 0.0, seed=3)
+        sides = [side_of_position(P[0], l) for l in links]
+        fit = fit_bearing_bias(links, t, th, F, sides, P[0], start_time_s=t[0])
+        self.assertEqual(list(fit.cos_offset), [0.0, 0.0])
 
     def test_aligned_arrays_left_alone(self):
         """Aligned arrays (no phase or gain errors): nothing to remove, the offsets stay 0
