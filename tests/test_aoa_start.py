@@ -31,7 +31,7 @@ from gnuradio.bistatic.tracking.links import make_links  # noqa: E402
 from gnuradio.bistatic import geometry  # noqa: E402
 from gnuradio.bistatic.tracking.aoa import AoaEstimator  # noqa: E402
 from gnuradio.bistatic.tracking.start import (aoa_start_covariance, correct_angle_deg,  # noqa: E402
-                                              side_of_position,
+                                              calibrated_max_cos, side_of_position,
                                               fit_bearing_bias, resolve_mirror)
 
 SCENE = os.path.join(HERE, "data", "known-start-M4-01.zip")
@@ -157,6 +157,21 @@ class test_bearing_bias(unittest.TestCase):
         sides = [side_of_position(P[0], l) for l in links]
         fit = fit_bearing_bias(links, t, th, F, sides, P[0], start_time_s=t[0])
         self.assertEqual(list(fit.cos_offset), [0.0, 0.0])
+
+    def test_calibrated_range(self):
+        """A calibrated 4-element half-wavelength array's elements are within 3 deg
+        (calibration.MIN_CORRECTION_DEG): the end elements 3 deg off either way are a slope
+        of 2 deg per element, cos(theta) off by (2 deg in rad) / pi = 0.01111; a bias beyond
+        it (seed 2's 0.049) is not fitted into it: the offsets come back 0, not clipped."""
+        links, t, th, F, th_true, P = _bias_scene(20.0, 1.0, seed=2)
+        self.assertAlmostEqual(calibrated_max_cos(links[0]), math.radians(2.0) / math.pi, 6)
+        sides = [side_of_position(P[0], l) for l in links]
+        fit = fit_bearing_bias(links, t, th, F, sides, P[0], max_cos=[0.0111, 0.0111],
+                               start_time_s=t[0])
+        self.assertEqual(list(fit.cos_offset), [0.0, 0.0])
+        fit = fit_bearing_bias(links, t, th, F, sides, P[0], max_cos=[0.08, 0.0111],
+                               start_time_s=t[0])
+        self.assertAlmostEqual(fit.cos_offset[0], -0.0486, delta=0.001)
 
     def test_aligned_arrays_left_alone(self):
         """Aligned arrays (no phase or gain errors): nothing to remove, the offsets stay 0

@@ -22,6 +22,10 @@ from gnuradio import gr
 
 from . import geometry
 
+# a valid calibration is applied only when some element's phase reaches this (deg): below it
+# an element may stay this far off (DirectPathCalibrator's min_correction_deg)
+MIN_CORRECTION_DEG = 3.0
+
 ENDFIRE = "endfire"
 WEAK = "weak direct path"
 MISFIT = "model misfit"
@@ -135,7 +139,7 @@ class DirectPathCalibrator:
                  window_sub_cits=20, min_sub_cits=3, step_sigma=6.0, step_min_relative=0.05,
                  min_coefficient_snr_db=10.0, max_phase_std_deg=1.0, max_misfit=0.1,
                  expected_lag_samples=None, max_lag_error_samples=1.0,
-                 min_angle_from_axis_deg=20.0, min_correction_deg=3.0):
+                 min_angle_from_axis_deg=20.0, min_correction_deg=MIN_CORRECTION_DEG):
         if int(num_elements) < 2:
             raise ValueError(f"num_elements must be >= 2 to calibrate, got {num_elements}")
         if not (math.isfinite(spacing_m) and spacing_m > 0):

@@ -24,8 +24,8 @@ from .links import MAX_COND, make_links, point
 from .methods import METHODS, AoaMethod, FusionMethod, IntegrationMethod
 from .records import Candidates, Hop, Nearby, Sample, TrackRow
 from ..scenario import DEFAULT_INITIAL_POSITION_SIGMA_M
-from .start import (correct_angle_deg, fit_bearing_bias, resolve_mirror, side_of_position,
-                    start_check)
+from .start import (BIAS_MAX_COS, calibrated_max_cos, correct_angle_deg, fit_bearing_bias,
+                    resolve_mirror, side_of_position, start_check)
 
 # stream times beyond this are device time (rx_time: Unix or GPS seconds), not a count from
 # the stream's first sample: ~11.6 days, longer than any recording, far below any epoch time
@@ -541,9 +541,10 @@ class Tracker:
         if self.p_init is not None:
             # a known start also tells each array's side: no need to resolve the mirror
             sides = [side_of_position(self.p_init, l) for l in self.links]
-            if self._uncalibrated_arrays() and self.offline and self.method == "fusion":
-                # their bearing bias, fitted from the Doppler integrated from the known start
-                # over the first aoa_window_s, before the EKF takes any of their bearings
+            if self.offline and self.method == "fusion" and \
+                    sum(l.estimator is not None for l in self.links) >= 2:
+                # the arrays' bearing bias, fitted from the Doppler integrated from the known
+                # start over the first aoa_window_s, before the EKF takes any of their bearings
                 span = self._steps[-1][0] - self._steps[0][0] if self._steps else 0.0
                 if span < self.aoa_window_s and not force:
                     return
@@ -590,12 +591,18 @@ class Tracker:
 
     def _fit_bearing_bias(self, t, th, F, sides, start, known_start=False):
         """Fit the bearing bias of the arrays whose calibrator did not calibrate them (or of
-        every array without a calibrator: start.fit_bearing_bias; known_start: from the
-        Doppler integrated from the start as given, at t_init), remove it from every AoA the
+        every array without a calibrator: start.fit_bearing_bias; known_start: of every
+        array, from the Doppler integrated from the start as given, at t_init), remove it from every AoA the
         tracker holds and will compute, and return the start (from AoA: triangulated again
         from the corrected bearings)."""
-        free = self._uncalibrated_arrays(float(t[0]))
-        fit = fit_bearing_bias(self.links, t, th, F, sides, start, free, self.max_cond,
+        uncal = self._uncalibrated_arrays(float(t[0]))
+        arrays = [i for i, l in enumerate(self.links) if l.estimator is not None]
+        # a known start pins every array's bias (a calibrated one's within what the
+        # calibration leaves); a start from AoA absorbs a small one: only the uncalibrated
+        free = arrays if known_start else uncal
+        limit = [BIAS_MAX_COS if i in uncal or i not in arrays else calibrated_max_cos(l)
+                 for i, l in enumerate(self.links)]
+        fit = fit_bearing_bias(self.links, t, th, F, sides, start, free, self.max_cond, limit,
                                start_time_s=self.t_init if known_start else None)
         self.bearing_bias = fit
         if fit is None or not any(fit.cos_offset):

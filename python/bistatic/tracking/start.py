@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from .. import geometry
+from ..calibration import MIN_CORRECTION_DEG
 from . import aoa
 from .integration import integrate_doppler
 from .links import MAX_COND, velocity_from_doppler
@@ -199,6 +200,21 @@ BIAS_COARSE_STEP = 0.004  # the coarse grid of c (0.23 deg at broadside), then 1
 # own error (hover, the notch, integration drift), which a fitted bias would only copy into
 # the bearings
 BIAS_MIN_EXPLAINED = 0.5
+# with a known start the Doppler track is not moved, and its own drift is a misfit too: the
+# detector's Doppler error (0.1 Hz, p90 0.1-0.3 Hz on the campaign) is lambda x 0.1 Hz x
+# cond(D) of velocity error, on average half the window's length of drift. A misfit below
+# that is not taken for a bias.
+BIAS_DOPPLER_ERROR_HZ = 0.1
+
+
+def calibrated_max_cos(link, max_element_deg=MIN_CORRECTION_DEG):
+    """The largest cos(theta) offset an array calibrated to within max_element_deg per element
+    can keep: its end elements max_element_deg off either way, a slope of
+    2 max_element_deg / (M - 1) per element, over k d (0.011 for 4 elements at half a
+    wavelength and 3 deg)."""
+    e = link.estimator
+    slope = math.radians(2.0 * max_element_deg / (e.num_elements - 1))
+    return slope / (2 * math.pi * e.spacing_m / e.wavelength)
 
 
 def correct_angle_deg(theta_deg, cos_offset):
@@ -293,10 +309,14 @@ def fit_bearing_bias(links, times_s, theta_deg, doppler_hz, sides, start_m, free
     """The cos(theta) offset of each array in free (link indices; None: every array) that
     brings the hops triangulated from every array onto the track integrated from the measured
     Doppler (from start_m at times_s[0], moved as fits best; start_time_s given: from the
-    known start start_m at start_time_s, not moved): a grid over [-max_cos, max_cos]
-    (jointly for two arrays, coordinate-wise for more), then one ten times finer around the
-    best. Returns a :class:`BearingBias` (its offsets all 0 when they explain less than
-    BIAS_MIN_EXPLAINED of the misfit), or None when nothing is to be fitted, fewer than two
+    known start start_m at start_time_s, not moved). max_cos: the largest offset each array
+    can have (one value, or one per link: calibrated_max_cos for a calibrated array). A grid
+    over [-max_cos, max_cos] (coarse_step, at most a quarter of the range; jointly for two
+    arrays, coordinate-wise for more), then one ten times finer around the best. Returns a
+    :class:`BearingBias`: its offsets all 0 when they explain less than BIAS_MIN_EXPLAINED of
+    the misfit, or when one sits at the edge of its range (not a bias the array can have:
+    the misfit is the Doppler track's own), or (known start) when the misfit is below the
+    drift the Doppler error gives (BIAS_DOPPLER_ERROR_HZ); None when nothing is to be fitted, fewer than two
     arrays triangulate or too few hops cross."""
     t = np.asarray(times_s, float)
     th = np.asarray(theta_deg, float).reshape(len(t), len(links))
@@ -305,6 +325,7 @@ def fit_bearing_bias(links, times_s, theta_deg, doppler_hz, sides, start_m, free
     free = [i for i in (arrays if free is None else free) if i in arrays]
     if len(arrays) < 2 or not free:
         return None
+    limit = {i: float(max_cos[i] if np.ndim(max_cos) else max_cos) for i in free}
     try:
         Q0, J = _linearized_track(links, t, F, start_m, max_cond, start_time_s)
     except ValueError:
@@ -314,26 +335,35 @@ def fit_bearing_bias(links, times_s, theta_deg, doppler_hz, sides, start_m, free
         return None
     best = {i: 0.0 for i in free}
     best_cost = zero
-    for step in (coarse_step, coarse_step / 10):
-        half = max_cos if step == coarse_step else coarse_step
-        grid = np.arange(-half, half + step / 2, step)
+    step = {i: min(coarse_step, limit[i] / 4) for i in free}
+    for fine in (False, True):
+        grids = {}
+        for i in free:
+            h = step[i] if fine else limit[i]
+            st = step[i] / 10 if fine else step[i]
+            g = best[i] + np.arange(-h, h + st / 2, st)
+            grids[i] = g[np.abs(g) <= limit[i] + 1e-12]
         if len(free) <= 2:
-            centre = dict(best)
-            for d in itertools.product(grid, repeat=len(free)):
-                trial = {i: centre[i] + di for i, di in zip(free, d)}
+            for d in itertools.product(*(grids[i] for i in free)):
+                trial = dict(zip(free, d))
                 cost, _ = _bias_cost(links, th, sides, trial, Q0, J)
                 if cost < best_cost:
                     best_cost, best = cost, trial
         else:
             for _ in range(2):
                 for i in free:
-                    c0 = best[i]
-                    for d in grid:
+                    for c in grids[i]:
                         trial = dict(best)
-                        trial[i] = c0 + d
+                        trial[i] = c
                         cost, _ = _bias_cost(links, th, sides, trial, Q0, J)
                         if cost < best_cost:
                             best_cost, best = cost, trial
-    if best_cost > (1.0 - BIAS_MIN_EXPLAINED) * zero:
+    at_edge = any(abs(best[i]) >= limit[i] - step[i] / 20 for i in free)
+    drift_m = 0.0
+    if start_time_s is not None:
+        _, cond, _ = velocity_from_doppler(start_m, np.zeros(len(links)), links, None, max_cond)
+        lam = max(l.wavelength for l in links)
+        drift_m = lam * BIAS_DOPPLER_ERROR_HZ * min(cond, max_cond) * 0.5 * float(np.ptp(t))
+    if best_cost > (1.0 - BIAS_MIN_EXPLAINED) * zero or at_edge or zero < drift_m:
         best = {}
     return BearingBias([float(best.get(i, 0.0)) for i in range(len(links))], best_cost, zero)
