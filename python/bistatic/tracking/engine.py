@@ -99,8 +99,12 @@ class Tracker:
     offline=False: rows come out as soon as every receiver's Doppler covers them,
     delayed by at most latency_hops (gap-fill look-ahead) + lag_hops (fixed-lag
     smoothing) hops, plus aoa_window_s at the start when AoA is needed (start from AoA, or the
-    array sides for the aoa and fusion methods). Offline, the sides and the AoA
-    start use the first max(aoa_window_s, mirror_window_s) seconds.
+    array sides for the aoa and fusion methods). Offline, the sides and the AoA start use
+    the first max(aoa_window_s, mirror_window_s) seconds (so does a known start's fit of the
+    arrays' bearing bias, start.fit_bearing_bias: the Doppler integrated from the start
+    drifts), and a start from AoA fits the bias on the first bias_window_s: a bias and a start
+    offset look alike over a few seconds, the turns of a longer stretch tell them apart
+    (M4-phase-errors, fusion from AoA, p90: 8 s 1.31 m, 30 s 0.74 m).
 
     Gap filler: alpha, gate_hz, max_rate_hz_per_s, latency_hops, notch_hz (the detector's
     min_doppler_hz; gapfill.DopplerGapFiller).
@@ -131,6 +135,7 @@ class Tracker:
                  doppler_sigma_hz=0.5, doppler_accel_hz_per_s2=100.0,
                  fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=4.0, accel_mps2=3.0,
                  start_sigma_m=1.0, max_cond=MAX_COND, aoa_window_s=3.0, mirror_window_s=8.0,
+                 bias_window_s=30.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
                  start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M,
                  notch_hz=0.0, window_s=0.5, uncalibrated_aoa_sigma_deg=10.0, log=None,
@@ -169,7 +174,13 @@ class Tracker:
         self.t_init = float(initial_time_s)
         self.max_cond = float(max_cond)
         # offline there is no latency to save: a longer window separates the pairings better
-        self.aoa_window_s = float(max(aoa_window_s, mirror_window_s) if offline else aoa_window_s)
+        # the sides and the start (and a known start's bias fit): the Doppler integrated from
+        # the start drifts, so not longer than this
+        self.start_window_s = float(max(aoa_window_s, mirror_window_s) if offline
+                                    else aoa_window_s)
+        # a start from AoA waits (offline) for bias_window_s to fit the arrays' bearing bias
+        self.aoa_window_s = float(max(self.start_window_s, bias_window_s) if offline
+                                  else aoa_window_s)
         self.integration = integration
         self.max_speed_mps = float(max_speed_mps)
         self.start_speed_mps = float(start_speed_mps)
@@ -546,7 +557,7 @@ class Tracker:
                 # the arrays' bearing bias, fitted from the Doppler integrated from the known
                 # start over the first aoa_window_s, before the EKF takes any of their bearings
                 span = self._steps[-1][0] - self._steps[0][0] if self._steps else 0.0
-                if span < self.aoa_window_s and not force:
+                if span < self.start_window_s and not force:
                     return
                 t = np.array([s[0] for s in self._steps])
                 th = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
@@ -566,8 +577,10 @@ class Tracker:
         t = np.array([s[0] for s in self._steps])
         th = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
         F = np.array([[x.doppler_hz for x in s[1]] for s in self._steps])
+        first = t <= t[0] + self.start_window_s + 1e-9
         try:
-            sides, start, score, scores = resolve_mirror(self.links, t, th, F, self.max_cond)
+            sides, start, score, scores = resolve_mirror(self.links, t[first], th[first],
+                                                         F[first], self.max_cond)
         except ValueError as e:
             if force:
                 self.log.warning("%s; no track", e, key="no track")
@@ -629,8 +642,10 @@ class Tracker:
         if known_start:
             return start
         thc = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
+        first = t <= t[0] + self.start_window_s + 1e-9
         try:
-            _, start, _, _ = resolve_mirror(self.links, t, thc, F, self.max_cond, sides)
+            _, start, _, _ = resolve_mirror(self.links, t[first], thc[first], F[first],
+                                            self.max_cond, sides)
         except ValueError:
             pass
         return start
