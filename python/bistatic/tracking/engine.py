@@ -39,6 +39,9 @@ BATCH_ROWS = 500
 # p90, M4-phase-errors known start): 5 s 1.06 m, 10 s 0.87 m, 20 s 0.70 m (fixed 10 deg:
 # 0.94 m)
 BIAS_CORRELATION_S = 20.0
+# the bias fit of an uncalibrated array searches this many sigmas of the bias its measured
+# element phase errors give (aoa.PhaseErrorMonitor)
+BIAS_SIGMAS = 3.0
 
 
 class RowEmitter:
@@ -613,8 +616,8 @@ class Tracker:
         # a known start pins every array's bias (a calibrated one's within what the
         # calibration leaves); a start from AoA absorbs a small one: only the uncalibrated
         free = arrays if known_start else uncal
-        limit = [BIAS_MAX_COS if i in uncal or i not in arrays else calibrated_max_cos(l)
-                 for i, l in enumerate(self.links)]
+        limit = [self._uncalibrated_max_cos(i) if i in uncal or i not in arrays
+                 else calibrated_max_cos(l) for i, l in enumerate(self.links)]
         fit = fit_bearing_bias(self.links, t, th, F, sides, start, free, self.max_cond, limit,
                                start_time_s=self.t_init if known_start else None)
         self.bearing_bias = fit
@@ -649,6 +652,17 @@ class Tracker:
         except ValueError:
             pass
         return start
+
+    def _uncalibrated_max_cos(self, i):
+        """The largest cos(theta) offset receiver i's uncalibrated array can have: BIAS_SIGMAS
+        times the bias sigma of its element phase errors measured on the echo
+        (aoa.PhaseErrorMonitor; an aligned array's is hundredths of a degree), at most
+        BIAS_MAX_COS (also when not measured)."""
+        mon = self._phase_monitors[i]
+        b = mon.bias_sigma_deg() if mon is not None else math.nan
+        if not math.isfinite(b):
+            return BIAS_MAX_COS
+        return min(BIAS_MAX_COS, BIAS_SIGMAS * math.radians(b))
 
     def _calibrated_at(self, i, t):
         """Whether receiver i's calibrator marked its snapshots calibrated at time t (False
