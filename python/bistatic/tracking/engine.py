@@ -580,10 +580,8 @@ class Tracker:
         t = np.array([s[0] for s in self._steps])
         th = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
         F = np.array([[x.doppler_hz for x in s[1]] for s in self._steps])
-        first = t <= t[0] + self.start_window_s + 1e-9
         try:
-            sides, start, score, scores = resolve_mirror(self.links, t[first], th[first],
-                                                         F[first], self.max_cond)
+            sides, start, score, scores = self._resolve_start(t, th, F)
         except ValueError as e:
             if force:
                 self.log.warning("%s; no track", e, key="no track")
@@ -645,13 +643,23 @@ class Tracker:
         if known_start:
             return start
         thc = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
-        first = t <= t[0] + self.start_window_s + 1e-9
         try:
-            _, start, _, _ = resolve_mirror(self.links, t[first], thc[first], F[first],
-                                            self.max_cond, sides)
+            _, start, _, _ = self._resolve_start(t, thc, F, sides)
         except ValueError:
             pass
         return start
+
+    def _resolve_start(self, t, th, F, sides=None):
+        """start.resolve_mirror on the steps of the first start_window_s, or on all of them
+        when those do not triangulate (the echo unseen by an array at first)."""
+        first = t <= t[0] + self.start_window_s + 1e-9
+        try:
+            return resolve_mirror(self.links, t[first], th[first], F[first], self.max_cond,
+                                  sides)
+        except ValueError:
+            if first.all():
+                raise
+            return resolve_mirror(self.links, t, th, F, self.max_cond, sides)
 
     def _uncalibrated_max_cos(self, i):
         """The largest cos(theta) offset receiver i's uncalibrated array can have: BIAS_SIGMAS
