@@ -18,19 +18,30 @@ import numpy as np
 
 from .. import grlog
 from ..blas import single_threaded_blas
-from . import doppler_kalman, gapfill
+from . import aoa, doppler_kalman, gapfill
 from .integration import INTEGRATIONS
 from .links import MAX_COND, make_links, point
 from .methods import METHODS, AoaMethod, FusionMethod, IntegrationMethod
 from .records import Candidates, Hop, Nearby, Sample, TrackRow
 from ..scenario import DEFAULT_INITIAL_POSITION_SIGMA_M
-from .start import resolve_mirror, side_of_position, start_check
+from .start import (BIAS_MAX_COS, calibrated_max_cos, correct_angle_deg, fit_bearing_bias,
+                    resolve_mirror, side_of_position, start_check)
 
 # stream times beyond this are device time (rx_time: Unix or GPS seconds), not a count from
 # the stream's first sample: ~11.6 days, longer than any recording, far below any epoch time
 DEVICE_TIME_MIN_S = 1e6
 # rows per batch handed to finish()'s on_batch: a few hundred kB of PMT at a time
 BATCH_ROWS = 500
+# an uncalibrated array's bearing bias is the same on all its hops (its element phases are
+# fixed until a retune), and the smoother combines the hops of the whole record as
+# independent: a hop's sigma is the bias's times sqrt(the hops in this long, s; a record of
+# the campaign is 15-22 s, the paper's flights 16-48 s). Campaign (28 array scenes, fusion
+# p90, M4-phase-errors known start): 5 s 1.06 m, 10 s 0.87 m, 20 s 0.70 m (fixed 10 deg:
+# 0.94 m)
+BIAS_CORRELATION_S = 20.0
+# the bias fit of an uncalibrated array searches this many sigmas of the bias its measured
+# element phase errors give (aoa.PhaseErrorMonitor)
+BIAS_SIGMAS = 3.0
 
 
 class RowEmitter:
@@ -91,8 +102,12 @@ class Tracker:
     offline=False: rows come out as soon as every receiver's Doppler covers them,
     delayed by at most latency_hops (gap-fill look-ahead) + lag_hops (fixed-lag
     smoothing) hops, plus aoa_window_s at the start when AoA is needed (start from AoA, or the
-    array sides for the aoa and fusion methods). Offline, the sides and the AoA
-    start use the first max(aoa_window_s, mirror_window_s) seconds.
+    array sides for the aoa and fusion methods). Offline, the sides and the AoA start use
+    the first max(aoa_window_s, mirror_window_s) seconds (so does a known start's fit of the
+    arrays' bearing bias, start.fit_bearing_bias: the Doppler integrated from the start
+    drifts), and a start from AoA fits the bias on the first bias_window_s: a bias and a start
+    offset look alike over a few seconds, the turns of a longer stretch tell them apart
+    (M4-phase-errors, fusion from AoA, p90: 8 s 1.31 m, 30 s 0.74 m).
 
     Gap filler: alpha, gate_hz, max_rate_hz_per_s, latency_hops, notch_hz (the detector's
     min_doppler_hz; gapfill.DopplerGapFiller).
@@ -104,7 +119,10 @@ class Tracker:
     fusion.FusionEKF; 0: none); uncalibrated_aoa_sigma_deg: the AoA sigma of the hops
     a receiver's direct-path calibrator marks not calibrated (Detections.array_calibrated
     False: endfire, settling, weak direct path; element phase errors of up to 20 deg bias a
-    4-element bearing by degrees, not noise that averages out). Integration: max_cond
+    4-element bearing by degrees, not noise that averages out) until the array's phase
+    errors are measured on the echo (aoa.PhaseErrorMonitor, arrays of 3 or more elements);
+    then the sigma they imply (_aoa_sigma_deg). With the start from AoA, the bearing bias of
+    those arrays is fitted from the Doppler and removed (start.fit_bearing_bias). Integration: max_cond
     (links.MAX_COND), integration ("trapezoid" or the paper's "euler"). aoa_method:
     "beamscan" or "music". max_speed_mps: a faster jump is implausible; start_speed_mps: the
     speed a start's AoA check allows for (and the fusion EKF's sigma of its first velocity). initial_position_sigma_m: the known start's
@@ -122,6 +140,7 @@ class Tracker:
                  doppler_sigma_hz=0.5, doppler_accel_hz_per_s2=100.0,
                  fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=1.0, accel_mps2=3.0,
                  start_sigma_m=1.0, max_cond=MAX_COND, aoa_window_s=3.0, mirror_window_s=8.0,
+                 bias_window_s=30.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
                  start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M,
                  notch_hz=0.0, window_s=0.5, uncalibrated_aoa_sigma_deg=10.0,
@@ -161,7 +180,13 @@ class Tracker:
         self.t_init = float(initial_time_s)
         self.max_cond = float(max_cond)
         # offline there is no latency to save: a longer window separates the pairings better
-        self.aoa_window_s = float(max(aoa_window_s, mirror_window_s) if offline else aoa_window_s)
+        # the sides and the start (and a known start's bias fit): the Doppler integrated from
+        # the start drifts, so not longer than this
+        self.start_window_s = float(max(aoa_window_s, mirror_window_s) if offline
+                                    else aoa_window_s)
+        # a start from AoA waits (offline) for bias_window_s to fit the arrays' bearing bias
+        self.aoa_window_s = float(max(self.start_window_s, bias_window_s) if offline
+                                  else aoa_window_s)
         self.integration = integration
         self.max_speed_mps = float(max_speed_mps)
         self.start_speed_mps = float(start_speed_mps)
@@ -188,6 +213,11 @@ class Tracker:
                              aoa_bias_sigma_deg=aoa_bias_sigma_deg,
                              aoa_bias_walk_deg=aoa_bias_walk_deg)
         self.uncalibrated_aoa_sigma_deg = float(uncalibrated_aoa_sigma_deg)
+        # per receiver, its element phase errors measured on the echo (aoa.PhaseErrorMonitor):
+        # the sigma of an uncalibrated array's bearings
+        self._phase_monitors = [aoa.PhaseErrorMonitor(l.estimator)
+                                if l.estimator is not None and l.estimator.num_elements >= 3
+                                else None for l in self.links]
         # per receiver, the times its calibration state changed and the states (bisected by
         # the hops' times: the gap filler hands hops over later than their detections)
         self._cal_times = [[] for _ in self.names]
@@ -204,6 +234,10 @@ class Tracker:
         self._start_from_aoa = False
         self._done = False
         self.sides = [1] * len(self.names)
+        # per receiver, the cos(theta) offset removed from its bearings (start.fit_bearing_bias,
+        # fitted with the start from AoA), and the fit
+        self.aoa_cos_offset = [0.0] * len(self.names)
+        self.bearing_bias = None
         self.mirror_scores = None
         self.start_m = None
         self._start_t = None
@@ -339,23 +373,39 @@ class Tracker:
         return [Hop(det.receiver, t, det.hop_index, f, tuple(flags), det.count, snap, 0.0)]
 
     def _aoa_sigma_deg(self, i, t):
-        """NaN (the EKF's aoa_sigma_deg), or uncalibrated_aoa_sigma_deg when receiver i's
-        calibration was not valid at time t."""
-        times = self._cal_times[i]
-        if not times:
+        """NaN (the EKF's aoa_sigma_deg) for a calibrated array (or one without calibrator);
+        when receiver i's calibration was not valid at time t, the sigma its measured element
+        phase errors imply (aoa.PhaseErrorMonitor): the bias's standard deviation times
+        sqrt(hops in BIAS_CORRELATION_S), at least the EKF's aoa_sigma_deg, as the hops are
+        independent to the EKF but share the bias; uncalibrated_aoa_sigma_deg before it is
+        measured (or for a 2-element array)."""
+        if not self._cal_times[i] or self._calibrated_at(i, t):
             return math.nan
-        j = max(bisect.bisect_right(times, t + 1e-9) - 1, 0)
-        return math.nan if self._cal_states[i][j] else self.uncalibrated_aoa_sigma_deg
+        mon = self._phase_monitors[i]
+        b = mon.bias_sigma_deg() if mon is not None else math.nan
+        if not math.isfinite(b):
+            return self.uncalibrated_aoa_sigma_deg
+        n = max(1.0, BIAS_CORRELATION_S / self.hop_s)
+        return max(self.ekf_args["aoa_sigma_deg"], math.sqrt(n) * b)
+
+    def _corrected(self, i, theta_deg):
+        """Receiver i's angle(s) from its axis with its fitted bearing bias removed."""
+        c = self.aoa_cos_offset[i]
+        return theta_deg if c == 0.0 else correct_angle_deg(theta_deg, c)
 
     def _add_hops(self, i, hops):
         l = self.links[i]
         for h in hops:
-            h.aoa_sigma_deg = self._aoa_sigma_deg(i, h.time_s)
             th = math.nan
             if self.need_aoa and l.estimator is not None and h.snapshot is not None \
                     and len(h.snapshot) == l.estimator.num_elements:
-                th = l.estimator.estimate(h.snapshot)
+                raw = l.estimator.estimate(h.snapshot)
+                if self._phase_monitors[i] is not None and not (
+                        {"interpolated", "extrapolated"} & set(h.flags)):
+                    self._phase_monitors[i].push(h.snapshot, raw)
+                th = self._corrected(i, raw)
             h.aoa_deg = th
+            h.aoa_sigma_deg = self._aoa_sigma_deg(i, h.time_s)
             # fusion associates detections itself: every detection's Doppler and AoA
             c = h.candidates
             if self.method == "fusion" and c is not None:
@@ -363,8 +413,8 @@ class Tracker:
                     len(c.snapshots) == len(c.doppler_hz)
                 h.candidates = Candidates(
                     np.asarray(c.doppler_hz, float), c.snapshots, np.asarray(c.magnitude, float),
-                    np.array([l.estimator.estimate(s) for s in c.snapshots] if ok
-                             else [math.nan] * len(c.doppler_hz), float))
+                    self._corrected(i, np.array([l.estimator.estimate(s) for s in c.snapshots])
+                                    if ok else np.full(len(c.doppler_hz), math.nan)))
             self._hops[i].append(h)
             self._times[i].append(h.time_s)
 
@@ -529,8 +579,20 @@ class Tracker:
     def _try_start(self, force=False):
         if self.p_init is not None:
             # a known start also tells each array's side: no need to resolve the mirror
+            sides = [side_of_position(self.p_init, l) for l in self.links]
+            if self.offline and self.method == "fusion" and \
+                    sum(l.estimator is not None for l in self.links) >= 2:
+                # the arrays' bearing bias, fitted from the Doppler integrated from the known
+                # start over the first aoa_window_s, before the EKF takes any of their bearings
+                span = self._steps[-1][0] - self._steps[0][0] if self._steps else 0.0
+                if span < self.start_window_s and not force:
+                    return
+                t = np.array([s[0] for s in self._steps])
+                th = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
+                F = np.array([[x.doppler_hz for x in s[1]] for s in self._steps])
+                self._fit_bearing_bias(t, th, F, sides, self.p_init, known_start=True)
             self.start_m, self._start_t = self.p_init, self.t_init
-            self.sides = [side_of_position(self.p_init, l) for l in self.links]
+            self.sides = sides
             self._started = True
             return
         if self._resolve_sides(force):
@@ -544,18 +606,105 @@ class Tracker:
         th = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
         F = np.array([[x.doppler_hz for x in s[1]] for s in self._steps])
         try:
-            sides, start, score, scores = resolve_mirror(self.links, t, th, F, self.max_cond)
+            sides, start, score, scores = self._resolve_start(t, th, F)
         except ValueError as e:
             if force:
                 self.log.warning("%s; no track", e, key="no track")
                 self._steps = []
             return False
+        start = self._fit_bearing_bias(t, th, F, sides, start)
         self.sides = sides
         self.mirror_scores = scores
         self.log.debug("array sides %s (scores %s)", sides, scores)
         self.start_m, self._start_t = start, float(t[0])
         self._start_from_aoa = True
         return True
+
+    def _uncalibrated_arrays(self, t=None):
+        """The receivers with an array their calibrator did not calibrate at time t (the
+        first step's if None), or that have no calibrator."""
+        if t is None:
+            t = self._steps[0][0] if self._steps else -math.inf
+        return [i for i, l in enumerate(self.links) if l.estimator is not None and
+                not self._calibrated_at(i, t)]
+
+    def _fit_bearing_bias(self, t, th, F, sides, start, known_start=False):
+        """Fit the bearing bias of the arrays whose calibrator did not calibrate them (or of
+        every array without a calibrator: start.fit_bearing_bias; known_start: of every
+        array, from the Doppler integrated from the start as given, at t_init), remove it from every AoA the
+        tracker holds and will compute, and return the start (from AoA: triangulated again
+        from the corrected bearings)."""
+        uncal = self._uncalibrated_arrays(float(t[0]))
+        arrays = [i for i, l in enumerate(self.links) if l.estimator is not None]
+        # a known start pins every array's bias (a calibrated one's within what the
+        # calibration leaves); a start from AoA absorbs a small one: only the uncalibrated
+        free = arrays if known_start else uncal
+        limit = [self._uncalibrated_max_cos(i) if i in uncal or i not in arrays
+                 else calibrated_max_cos(l) for i, l in enumerate(self.links)]
+        fit = fit_bearing_bias(self.links, t, th, F, sides, start, free, self.max_cond, limit,
+                               start_time_s=self.t_init if known_start else None)
+        self.bearing_bias = fit
+        if fit is None or not any(fit.cos_offset):
+            return start
+        self.aoa_cos_offset = list(fit.cos_offset)
+        self.log.info("bearing bias from the Doppler: cos(theta) offsets %s (%s), misfit "
+                      "%.2f -> %.2f m", ", ".join(f"{c:+.4f}" for c in fit.cos_offset),
+                      ", ".join(self.names), fit.misfit_zero_m, fit.misfit_m)
+        # every angle already computed: the hops' and their candidates' (the steps' nearby
+        # detections share those arrays), and the steps' interpolated ones
+        arrays = {}
+        for i in range(len(self.links)):
+            for h in self._hops[i]:
+                h.aoa_deg = float(self._corrected(i, h.aoa_deg))
+                if h.candidates is not None and h.candidates.aoa_deg is not None:
+                    arrays[id(h.candidates.aoa_deg)] = (i, h.candidates.aoa_deg)
+        for _, samples in self._steps:
+            for i, smp in enumerate(samples):
+                smp.aoa_deg = float(self._corrected(i, smp.aoa_deg))
+                if smp.nearby is not None and smp.nearby.aoa_deg is not None:
+                    arrays[id(smp.nearby.aoa_deg)] = (i, smp.nearby.aoa_deg)
+        for i, a in arrays.values():
+            a[:] = self._corrected(i, a)
+        if known_start:
+            return start
+        thc = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
+        try:
+            _, start, _, _ = self._resolve_start(t, thc, F, sides)
+        except ValueError:
+            pass
+        return start
+
+    def _resolve_start(self, t, th, F, sides=None):
+        """start.resolve_mirror on the steps of the first start_window_s, or on all of them
+        when those do not triangulate (the echo unseen by an array at first)."""
+        first = t <= t[0] + self.start_window_s + 1e-9
+        try:
+            return resolve_mirror(self.links, t[first], th[first], F[first], self.max_cond,
+                                  sides)
+        except ValueError:
+            if first.all():
+                raise
+            return resolve_mirror(self.links, t, th, F, self.max_cond, sides)
+
+    def _uncalibrated_max_cos(self, i):
+        """The largest cos(theta) offset receiver i's uncalibrated array can have: BIAS_SIGMAS
+        times the bias sigma of its element phase errors measured on the echo
+        (aoa.PhaseErrorMonitor; an aligned array's is hundredths of a degree), at most
+        BIAS_MAX_COS (also when not measured)."""
+        mon = self._phase_monitors[i]
+        b = mon.bias_sigma_deg() if mon is not None else math.nan
+        if not math.isfinite(b):
+            return BIAS_MAX_COS
+        return min(BIAS_MAX_COS, BIAS_SIGMAS * math.radians(b))
+
+    def _calibrated_at(self, i, t):
+        """Whether receiver i's calibrator marked its snapshots calibrated at time t (False
+        for one without a calibrator: nothing removed its element phases)."""
+        times = self._cal_times[i]
+        if not times:
+            return False
+        j = max(bisect.bisect_right(times, t + 1e-9) - 1, 0)
+        return self._cal_states[i][j]
 
     # ---- the method, step by step ------------------------------------------------------
     def _row_flags(self, samples):
