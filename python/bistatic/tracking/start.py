@@ -316,11 +316,18 @@ def fit_bearing_bias(links, times_s, theta_deg, doppler_hz, sides, start_m, free
     :class:`BearingBias`: its offsets all 0 when they explain less than BIAS_MIN_EXPLAINED of
     the misfit, or when one sits at the edge of its range (not a bias the array can have:
     the misfit is the Doppler track's own), or (known start) when the misfit is below the
-    drift the Doppler error gives (BIAS_DOPPLER_ERROR_HZ); None when nothing is to be fitted, fewer than two
-    arrays triangulate or too few hops cross."""
+    drift the Doppler error gives (BIAS_DOPPLER_ERROR_HZ); None when nothing is to be fitted,
+    fewer than two arrays triangulate, too few hops cross or fewer than two steps have every
+    receiver's Doppler."""
     t = np.asarray(times_s, float)
     th = np.asarray(theta_deg, float).reshape(len(t), len(links))
     F = np.asarray(doppler_hz, float).reshape(len(t), len(links))
+    # the Doppler track is integrated over the steps every receiver has a Doppler for (a
+    # receiver whose recording starts late has none before its first hop)
+    have = np.all(np.isfinite(F), axis=1)
+    t, th, F = t[have], th[have], F[have]
+    if len(t) < 2:
+        return None
     arrays = [i for i, l in enumerate(links) if l.estimator is not None]
     free = [i for i in (arrays if free is None else free) if i in arrays]
     if len(arrays) < 2 or not free:
