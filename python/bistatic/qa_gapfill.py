@@ -34,6 +34,15 @@ def run(filler, seq):
     return out + filler.flush()
 
 
+def through_notch(truth, notch_hz=2.0):
+    """The offline filler's hops for an echo at Doppler truth (Hz per 0.05 s hop), one
+    detection per hop outside the notch |f| < notch_hz, none inside."""
+    seq = [([f], None) if abs(f) >= notch_hz else ([], None) for f in truth]
+    out = run(gapfill.DopplerGapFiller(notch_hz=notch_hz, latency_hops=None), seq)
+    assert len(out) == len(seq), (len(out), len(seq))
+    return out
+
+
 class qa_gapfill(gr_unittest.TestCase):
 
     def test_single_detection_taken(self):
@@ -169,9 +178,7 @@ class qa_gapfill(gr_unittest.TestCase):
         t = 0.05 * np.arange(140)
         truth = np.where(t < 0.5, 10.0 - 16.0 * t, -1.7)
         truth = np.where(t >= 6.0, -1.7 + 16.0 * (t - 6.0), truth)
-        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
-        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
-        self.assertEqual(len(out), len(seq))
+        out = through_notch(truth)
         stay = [h for h, f in zip(out, truth) if abs(f) < 2.0]
         self.assertGreater(len(stay), 100)
         for h in stay:
@@ -188,9 +195,7 @@ class qa_gapfill(gr_unittest.TestCase):
         there is 1-2 Hz), not the two-sided |f| < 2 Hz."""
         t = 0.05 * np.arange(80)
         truth = np.sqrt(1.0 + (4.0 * (t - 2.0)) ** 2)
-        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
-        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
-        self.assertEqual(len(out), len(seq))
+        out = through_notch(truth)
         stay = [h for h, f in zip(out, truth) if abs(f) < 2.0]
         self.assertGreater(len(stay), 10)
         for h in stay:
@@ -206,9 +211,7 @@ class qa_gapfill(gr_unittest.TestCase):
         0.45 Hz off in the middle."""
         t = 0.05 * np.arange(60)
         truth = 4.0 - 4.0 * t + 0.6 * t * t
-        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
-        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
-        self.assertEqual(len(out), len(seq))
+        out = through_notch(truth)
         gap = [(h, f) for h, f in zip(out, truth) if abs(f) < 2.0]
         self.assertGreater(len(gap), 30)
         self.assertTrue(all("notch_crossing" in h.flags for h, _ in gap))
@@ -225,9 +228,7 @@ class qa_gapfill(gr_unittest.TestCase):
         t = 0.05 * np.arange(80)
         x = t - 2.0
         truth = -2.0 * x - 0.5 * x ** 3
-        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
-        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
-        self.assertEqual(len(out), len(seq))
+        out = through_notch(truth)
         self.assertEqual([h.time_s for h in out], sorted(h.time_s for h in out))
         gap = [(h, f) for h, f in zip(out, truth) if abs(f) < 2.0]
         self.assertGreater(len(gap), 30)
@@ -280,9 +281,7 @@ class qa_gapfill(gr_unittest.TestCase):
         held to the notch-edge gate it was bridged as inside the notch (2 Hz) while the echo
         ran to 60 Hz."""
         truth = [-23.0 + 4.0 * k for k in range(16)]
-        seq = [([f], None) if abs(f) >= 2.0 else ([], None) for f in truth]
-        out = run(gapfill.DopplerGapFiller(notch_hz=2.0, latency_hops=None), seq)
-        self.assertEqual(len(out), len(seq))
+        out = through_notch(truth)
         self.assertIn("notch", out[6].flags)
         for h, f in zip(out[7:], truth[7:]):
             self.assertEqual(h.flags, ("single",))
