@@ -34,10 +34,9 @@ DEVICE_TIME_MIN_S = 1e6
 BATCH_ROWS = 500
 # an uncalibrated array's bearing bias is the same on all its hops (its element phases are
 # fixed until a retune), and the smoother combines the hops of the whole record as
-# independent: a hop's sigma is the bias's times sqrt(the hops in this long, s; a record of
-# the campaign is 15-22 s, the paper's flights 16-48 s). Campaign (28 array scenes, fusion
-# p90, M4-phase-errors known start): 5 s 1.06 m, 10 s 0.87 m, 20 s 0.70 m (fixed 10 deg:
-# 0.94 m)
+# independent: a hop's sigma is the bias's times sqrt(the hops in this long, s; about a
+# record's length: the campaign's are 15-22 s, the paper's flights 16-48 s; chosen on the
+# campaign, docs/results.md)
 BIAS_CORRELATION_S = 20.0
 # the bias fit of an uncalibrated array searches this many sigmas of the bias its measured
 # element phase errors give (aoa.PhaseErrorMonitor)
@@ -106,8 +105,7 @@ class Tracker:
     the first max(aoa_window_s, mirror_window_s) seconds (so does a known start's fit of the
     arrays' bearing bias, start.fit_bearing_bias: the Doppler integrated from the start
     drifts), and a start from AoA fits the bias on the first bias_window_s: a bias and a start
-    offset look alike over a few seconds, the turns of a longer stretch tell them apart
-    (M4-phase-errors, fusion from AoA, p90: 8 s 1.31 m, 30 s 0.74 m).
+    offset look alike over a few seconds, the turns of a longer stretch tell them apart.
 
     Gap filler: alpha, gate_hz, max_rate_hz_per_s, latency_hops, notch_hz (the detector's
     min_doppler_hz; gapfill.DopplerGapFiller).
