@@ -68,10 +68,10 @@ from Doppler (observability: cond(D) > MAX_COND or every receiver's true Doppler
 notch), and per class the default's p90 without the scenes that stay unobservable for 1 s or
 more (the targets' table; the flag tells a tracker's loss from a flight nobody can follow).
 Printed, written to OUT/results.md (for docs/results.md) and OUT/results.json, with plots in
-OUT/plots (error CDFs per class; truth vs tracks of the worst scenes). Scenes already scored in OUT are not run again (delete
-OUT/scenes/ID to redo one; rerunning the same command continues an interrupted campaign);
---report-only rebuilds the table from what is there; --keep keeps the recordings and --reuse
-replays them instead of simulating again. Every scene runs in its own niced process (--jobs
+OUT/plots (error CDFs per class; truth vs tracks of the worst scenes). Scenes already scored
+in OUT are not run again (delete OUT/scenes/ID to redo one; rerunning the same command
+continues an interrupted campaign); --report-only rebuilds the table from what is there;
+--keep keeps the recordings and --reuse replays them instead of simulating again. Every scene runs in its own niced process (--jobs
 at a time). The arrays are calibrated from the direct path (receiver_chain's default);
 BISTATIC_CAMPAIGN_CALIBRATE=0 in the environment replays without it (before/after).
 """

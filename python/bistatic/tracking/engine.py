@@ -120,11 +120,11 @@ class Tracker:
     4-element bearing by degrees, not noise that averages out) until the array's phase
     errors are measured on the echo (aoa.PhaseErrorMonitor, arrays of 3 or more elements);
     then the sigma they imply (_aoa_sigma_deg). With the start from AoA, the bearing bias of
-    those arrays is fitted from the Doppler and removed (start.fit_bearing_bias). Integration: max_cond
-    (links.MAX_COND), integration ("trapezoid" or the paper's "euler"). aoa_method:
-    "beamscan" or "music". max_speed_mps: a faster jump is implausible; start_speed_mps: the
-    speed a start's AoA check allows for (and the fusion EKF's sigma of its first velocity). initial_position_sigma_m: the known start's
-    position sigma (scenario target.initial_position_sigma_m). notch_hz: the detector's
+    those arrays is fitted from the Doppler and removed (start.fit_bearing_bias).
+    Integration: max_cond (links.MAX_COND), integration ("trapezoid" or the paper's "euler").
+    aoa_method: "beamscan" or "music". max_speed_mps: a faster jump is implausible;
+    start_speed_mps: the speed a start's AoA check allows for (and the fusion EKF's sigma of
+    its first velocity). initial_position_sigma_m: the known start's position sigma (scenario target.initial_position_sigma_m). notch_hz: the detector's
     min_doppler_hz (|f| below it is never detected).
     window_s: the detector's CAF window (s), which places a stream's first sample (time 0,
     see push). log: the grlog.BlockLog to warn through (the tracker block's; a named one if
