@@ -398,8 +398,7 @@ class Tracker:
             if self.need_aoa and l.estimator is not None and h.snapshot is not None \
                     and len(h.snapshot) == l.estimator.num_elements:
                 raw = l.estimator.estimate(h.snapshot)
-                if self._phase_monitors[i] is not None and not (
-                        {"interpolated", "extrapolated"} & set(h.flags)):
+                if self._phase_monitors[i] is not None and not h.filled:
                     self._phase_monitors[i].push(h.snapshot, raw)
                 th = self._corrected(i, raw)
             h.aoa_deg = th
@@ -582,12 +581,9 @@ class Tracker:
                     sum(l.estimator is not None for l in self.links) >= 2:
                 # the arrays' bearing bias, fitted from the Doppler integrated from the known
                 # start over the first aoa_window_s, before the EKF takes any of their bearings
-                span = self._steps[-1][0] - self._steps[0][0] if self._steps else 0.0
-                if span < self.start_window_s and not force:
+                if self._steps_span_s() < self.start_window_s and not force:
                     return
-                t = np.array([s[0] for s in self._steps])
-                th = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
-                F = np.array([[x.doppler_hz for x in s[1]] for s in self._steps])
+                t, th, F = self._step_arrays()
                 self._fit_bearing_bias(t, th, F, sides, self.p_init, known_start=True)
             self.start_m, self._start_t = self.p_init, self.t_init
             self.sides = sides
@@ -597,12 +593,9 @@ class Tracker:
             self._started = True
 
     def _resolve_sides(self, force):
-        span = self._steps[-1][0] - self._steps[0][0] if self._steps else 0.0
-        if span < self.aoa_window_s and not force:
+        if self._steps_span_s() < self.aoa_window_s and not force:
             return False
-        t = np.array([s[0] for s in self._steps])
-        th = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
-        F = np.array([[x.doppler_hz for x in s[1]] for s in self._steps])
+        t, th, F = self._step_arrays()
         try:
             sides, start, score, scores = self._resolve_start(t, th, F)
         except ValueError as e:
@@ -617,6 +610,17 @@ class Tracker:
         self.start_m, self._start_t = start, float(t[0])
         self._start_from_aoa = True
         return True
+
+    def _steps_span_s(self):
+        """The time the held steps span (s; 0 without any)."""
+        return self._steps[-1][0] - self._steps[0][0] if self._steps else 0.0
+
+    def _step_arrays(self):
+        """The held steps' times (N), and per receiver their AoA and Doppler (N x receivers)."""
+        t = np.array([s[0] for s in self._steps])
+        th = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
+        F = np.array([[x.doppler_hz for x in s[1]] for s in self._steps])
+        return t, th, F
 
     def _uncalibrated_arrays(self, t=None):
         """The receivers with an array their calibrator did not calibrate at time t (the
@@ -649,23 +653,23 @@ class Tracker:
                       "%.2f -> %.2f m", ", ".join(f"{c:+.4f}" for c in fit.cos_offset),
                       ", ".join(self.names), fit.misfit_zero_m, fit.misfit_m)
         # every angle already computed: the hops' and their candidates' (the steps' nearby
-        # detections share those arrays), and the steps' interpolated ones
-        arrays = {}
+        # detections share those arrays, each corrected once), and the steps' interpolated ones
+        angle_arrays = {}
         for i in range(len(self.links)):
             for h in self._hops[i]:
                 h.aoa_deg = float(self._corrected(i, h.aoa_deg))
                 if h.candidates is not None and h.candidates.aoa_deg is not None:
-                    arrays[id(h.candidates.aoa_deg)] = (i, h.candidates.aoa_deg)
+                    angle_arrays[id(h.candidates.aoa_deg)] = (i, h.candidates.aoa_deg)
         for _, samples in self._steps:
             for i, smp in enumerate(samples):
                 smp.aoa_deg = float(self._corrected(i, smp.aoa_deg))
                 if smp.nearby is not None and smp.nearby.aoa_deg is not None:
-                    arrays[id(smp.nearby.aoa_deg)] = (i, smp.nearby.aoa_deg)
-        for i, a in arrays.values():
+                    angle_arrays[id(smp.nearby.aoa_deg)] = (i, smp.nearby.aoa_deg)
+        for i, a in angle_arrays.values():
             a[:] = self._corrected(i, a)
         if known_start:
             return start
-        thc = np.array([[x.aoa_deg for x in s[1]] for s in self._steps])
+        _, thc, _ = self._step_arrays()
         try:
             _, start, _, _ = self._resolve_start(t, thc, F, sides)
         except ValueError:

@@ -24,6 +24,11 @@ from typing import Optional
 import numpy as np
 
 
+def is_filled(flags):
+    """Whether flags mark a miss the gap filler bridged (interpolated, extrapolated)."""
+    return "interpolated" in flags or "extrapolated" in flags
+
+
 @dataclass
 class Detections:
     """One hop's detection set of one receiver (the detector's message, detection.py)."""
@@ -92,6 +97,11 @@ class Hop:
     aoa_deg: float = math.nan
     aoa_sigma_deg: float = math.nan
 
+    @property
+    def filled(self):
+        """Whether the Doppler is a miss the gap filler bridged (interpolated, extrapolated)."""
+        return is_filled(self.flags)
+
 
 @dataclass
 class Nearby:
@@ -119,7 +129,7 @@ class Sample:
     @property
     def filled(self):
         """Whether the Doppler is a miss the gap filler bridged (interpolated, extrapolated)."""
-        return "interpolated" in self.flags or "extrapolated" in self.flags
+        return is_filled(self.flags)
 
 
 @dataclass
