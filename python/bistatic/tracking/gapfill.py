@@ -103,6 +103,18 @@ EXIT_WAIT_HOPS = 30
 HOLD_S = 8.0
 
 
+def _quadratic_fit(points, t_ref):
+    """(value, rate, half the curvature) at t_ref of the quadratic through points [(t, f)],
+    or None with fewer than 3 or no time spread."""
+    if len(points) < 3:
+        return None
+    t = np.array([p[0] for p in points]) - t_ref
+    if np.ptp(t) <= 0:
+        return None
+    c2, c1, c0 = np.polyfit(t, np.array([p[1] for p in points]), 2)
+    return float(c0), float(c1), float(c2)
+
+
 class DopplerGapFiller:
     """Plain per-receiver gap filler: ``push(Detections) -> [records.Hop]``.
 
@@ -353,9 +365,13 @@ class DopplerGapFiller:
         tail, self._pending = self._pending[j:], self._pending[:j]
         out = self._interpolate_plain(tail[0].time_s, float(tail[0].f[acc[j]])) \
             if self._pending else []
-        for i, hop in enumerate(tail):
-            out.append(self._emit(hop, hop.f[acc[j + i]], ["single", "backward"], acc[j + i]))
-        return out
+        return out + self._emit_backward(tail, acc, j)
+
+    def _emit_backward(self, tail, acc, j):
+        """The hops tail (the pending ones from index j on) with the detections the backward
+        chain took for them (acc: {pending index: detection index})."""
+        return [self._emit(h, h.f[acc[j + i]], ["single", "backward"], acc[j + i])
+                for i, h in enumerate(tail)]
 
     def _backward_chain(self, t_next, f_next, mag_next):
         """{pending index: detection index} of the pending hops, back from the detection at
@@ -438,9 +454,8 @@ class DopplerGapFiller:
         self._after += out
         t_next = self._crossing_wait[4]
         since = [t for t, _ in self._history if t >= t_next]
-        n_hops = sum(1 for _ in self._after)
         if not final and (not since or since[-1] - t_next < ENTRY_FIT_S) and \
-                n_hops < EXIT_WAIT_HOPS and not any("reacquired" in h.flags for h in out):
+                len(self._after) < EXIT_WAIT_HOPS and not any("reacquired" in h.flags for h in out):
             return []
         res, self._after = self._resolve_crossing(final) + self._after, []
         return res
@@ -456,11 +471,11 @@ class DopplerGapFiller:
         self._crossing_wait = None
         T = t_next - t_in
         m = (f_next - f_in) / T
-        h = [(t, f) for t, f in self._history if t_next <= t <= t_next + ENTRY_FIT_S]
+        fit = _quadratic_fit([(t, f) for t, f in self._history
+                              if t_next <= t <= t_next + ENTRY_FIT_S], t_next)
         s_out = None
-        if len(h) >= 3 and h[-1][0] > h[0][0]:
-            tt = np.array([x[0] for x in h]) - t_next
-            s_out = float(np.polyfit(tt, np.array([x[1] for x in h]), 2)[1])
+        if fit is not None:
+            s_out = fit[1]
             s_out = math.copysign(min(abs(s_out), 1.5 * abs(m)), m) if s_out * m > 0 else m
         last_detected = self._last_detected
         out = []
@@ -481,12 +496,9 @@ class DopplerGapFiller:
     def _entry_fit(self):
         """(value, rate, half the curvature) at the last estimate of the quadratic through the
         estimates of the last ENTRY_FIT_S before it, or None with fewer than 3."""
-        h = [(t, f) for t, f in self._history if t >= self._history[-1][0] - ENTRY_FIT_S]
-        t = np.array([x[0] for x in h]) - h[-1][0]
-        if len(h) < 3 or np.ptp(t) <= 0:
-            return None
-        c2, c1, c0 = np.polyfit(t, np.array([x[1] for x in h]), 2)
-        return float(c0), float(c1), float(c2)
+        t_last = self._history[-1][0]
+        return _quadratic_fit([(t, f) for t, f in self._history if t >= t_last - ENTRY_FIT_S],
+                              t_last)
 
     def _stays_on_its_side(self, t_next, f_next):
         """Whether an echo that went into the notch and comes out at f_next (t_next) on the
@@ -591,9 +603,8 @@ class DopplerGapFiller:
             self._rejected = []
             self._emerging = []
             hop.flags.append("reacquired")
-            back = [self._emit(h, h.f[acc[j + i]], ["single", "backward"], acc[j + i])
-                    for i, h in enumerate(tail)]
-            return out + back + [self._emit(hop, hop.f[lone], ["single"], lone)]
+            return out + self._emit_backward(tail, acc, j) + \
+                [self._emit(hop, hop.f[lone], ["single"], lone)]
         elif keep:
             self._rejected = []
         out = []
