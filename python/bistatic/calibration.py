@@ -182,8 +182,11 @@ class DirectPathCalibrator:
     @classmethod
     def from_geometry(cls, receiver_m, axis_deg, illuminator_m, num_elements, spacing_m,
                       carrier_hz, **kw):
-        """From the scenario's receiver position, array axis and eNB position."""
-        th = float(geometry.angle_of_arrival_deg(illuminator_m, receiver_m, axis_deg))
+        """From the scenario's receiver position (element 0), array axis and eNB position:
+        the eNB's direction seen from the array centre, as the phase slope across the
+        elements measures it (tracking/links.py, Link.aoa_rx)."""
+        centre = geometry.array_centre(receiver_m, num_elements, spacing_m, axis_deg)
+        th = float(geometry.angle_of_arrival_deg(illuminator_m, centre, axis_deg))
         return cls(num_elements, spacing_m, carrier_hz, th, **kw)
 
     @property

@@ -3,6 +3,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """AoA: estimates from simulated ULA snapshots, triangulation with exact angles."""
 
+import math
 import time
 
 import numpy as np
@@ -98,6 +99,76 @@ class qa_aoa(gr_unittest.TestCase):
             b = [np.degrees(np.arctan2(p[1] - r[1], p[0] - r[0])) for r in rxs]
             np.testing.assert_allclose(aoa.triangulate(rxs[:2], b[:2]), p, atol=1e-9)
             np.testing.assert_allclose(aoa.triangulate(rxs, b), p, atol=1e-9)
+
+    def test_bearing_is_the_direction_from_the_array_centre(self):
+        """A 4-element half-wavelength array at (0, 0) and one at (40, 0), axes 10 and 170
+        deg, a target 30-60 m in front: each element's snapshot from its own exact path
+        length |p - e_m| (a spherical wavefront, no plane-wave model; e_m = element 0 + m d
+        along the axis). The estimator's angle is the direction from the array centre
+        (within 0.01 deg), not from element 0 (0.1-0.25 deg off at these ranges), and the
+        bearings triangulated as rays from the links' aoa_rx land within 1 cm of the target
+        (as rays from element 0: 5-20 cm off)."""
+        from gnuradio.bistatic.tracking.links import make_links
+        from gnuradio.bistatic.tracking.start import triangulate_sides
+        d = LAM / 2
+        rec = [dict(name=f"rx{k + 1}", position_m=pos, illuminator_m=[pos[0], -200.0],
+                    carrier_hz=1.85e9, num_elements=4,
+                    array=dict(spacing_m=d, axis_deg=axis))
+               for k, (pos, axis) in enumerate((([0.0, 0.0], 10.0), ([40.0, 0.0], 170.0)))]
+        links = make_links(rec)
+        far_from_element0 = []
+        for p in ([20.0, 30.0], [5.0, 45.0], [32.0, 60.0]):
+            p = np.array(p)
+            th = []
+            for l in links:
+                u = geometry.direction(l.axis_deg)
+                e = l.rx + np.outer(np.arange(4) * d, u)
+                x = np.exp(-2j * np.pi * np.linalg.norm(p - e, axis=1) / LAM)
+                got = l.estimator.estimate(x)
+                centre = float(aoa.true_angle_from_axis_deg(p, l.aoa_rx, l.axis_deg))
+                self.assertLess(abs(got - centre), 0.01, (p, l.name, got, centre))
+                far_from_element0.append(
+                    abs(got - float(aoa.true_angle_from_axis_deg(p, l.rx, l.axis_deg))))
+                th.append(got)
+            sides = [geometry.side_of_axis(math.atan2(*(p - l.aoa_rx)[::-1]), l.axis_deg)
+                     for l in links]
+            q = triangulate_sides(links, th, sides)
+            self.assertLess(np.linalg.norm(q - p), 0.01, (p, q))
+        self.assertGreater(min(far_from_element0), 0.05, far_from_element0)
+
+    def test_bearing_noise_measured_on_the_snapshot(self):
+        """4- and 8-element arrays with element gain and phase errors (+-1 dB, 15 deg rms:
+        a fixed pattern, not noise) and complex noise independent per element at 20-35 dB
+        per element, the echo over 40-140 deg: the monitor's per-hop sigma (at broadside,
+        grown as 1/sin(theta) here) matches the scatter of the beamscan bearings about
+        their mean (the pattern's bias removed) within 20 %, however large the pattern's
+        residual; sigma follows the snapshot's power (a hop 6 dB weaker: twice the sigma)."""
+        rng = np.random.default_rng(4)
+        d = LAM / 2
+        for M in (4, 8):
+            for snr_db in (20.0, 35.0):
+                g = 10 ** (rng.uniform(-1, 1, M) / 20) * np.exp(1j * rng.normal(0, 0.26, M))
+                est = aoa.AoaEstimator(M, d, 0.0, 1.85e9)
+                mon = aoa.BearingNoiseMonitor(est)
+                ratios = []
+                for th in (40.0, 65.0, 90.0, 115.0, 140.0):
+                    a = g * geometry.steering_vector(th, M, d, LAM)
+                    got, pred = [], []
+                    for _ in range(200):
+                        n = (rng.normal(size=M) + 1j * rng.normal(size=M)) / np.sqrt(2)
+                        x = a * np.exp(1j * rng.uniform(0, 6.28)) + n * 10 ** (-snr_db / 20)
+                        t_hat = est.estimate(x)
+                        mon.push(x, t_hat)
+                        s = mon.sigma_deg(x, t_hat)
+                        if np.isfinite(s):
+                            got.append(t_hat)
+                            pred.append(s / math.sin(math.radians(th)))
+                    ratios.append(np.sqrt(np.mean(np.square(pred))) / np.std(got))
+                self.assertLess(np.max(np.abs(np.array(ratios) - 1.0)), 0.2, (M, snr_db, ratios))
+                x = g * geometry.steering_vector(90.0, M, d, LAM)
+                t_hat = est.estimate(x)
+                self.assertAlmostEqual(mon.sigma_deg(0.5 * x, t_hat) / mon.sigma_deg(x, t_hat),
+                                       2.0, places=3)
 
     def test_triangulation_degenerate(self):
         self.assertIsNone(aoa.triangulate([[0, 0], [40, 0]], [90.0, 90.0]))      # parallel

@@ -224,11 +224,19 @@ class qa_calibration(unittest.TestCase):
         self.assertLess(np.median(c.coefficient_snr_db), 10.0)
 
     def test_005_from_geometry(self):
-        # eNB 1 km along +y of a receiver whose array axis points along +x: broadside
+        # eNB 1 km along +y of the centre of an array (element 0 at the origin) whose axis
+        # points along +x: broadside
+        c = 1.5 * SPACING
         cal = calibration.DirectPathCalibrator.from_geometry(
-            (0.0, 0.0), 0.0, (0.0, 1000.0), 4, SPACING, CARRIER_HZ)
+            (0.0, 0.0), 0.0, (c, 1000.0), 4, SPACING, CARRIER_HZ)
         self.assertAlmostEqual(cal.enb_angle_from_axis_deg, 90.0)
         np.testing.assert_allclose(cal.steering, np.ones(4), atol=1e-12)
+        # an eNB 20 m away: its direction from the array centre, what the elements' phase
+        # slope measures (tracking/links.py Link.aoa_rx), not from element 0 (0.3 deg off)
+        cal = calibration.DirectPathCalibrator.from_geometry(
+            (0.0, 0.0), 0.0, (10.0, 17.0), 4, SPACING, CARRIER_HZ)
+        self.assertAlmostEqual(cal.enb_angle_from_axis_deg,
+                               math.degrees(math.atan2(17.0, 10.0 - c)), places=9)
 
 
 # ---- end to end: a simulated scene through receiver_chain ------------------------------------

@@ -47,7 +47,7 @@ def synthesize_detections(receivers, traj, hop_s=0.05, window_s=0.5, doppler_sig
         t = np.arange(window_s / 2 + offs.get(l.name, 0.0), traj.duration_s - window_s / 2, hop_s)
         P, V = traj.position(t), traj.velocity(t)
         f_true = geometry.bistatic_doppler_hz(P, V, l.tx, l.doppler_rx, l.wavelength)
-        theta = aoa.true_angle_from_axis_deg(P, l.rx, l.axis_deg)
+        theta = aoa.true_angle_from_axis_deg(P, l.aoa_rx, l.axis_deg)
         for k in range(len(t)):
             dets = []        # (f, magnitude, snapshot)
 

@@ -34,6 +34,11 @@ SCENES = {
     "racetrack-40s-capture": ("racetrack", 40, 1, 0, CAPTURE_WEAK, "cf32_le", 7),
     "s-curve-16s-M4": ("s-curve", 16, 4, 0, "ofdm", "cf32_le", 8),
     "s-curve-16s-M4-phase15": ("s-curve", 16, 4, 15, "ofdm", "cf32_le", 5),
+    # more array scenes: other shapes, seeds, phase errors and sizes (the bearing model's
+    # check, not one recording's)
+    "figure-eight-24s-M4": ("figure-eight", 24, 4, 0, "ofdm", "cf32_le", 9),
+    "racetrack-30s-M4-phase10": ("racetrack", 30, 4, 10, "ofdm", "cf32_le", 10),
+    "s-curve-16s-M2": ("s-curve", 16, 2, 0, "ofdm", "cf32_le", 11),
 }
 
 

@@ -175,6 +175,87 @@ class PhaseErrorMonitor:
         return math.degrees(slope / (kd * max(math.sin(math.radians(theta_deg)), 0.25)))
 
 
+class BearingNoiseMonitor:
+    """The noise of each hop's bearing, measured on the snapshot itself.
+
+    A snapshot is x = s g * a(theta) + n: g the array's element pattern (gain and phase
+    errors, what a calibration leaves; fixed over the window), n independent per element,
+    E|n_m|^2 = sigma_n^2. Each hop's y = x / (s_hat a(theta_hat)) samples g; the window's
+    per-element median is the pattern, and what a hop's snapshot leaves of it (s refitted),
+    |x - s' g a|^2, is sigma_n^2 / 2 times a chi-square of 2M - 3 degrees of freedom (2M real
+    values, less the angle, |s| and arg s). The per-hop phase noise of an element is
+    sigma_n^2 / (2 |s|^2); its least-squares slope across the elements, the spatial
+    frequency psi = k d cos(theta), has the variance of that over sum (m - mean)^2 (the
+    Cramer-Rao bound of one snapshot); sigma_theta = sigma_psi / (k d sin(theta)).
+    :meth:`sigma_deg` gives it at broadside (the EKF grows it as 1/sin(theta) itself).
+
+    It follows the world's noise, not an assumed one: on recordings with thermal noise
+    independent per element at 30 dB it is 0.1-0.3 deg, on the module's own simulator's
+    0.01-0.05 deg, and the bearings' measured scatter agrees within 20 % in both
+    (tests/bench/bearing_errors.py)."""
+
+    def __init__(self, estimator, window_hops=200, min_hops=10):
+        self.estimator = estimator
+        M = estimator.num_elements
+        m = np.arange(M) - (M - 1) / 2.0
+        self._sum_m2 = float(np.sum(m ** 2))
+        self._kd = 2 * math.pi * estimator.spacing_m / estimator.wavelength
+        self._dof = 2 * M - 3
+        # median of a chi-square of dof degrees of freedom over dof (Wilson-Hilferty)
+        self._median_chi2 = self._dof * (1 - 2 / (9 * self._dof)) ** 3
+        self._y = deque(maxlen=int(window_hops))   # per hop x / (s a): the pattern's sample
+        self._s2 = deque(maxlen=int(window_hops))  # per hop |s|^2
+        self.min_hops = int(min_hops)
+        self._noise = None   # (hops seen, sigma_n^2) cached
+
+    @staticmethod
+    def _fit(x, a):
+        s = complex(np.vdot(a, x)) / float(np.vdot(a, a).real)
+        return s
+
+    def push(self, snapshot, theta_deg):
+        """One hop's snapshot of the echo and its estimated angle from the axis (deg)."""
+        e = self.estimator
+        x = np.asarray(snapshot, complex)
+        if x.shape != (e.num_elements,) or not math.isfinite(theta_deg):
+            return
+        a = e._steer(theta_deg)[0]
+        s = self._fit(x, a)
+        if not (abs(s) > 0 and np.all(np.isfinite(x))):
+            return
+        self._y.append(x / (s * a))
+        self._s2.append(abs(s) ** 2)
+        self._noise = None
+
+    def noise_power(self):
+        """sigma_n^2 per element (the snapshots' units), or NaN before min_hops hops."""
+        if len(self._y) < self.min_hops:
+            return math.nan
+        if self._noise is None:
+            y = np.array(self._y)
+            g = np.median(y.real, axis=0) + 1j * np.median(y.imag, axis=0)
+            # the residual of each hop around the pattern, its scale refitted (s' / s)
+            c = (y @ g.conj()) / float(np.vdot(g, g).real)
+            r2 = np.sum(np.abs(y - c[:, None] * g) ** 2, axis=1) * np.array(self._s2)
+            self._noise = 2.0 * float(np.median(r2)) / self._median_chi2
+        return self._noise
+
+    def sigma_deg(self, snapshot, theta_deg):
+        """The bearing noise (deg, at broadside) of one hop's snapshot, or NaN."""
+        n2 = self.noise_power()
+        if not math.isfinite(n2):
+            return math.nan
+        e = self.estimator
+        x = np.asarray(snapshot, complex)
+        if x.shape != (e.num_elements,) or not math.isfinite(theta_deg):
+            return math.nan
+        s2 = abs(self._fit(x, e._steer(theta_deg)[0])) ** 2
+        if not s2 > 0:
+            return math.nan
+        sigma_psi = math.sqrt(n2 / (2.0 * s2) / self._sum_m2)
+        return math.degrees(sigma_psi / self._kd)
+
+
 def true_angle_from_axis_deg(p, rx, axis_deg):
     """What a ULA measures for a target at p: |angle from the axis| in [0, 180]."""
     a = geometry.angle_of_arrival_deg(p, rx, axis_deg)

@@ -196,7 +196,7 @@ class FusionEKF:
         measurement's sigma (NaN: aoa_sigma_deg)."""
         l = self.links[i]
         x, y, vx, vy = self.x[:4].tolist()
-        dx, dy = x + vx * off - float(l.rx[0]), y + vy * off - float(l.rx[1])
+        dx, dy = x + vx * off - float(l.aoa_rx[0]), y + vy * off - float(l.aoa_rx[1])
         r2 = dx * dx + dy * dy
         if r2 < 1e-6 or not math.isfinite(theta):
             return None

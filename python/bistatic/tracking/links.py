@@ -32,13 +32,23 @@ class Link:
     axis_deg: float = 0.0
     # where the measured Doppler belongs: the array centre. The detector combines the elements
     # non-coherently and element m's echo runs m*spacing*(du/dt . axis)/lambda ahead of element
-    # 0's (0.1-0.2 Hz for 4 elements at 30 m). Bearings stay rays from element 0 (rx), the
-    # phase reference of the plane-wave model.
+    # 0's (0.1-0.2 Hz for 4 elements at 30 m).
     doppler_rx: np.ndarray = None
+    # where the bearings are rays from: the array centre too. A target at range r has a
+    # spherical wavefront; the phase slope across the elements, what the ULA's estimator fits,
+    # is the direction from the centre: element m's path |p - e_m| = r0 - m d cos(theta0)
+    # + (m d sin(theta0))^2 / (2 r0), whose least-squares slope over m = 0..M-1 reads
+    # cos(theta0) - (M - 1) d sin^2(theta0) / (2 r0), the cosine seen from the centre. From
+    # element 0 a 4-element half-wavelength array's bearing is 1.5 d sin(theta) / r off: 0.12
+    # deg at 50 m, six times its noise at 30 dB (recordings with exact path lengths,
+    # tests/bench/bearing_errors.py).
+    aoa_rx: np.ndarray = None
 
     def __post_init__(self):
         if self.doppler_rx is None:
             self.doppler_rx = self.rx
+        if self.aoa_rx is None:
+            self.aoa_rx = self.doppler_rx
 
 
 def point(v, what):
@@ -81,7 +91,8 @@ def make_links(receivers, aoa_method="beamscan", log=None):
             axis = float(arr.get("axis_deg", 0.0))
             est = aoa.AoaEstimator(m, float(arr["spacing_m"]), axis, carrier, aoa_method, log=log)
             centre = geometry.array_centre(rx, m, float(arr["spacing_m"]), axis)
-        links.append(Link(name, rx, tx, carrier, geometry.wavelength_m(carrier), est, axis, centre))
+        links.append(Link(name, rx, tx, carrier, geometry.wavelength_m(carrier), est, axis, centre,
+                          centre))
     names = [l.name for l in links]
     if len(set(names)) != len(names):
         raise ValueError(f"receiver names must be unique, got {names}")

@@ -30,8 +30,9 @@ AOA_START_MAX_SIGMA_M = 20.0
 
 
 def side_of_position(p, link):
-    """+1 if p lies counter-clockwise of the array axis seen from the receiver, else -1."""
-    return geometry.side_of_axis(math.atan2(p[1] - link.rx[1], p[0] - link.rx[0]), link.axis_deg)
+    """+1 if p lies counter-clockwise of the array axis seen from the array centre, else -1."""
+    c = link.aoa_rx
+    return geometry.side_of_axis(math.atan2(p[1] - c[1], p[0] - c[0]), link.axis_deg)
 
 
 def triangulate_sides(links, theta_deg, sides):
@@ -40,7 +41,7 @@ def triangulate_sides(links, theta_deg, sides):
     if len(use) < 2:
         return None
     b = [links[i].axis_deg + sides[i] * theta_deg[i] for i in use]
-    return aoa.triangulate([links[i].rx for i in use], b)
+    return aoa.triangulate([links[i].aoa_rx for i in use], b)
 
 
 def _doppler_misfit_hz(links, t, pc, ok, F, window_s=1.5):
@@ -134,12 +135,12 @@ def aoa_start_covariance(links, p, sides_sigma_deg, floor_sigma_m, max_sigma_m):
     for l, sig in zip(links, sides_sigma_deg):
         if l.estimator is None or sig is None or not math.isfinite(sig):
             continue
-        d = np.asarray(p, float) - l.rx
+        d = np.asarray(p, float) - l.aoa_rx
         r = float(np.linalg.norm(d))
         if r < 1e-3:
             continue
         n = np.array([-d[1], d[0]]) / r
-        th = float(aoa.true_angle_from_axis_deg(p, l.rx, l.axis_deg))
+        th = float(aoa.true_angle_from_axis_deg(p, l.aoa_rx, l.axis_deg))
         s = r * math.radians(sig) / max(math.sin(math.radians(th)), 0.25)
         A += np.outer(n, n) / s ** 2
     floor = float(floor_sigma_m) ** 2
@@ -156,8 +157,8 @@ def start_check(link, p_init, t_init, start_speed_mps, tolerance_deg=START_AOA_T
     (other movers, a walker or a car, are often stronger than the drone); None otherwise."""
     if p_init is None or link.estimator is None:
         return None
-    expected = float(aoa.true_angle_from_axis_deg(p_init, link.rx, link.axis_deg))
-    range_m = float(np.linalg.norm(p_init - link.rx))
+    expected = float(aoa.true_angle_from_axis_deg(p_init, link.aoa_rx, link.axis_deg))
+    range_m = float(np.linalg.norm(p_init - link.aoa_rx))
 
     def check(t, snapshot):
         th = link.estimator.estimate(snapshot)
@@ -174,7 +175,7 @@ def velocity_from_aoa_match(p, samples, links, max_cond, max_speed_mps,
     f = []
     for l, s in zip(links, samples):
         near = s.nearby
-        err = np.abs(near.aoa_deg - aoa.true_angle_from_axis_deg(p, l.rx, l.axis_deg))
+        err = np.abs(near.aoa_deg - aoa.true_angle_from_axis_deg(p, l.aoa_rx, l.axis_deg))
         inside = np.isfinite(err) & (err <= tolerance_deg)
         if not inside.any():
             return np.zeros(2)
@@ -241,9 +242,9 @@ def _triangulate_all(links, theta_deg, sides, min_angle_deg=2.0):
         P = np.eye(2)[None] - u[:, :, None] * u[:, None, :]
         P[~ok] = 0.0
         A += P
-        c += P @ l.rx
+        c += P @ l.aoa_rx
         us.append(u)
-        rxs.append(l.rx)
+        rxs.append(l.aoa_rx)
         oks.append(ok)
     n_ok = np.sum(oks, axis=0)
     det = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
