@@ -361,6 +361,30 @@ class qa_tracker(gr_unittest.TestCase):
         self.assertLess(e.max(), 0.1, e.max())
         self.assertGreater(run(0.0).max(), 0.2)   # the independent-noise model is pulled
 
+    def test_echo_contradicting_the_calibration_is_uncalibrated(self):
+        """Two 4-element arrays whose detections say calibrated (array_calibrated True), the
+        u-shape flight (noise-free snapshots from the tracker's own model). rx2's snapshots
+        carry element phases (0, -6.3, -2.1, -0.6) deg that no plane wave fits (3.4 deg rms
+        after the line: what clutter near the direct path left in the independent M4
+        recording's calibration): the echo contradicts the calibration, and rx2 counts as
+        uncalibrated (its bearings get the phase monitor's sigma); rx1, and rx2 with an
+        aligned array, stay calibrated."""
+        rec = preset_receivers(4)
+        base = synthesize_detections(rec, TRAJ["u-shape"], seed=2)
+        bad = np.exp(1j * np.radians([0.0, -6.3, -2.1, -0.6]))
+
+        def run(pattern):
+            d = [dataclasses.replace(x, array_calibrated=True,
+                                     snapshots=(x.snapshots * pattern).astype(np.complex64)
+                                     if x.receiver == "rx2" and x.count else x.snapshots)
+                 for x in base]
+            trk = Tracker(rec, "fusion", start("u-shape"))
+            trk.run(d)
+            return [trk._calibrated_at(i, 5.0) for i in range(2)]
+
+        self.assertEqual(run(bad), [True, False])
+        self.assertEqual(run(np.ones(4)), [True, True])
+
     def test_manoeuvre_widens_the_prediction_not_rejected(self):
         """The EKF after a straight leg east at 5 m/s (its velocity known to 0.05 m/s) while
         the drone has turned north at the same speed: the Doppler of the turned flight (the

@@ -38,6 +38,12 @@ BATCH_ROWS = 500
 # record's length: the campaign's are 15-22 s, the paper's flights 16-48 s; chosen on the
 # campaign, docs/results.md)
 BIAS_CORRELATION_S = 20.0
+# a calibrated array whose echo keeps more than this rms element phase (deg) that no plane wave
+# fits (aoa.PhaseErrorMonitor) is taken as uncalibrated (Tracker._miscalibrated): the
+# campaign's calibrated arrays keep 0.0-1.5 deg (their calibration's residual, with gain errors
+# up to 2 dB and phase errors up to 20 deg), an ideal array of the independent recordings
+# miscalibrated by clutter 3.3
+MISCALIBRATED_PHASE_DEG = 2.5
 # the bias fit of an uncalibrated array searches this many sigmas of the bias its measured
 # element phase errors give (aoa.PhaseErrorMonitor)
 BIAS_SIGMAS = 3.0
@@ -750,7 +756,20 @@ class Tracker:
         if not times:
             return False
         j = max(bisect.bisect_right(times, t + 1e-9) - 1, 0)
-        return self._cal_states[i][j]
+        return self._cal_states[i][j] and not self._miscalibrated(i)
+
+    def _miscalibrated(self, i):
+        """Whether receiver i's echo contradicts its calibration: element phases that no plane
+        wave fits (aoa.PhaseErrorMonitor, on the calibrated snapshots) beyond
+        MISCALIBRATED_PHASE_DEG. The calibrator's gains come from the direct path, and clutter
+        within a few samples of it from other directions biases them (the independent M4
+        recording: 6.3 deg applied to an ideal element; its echo then shows 3.3 deg rms against
+        0.2-0.3 uncalibrated); its bearings are then an uncalibrated array's."""
+        mon = self._phase_monitors[i]
+        if mon is None:
+            return False
+        s = mon.phase_sigma_deg()
+        return math.isfinite(s) and s > MISCALIBRATED_PHASE_DEG
 
     # ---- the method, step by step ------------------------------------------------------
     def _row_flags(self, samples):
