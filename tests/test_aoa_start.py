@@ -42,13 +42,15 @@ CALIBRATED = os.path.join(HERE, "data", "M4-phase-errors-00-calibrated.zip")
 
 
 def _receiver(name, x, axis_deg=0.0):
-    return dict(name=name, position_m=[x, 0.0], illuminator_m=[x, -200.0], carrier_hz=1.85e9,
-                num_elements=4, array=dict(spacing_m=0.081, axis_deg=axis_deg))
+    """A 4-element array whose centre (where its bearings start) is at (x, 0)."""
+    c = 1.5 * 0.081 * np.array([math.cos(math.radians(axis_deg)), math.sin(math.radians(axis_deg))])
+    return dict(name=name, position_m=[x - c[0], -c[1]], illuminator_m=[x, -200.0],
+                carrier_hz=1.85e9, num_elements=4, array=dict(spacing_m=0.081, axis_deg=axis_deg))
 
 
 class test_start_covariance(unittest.TestCase):
     def test_crossing_bearings_by_hand(self):
-        """Receivers at (0, 0) and (100, 0), axes along x, target at (50, 50): bearings 45 and
+        """Array centres at (0, 0) and (100, 0), axes along x, target at (50, 50): bearings 45 and
         135 deg cross at right angles, each 70.7 m long, theta 45 / 135 deg from the axis;
         across each bearing sigma = 70.71 m x 4 deg (rad) / sin 45 deg = 6.981 m, so the
         covariance is 6.981^2 I, plus the floor (1 m) squared."""
@@ -79,8 +81,8 @@ def _bias_scene(phase_error_deg, gain_error_db, seed, duration_s=8.0, hop_s=0.05
     """Two 4-element half-wavelength ULAs with random element phases and gains, a target on a
     curved path at 60-110 m: per hop each array's angle from its axis, estimated (beamscan)
     from the plane wave's snapshot g_m exp(j 2 pi m d cos(theta) / lambda) plus noise, theta
-    from the geometry; the Doppler from the bistatic path length's rate (finite differences
-    of |p - tx| + |p - rx|) plus 0.05 Hz noise. Returns (links, t, measured theta, Doppler,
+    from the geometry (seen from the array centre); the Doppler from the bistatic path
+    length's rate (finite differences of |p - tx| + |p - centre|) plus 0.05 Hz noise. Returns (links, t, measured theta, Doppler,
     true theta, true positions)."""
     rng = np.random.default_rng(seed)
     f_c = 1.85e9
@@ -100,8 +102,9 @@ def _bias_scene(phase_error_deg, gain_error_db, seed, duration_s=8.0, hop_s=0.05
     th_true = np.zeros((len(t), 2))
     th_meas = np.zeros((len(t), 2))
     F = np.zeros((len(t), 2))
-    for i, r in enumerate(rxs):
-        rx, tx = np.asarray(r["position_m"]), np.asarray(r["illuminator_m"])
+    for i, (r, l) in enumerate(zip(rxs, links)):
+        # the bearing and the Doppler of a ULA belong to its centre
+        rx, tx = l.aoa_rx, np.asarray(r["illuminator_m"])
         axis = r["array"]["axis_deg"]
         g = (10 ** (rng.uniform(-gain_error_db, gain_error_db, 4) / 20)
              * np.exp(1j * np.radians(rng.uniform(-phase_error_deg, phase_error_deg, 4))))

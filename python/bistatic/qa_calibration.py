@@ -425,8 +425,10 @@ class qa_calibrator_block(unittest.TestCase):
         return dps, dets
 
     def run_block(self, order):
+        # the eNB ENB_DEG from the axis seen from the array centre (the calibrator's reference)
+        c = 0.5 * (self.M - 1) * SPACING
         blk = calibration.direct_path_calibrator(self.M, SPACING, CARRIER_HZ, (0.0, 0.0), 0.0,
-                                                 (math.cos(math.radians(self.ENB_DEG)),
+                                                 (c + math.cos(math.radians(self.ENB_DEG)),
                                                   math.sin(math.radians(self.ENB_DEG))))
         out = []
         blk.message_port_pub = lambda port, msg: out.append(msg)
@@ -485,7 +487,8 @@ class qa_calibrator_block(unittest.TestCase):
         links = make_links(rxs)
         for sigma, expect_deg in ((math.nan, 4.0), (10.0, 10.0)):
             ekf = FusionEKF(links, [1, 1], aoa_sigma_deg=4.0)
-            ekf.start(0.0, (0.0, 50.0), 2.0, (0.0, 0.0), 1.0)
+            # broadside of the array centre (bearings are rays from it)
+            ekf.start(0.0, (1.5 * SPACING, 50.0), 2.0, (0.0, 0.0), 1.0)
             ekf.step(0.0, [AoaMeasurement(0, 90.0, 0.0, sigma)])
             r = 50.0 * math.radians(expect_deg)
             self.assertAlmostEqual(ekf.P[0, 0], 1 / (1 / 4.0 + 1 / r ** 2), places=9)

@@ -40,7 +40,7 @@ BATCH_ROWS = 500
 BIAS_CORRELATION_S = 20.0
 # a calibrated array whose echo keeps more than this rms element phase (deg) that no plane wave
 # fits (aoa.PhaseErrorMonitor) is taken as uncalibrated (Tracker._miscalibrated): the
-# campaign's calibrated arrays keep 0.0-1.5 deg (their calibration's residual, with gain errors
+# campaign's calibrated arrays keep 0.0-1.7 deg (their calibration's residual, with gain errors
 # up to 2 dB and phase errors up to 20 deg), an ideal array of the independent recordings
 # miscalibrated by clutter 3.3
 MISCALIBRATED_PHASE_DEG = 2.5
