@@ -224,11 +224,19 @@ class qa_calibration(unittest.TestCase):
         self.assertLess(np.median(c.coefficient_snr_db), 10.0)
 
     def test_005_from_geometry(self):
-        # eNB 1 km along +y of a receiver whose array axis points along +x: broadside
+        # eNB 1 km along +y of the centre of an array (element 0 at the origin) whose axis
+        # points along +x: broadside
+        c = 1.5 * SPACING
         cal = calibration.DirectPathCalibrator.from_geometry(
-            (0.0, 0.0), 0.0, (0.0, 1000.0), 4, SPACING, CARRIER_HZ)
+            (0.0, 0.0), 0.0, (c, 1000.0), 4, SPACING, CARRIER_HZ)
         self.assertAlmostEqual(cal.enb_angle_from_axis_deg, 90.0)
         np.testing.assert_allclose(cal.steering, np.ones(4), atol=1e-12)
+        # an eNB 20 m away: its direction from the array centre, what the elements' phase
+        # slope measures (tracking/links.py Link.aoa_rx), not from element 0 (0.3 deg off)
+        cal = calibration.DirectPathCalibrator.from_geometry(
+            (0.0, 0.0), 0.0, (10.0, 17.0), 4, SPACING, CARRIER_HZ)
+        self.assertAlmostEqual(cal.enb_angle_from_axis_deg,
+                               math.degrees(math.atan2(17.0, 10.0 - c)), places=9)
 
 
 # ---- end to end: a simulated scene through receiver_chain ------------------------------------
@@ -417,8 +425,10 @@ class qa_calibrator_block(unittest.TestCase):
         return dps, dets
 
     def run_block(self, order):
+        # the eNB ENB_DEG from the axis seen from the array centre (the calibrator's reference)
+        c = 0.5 * (self.M - 1) * SPACING
         blk = calibration.direct_path_calibrator(self.M, SPACING, CARRIER_HZ, (0.0, 0.0), 0.0,
-                                                 (math.cos(math.radians(self.ENB_DEG)),
+                                                 (c + math.cos(math.radians(self.ENB_DEG)),
                                                   math.sin(math.radians(self.ENB_DEG))))
         out = []
         blk.message_port_pub = lambda port, msg: out.append(msg)
@@ -477,7 +487,8 @@ class qa_calibrator_block(unittest.TestCase):
         links = make_links(rxs)
         for sigma, expect_deg in ((math.nan, 4.0), (10.0, 10.0)):
             ekf = FusionEKF(links, [1, 1], aoa_sigma_deg=4.0)
-            ekf.start(0.0, (0.0, 50.0), 2.0, (0.0, 0.0), 1.0)
+            # broadside of the array centre (bearings are rays from it)
+            ekf.start(0.0, (1.5 * SPACING, 50.0), 2.0, (0.0, 0.0), 1.0)
             ekf.step(0.0, [AoaMeasurement(0, 90.0, 0.0, sigma)])
             r = 50.0 * math.radians(expect_deg)
             self.assertAlmostEqual(ekf.P[0, 0], 1 / (1 / 4.0 + 1 / r ** 2), places=9)
