@@ -303,7 +303,7 @@ def bearing_errors(sc, site, dets, calibrated):
         if abs(d.doppler_hz[k] - f_true) > 1.0:
             continue
         p = sc.target.position(np.array([d.time_s]))[0]
-        th = float(aoa.true_angle_from_axis_deg(p, site.position_m, site.axis_deg))
+        th = float(aoa.true_angle_from_axis_deg(p, site.array_centre_m, site.axis_deg))
         err.append(est.estimate(d.snapshots[k]) - th)
         pred.append(-math.degrees(slope / (kd * math.sin(math.radians(th)))))
     return np.array(err), np.array(pred)

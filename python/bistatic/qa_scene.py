@@ -61,7 +61,10 @@ class qa_scene(gr_unittest.TestCase):
             sl = slice(int((t0 - 0.005) * FS), int((t0 + 0.005) * FS))
             snap = np.array([np.vdot(y[1][sl], y[1 + m][sl]) for m in range(rx.num_elements)])
             p = sc.target.position(t0)
-            sv = geometry.steering_vector(geometry.angle_of_arrival_deg(p, rx.position_m, rx.axis_deg),
+            # the plane wave's angle seen from the array centre (the exact wavefront's
+            # least-squares slope: test_element_phases_from_exact_path_lengths)
+            sv = geometry.steering_vector(geometry.angle_of_arrival_deg(p, rx.array_centre_m,
+                                                                        rx.axis_deg),
                                           rx.num_elements, rx.spacing_m, rx.wavelength_m)
             err = np.angle(snap * np.conj(sv))
             self.assertLess(np.max(np.abs(err)), 0.01, (t0, err))
@@ -386,16 +389,45 @@ echo_multipath_db: -10
         element's complex gain ratio."""
         ph, gd = (0.0, 12.0, -17.0, 5.0), (0.0, 1.5, -0.7, 2.0)
         sc = self.head_on_scene(elements=4, phase_errors_deg=ph, gain_errors_db=gd)
-        # the drone on the array's broadside (axis 90 deg, drone on +x): equal phases
+        # the drone near element 0's broadside (axis 90 deg, drone on +x, 60 m): the
+        # steering phase of the angle seen from the array centre, 0.5 deg per element
         syn = scene.ReceiverSynth(sc, 0, FS, seed=4)
         y = syn.generate(int(0.2 * FS))
+        rx = sc.receivers[0]
+        sv = geometry.steering_vector(geometry.angle_of_arrival_deg(
+            sc.target.position(0.1), rx.array_centre_m, rx.axis_deg), 4, rx.spacing_m,
+            rx.wavelength_m)
         for m in range(1, 4):
             r = np.vdot(y[1], y[1 + m]) / np.vdot(y[1], y[1])
-            # the elements sit at m d along y, a 0.5 mrad path difference at 40 m: < 0.1 deg
-            self.assertAlmostEqual(np.degrees(np.angle(r)), ph[m], delta=0.2)
+            steer_deg = np.degrees(np.angle(sv[m] / sv[0]))
+            self.assertAlmostEqual(np.degrees(np.angle(r)), ph[m] + steer_deg, delta=0.2)
             self.assertAlmostEqual(20 * np.log10(abs(r)), gd[m], delta=0.02)
         with self.assertRaises(ValueError):
             scene.ReceiverSite("rx", (0, 0), (100, 0), 1.85e9, 4, phase_errors_deg=(1, 2))
+
+    def test_element_phases_from_exact_path_lengths(self):
+        """A drone 18 m from an 8-element array, 56 deg off its axis: element m's echo phase
+        relative to element 0 is -2 pi (|p - e_m| - |p - e_0|) / lambda of the exact path
+        lengths (a spherical wavefront). The least-squares phase slope over the elements is the
+        cosine seen from the array centre; seen from element 0 it is 0.24 rad (14 deg) steeper
+        across the array at this range, which a bearing takes for 0.6 deg."""
+        lam = 299792458.0 / 1.85e9
+        rx = scene.ReceiverSite("rx1", (0.0, 0.0), (-200.0, 0.0), 1.85e9, 8, axis_deg=0.0)
+        p0 = np.array([10.0, 15.0])
+        traj = scene.WaypointTrajectory([p0, p0 + [0.0, 0.05]], 0.1, turn_s=0.0)
+        sc = scene.Scene(receivers=[rx], target=traj, duration_s=0.3, noise=False,
+                         leakage_dnr_db=None, clutter_paths=0, reference_multipath_paths=0,
+                         rotors=0)
+        y = scene.ReceiverSynth(sc, 0, FS, seed=5).generate(int(0.2 * FS))
+        m = np.arange(8)
+        measured = np.unwrap([np.angle(np.vdot(y[1], y[1 + k])) for k in m])
+        p = traj.position(0.1)       # mid-record; the drone moves 1 cm over it
+        e = m[:, None] * rx.spacing_m * np.array([1.0, 0.0])
+        exact = -2 * np.pi * (np.linalg.norm(p - e, axis=1) - np.linalg.norm(p)) / lam
+        slope = lambda ph: np.polyfit(m, ph, 1)[0]
+        from_element0 = 2 * np.pi * rx.spacing_m / lam * p[0] / np.linalg.norm(p)
+        self.assertGreater(abs(slope(exact) - from_element0) * 7, 0.2)
+        self.assertAlmostEqual(slope(measured), slope(exact), delta=0.003)
 
     def test_ground_bounce(self):
         """The bounce adds a copy -level dB below the echo, Doppler-shifted by the rate of its

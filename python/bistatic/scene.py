@@ -333,11 +333,12 @@ def echo_phase_rad(rx, p):
     """The echo's carrier phase the simulator gives a scatterer at p (one or many [x, y]),
     averaged over the array's elements (= the phase at the array centre): element 0's
     -2 pi excess / lambda plus the mean of element m's m psi (psi = 2 pi d cos(angle from
-    the axis) / lambda), without the element gain errors."""
+    the axis) / lambda, the angle seen from the array centre: the least-squares phase slope
+    of the exact spherical wavefront over the elements), without the element gain errors."""
     p = np.asarray(p, float)
     phase = -2 * math.pi * echo_excess_m(rx, p) / rx.wavelength_m
     if rx.num_elements > 1:
-        u = p - rx.position_m
+        u = p - rx.array_centre_m
         cosg = (u @ geometry.direction(rx.axis_deg)) / np.linalg.norm(u, axis=-1)
         phase = phase + 0.5 * (rx.num_elements - 1) * 2 * math.pi * rx.spacing_m / \
             rx.wavelength_m * cosg
@@ -678,7 +679,7 @@ class ReceiverSynth:
             rot = (tc, g)
         cosg = None
         if rx.num_elements > 1:
-            ug = pg - rx.position_m
+            ug = pg - rx.array_centre_m
             cosg = (ug @ self._axis) / np.linalg.norm(ug, axis=-1)
         return t0, tg, relg, cosg, dd, c0, rot
 
