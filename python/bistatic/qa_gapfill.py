@@ -43,7 +43,136 @@ def through_notch(truth, notch_hz=2.0):
     return out
 
 
+# a hand geometry, independent of the tracker's Doppler model: an eNB 300 m behind a receiver
+# at the origin, a target flying a circle of 8 m radius at 11 m/s (15 m/s^2) 40 m in front
+C_MPS = 299792458.0
+TURN_LAMBDA_M = C_MPS / 1.85e9
+TURN_TX, TURN_RX = np.array([-300.0, 0.0]), np.array([0.0, 0.0])
+
+
+def turn_doppler_hz(t, radius_m=8.0, speed_mps=11.0, centre=(0.0, 40.0)):
+    """-(1/lambda) d/dt of the exact bistatic path length |p - tx| + |p - rx| (central
+    differences) on the circle: rates up to 146 Hz/s."""
+    def path(tt):
+        th = speed_mps / radius_m * tt
+        p = np.stack([centre[0] + radius_m * np.cos(th), centre[1] + radius_m * np.sin(th)], -1)
+        return np.linalg.norm(p - TURN_TX, axis=-1) + np.linalg.norm(p - TURN_RX, axis=-1)
+    h = 1e-4
+    return -(path(t + h) - path(t - h)) / (2 * h) / TURN_LAMBDA_M
+
+
+def det_peak(t, f, k, peak_f, peak_mag, mag=1.0):
+    """Detections at t: the detections f (|R| mag each) and the CAF's highest peak."""
+    f = np.asarray(f, float)
+    n = len(f)
+    return detection.Detections("rx1", t, k, True, (), f, np.full(n, mag), np.ones(n), np.ones(n),
+                                np.zeros(n, np.int32), float(peak_f), float(peak_mag),
+                                np.ones((n, 2), np.complex64))
+
+
 class qa_gapfill(gr_unittest.TestCase):
+
+    def test_rate_bound_from_geometry(self):
+        """(2 a + v^2 / R_min + v^2 / (L - R_min)) / lambda: 20 m/s^2, 20 m/s, 10 m to a
+        300 m baseline at 1.85 GHz: (40 + 40 + 400 / 290) / 0.16205 = 502 Hz/s; a short
+        baseline takes both legs at the minimum range."""
+        lam = TURN_LAMBDA_M
+        self.assertAlmostEqual(gapfill.rate_bound_hz_per_s(lam, 300.0, 20.0, 20.0, 10.0),
+                               (40.0 + 40.0 + 400.0 / 290.0) / lam, places=6)
+        self.assertAlmostEqual(gapfill.rate_bound_hz_per_s(lam, 15.0, 20.0, 20.0, 10.0),
+                               (40.0 + 80.0) / lam, places=6)
+        # the hand turn's Doppler rate stays under the bound of its own speed and acceleration
+        t = np.arange(0.0, 10.0, 0.001)
+        rate = np.abs(np.gradient(turn_doppler_hz(t), t))
+        a = 11.0 ** 2 / 8.0
+        self.assertLess(rate.max(), gapfill.rate_bound_hz_per_s(lam, 300.0, 11.0, a, 32.0))
+        self.assertGreater(rate.max(), 140.0)
+        with self.assertRaises(ValueError):
+            gapfill.rate_bound_hz_per_s(lam, 300.0, 20.0, 20.0, 0.0)
+
+    def test_tracker_gives_each_receiver_its_bound(self):
+        """The engine's fillers take each receiver's bound from its wavelength and baseline
+        (max_speed_mps 20, max_accel_mps2 20, min_range_m 10 by default); a number given
+        instead is every receiver's."""
+        from gnuradio.bistatic.tracking.engine import Tracker
+        rec = preset_receivers(1)
+        for r in rec:
+            r["array"] = None
+        trk = Tracker(rec, "paper", [10.0, 30.0])
+        for r, fl in zip(rec, trk.fillers):
+            lam = C_MPS / r["carrier_hz"]
+            L = float(np.linalg.norm(np.subtract(r["illuminator_m"], r["position_m"])))
+            want = (2 * 20.0 + 400.0 / 10.0 + 400.0 / max(10.0, L - 10.0)) / lam
+            self.assertAlmostEqual(fl.max_rate, want, places=6)
+        trk = Tracker(rec, "paper", [10.0, 30.0], max_rate_hz_per_s=40.0, max_accel_mps2=3.0)
+        self.assertEqual([fl.max_rate for fl in trk.fillers], [40.0, 40.0])
+
+    def test_fast_turn_followed_at_its_physical_rate(self):
+        """The hand turn (Doppler rates up to 146 Hz/s) with two of every six hops missed:
+        the prediction's slope bounded by the physical rate follows it, every hop within
+        1 Hz of the truth and no detection gated. A 40 Hz/s bound (3 m/s^2) lags the turn,
+        gates the echo out and is off by tens of Hz."""
+        t = 0.05 * np.arange(100)
+        f = turn_doppler_hz(t)
+        bound = gapfill.rate_bound_hz_per_s(TURN_LAMBDA_M, 300.0, 20.0, 20.0, 10.0)
+        for rate, ok in ((bound, True), (40.0, False)):
+            g = gapfill.DopplerGapFiller(max_rate_hz_per_s=rate, latency_hops=None)
+            out = []
+            for k in range(len(t)):
+                out += g.push(det(t[k], [] if k % 6 in (4, 5) else [f[k]], k=k))
+            out += g.flush()
+            self.assertEqual(len(out), len(t))
+            err = np.abs(np.array([h.doppler_hz for h in out]) - f)
+            if ok:
+                self.assertLess(err.max(), 1.0)
+                self.assertFalse(any("gated" in h.flags for h in out))
+            else:
+                self.assertGreater(err.max(), 20.0)
+
+    def test_gap_bridged_along_the_caf_peaks(self):
+        """The hand turn with the CFAR missing 1.2 s (24 hops) in its middle while the
+        smeared echo is still the CAF's highest peak (its Doppler scattered by 3 Hz, |R| 0.6
+        of the detections'): the gap follows the peaks (flag peak), every hop within 2.5 Hz
+        of the truth. Peaks of noise instead (anywhere in +-250 Hz) are never taken: the gap
+        is bridged as before (the echo is lost across the turn, 30 Hz off and more)."""
+        rng = np.random.default_rng(3)
+        t = 0.05 * np.arange(80)
+        f = turn_doppler_hz(t)
+        gap = range(30, 54)
+        noise = 3.0 * rng.normal(size=len(t))
+        for echo_peaks in (True, False):
+            g = gapfill.DopplerGapFiller(max_rate_hz_per_s=gapfill.rate_bound_hz_per_s(
+                TURN_LAMBDA_M, 300.0, 20.0, 20.0, 10.0), latency_hops=None)
+            out = []
+            for k in range(len(t)):
+                if k in gap:
+                    pk = f[k] + noise[k] if echo_peaks else rng.uniform(-250.0, 250.0)
+                    out += g.push(det_peak(t[k], [], k, pk, 0.6))
+                else:
+                    out += g.push(det_peak(t[k], [f[k]], k, f[k], 1.0))
+            out += g.flush()
+            self.assertEqual(len(out), len(t))
+            got = np.array([h.doppler_hz for h in out])
+            if echo_peaks:
+                self.assertTrue(all("peak" in out[k].flags for k in gap))
+                self.assertLess(np.abs(got - f).max(), 2.5)
+            else:
+                self.assertFalse(any("peak" in out[k].flags for k in gap))
+                self.assertGreater(np.abs(got - f).max(), 30.0)
+
+    def test_record_ending_in_a_gap_follows_the_peaks(self):
+        """The record ends while the CFAR misses the turn: the misses follow the chain of
+        peaks to the end (flag peak), not the last slope extrapolated."""
+        t = 0.05 * np.arange(60)
+        f = turn_doppler_hz(t)
+        g = gapfill.DopplerGapFiller(max_rate_hz_per_s=gapfill.rate_bound_hz_per_s(
+            TURN_LAMBDA_M, 300.0, 20.0, 20.0, 10.0), latency_hops=None)
+        out = []
+        for k in range(len(t)):
+            out += g.push(det_peak(t[k], [f[k]] if k < 30 else [], k, f[k], 1.0 if k < 30 else 0.6))
+        out += g.flush()
+        self.assertTrue(all("peak" in h.flags for h in out[30:]))
+        self.assertLess(np.abs(np.array([h.doppler_hz for h in out]) - f).max(), 1.0)
 
     def test_single_detection_taken(self):
         out = run(gapfill.DopplerGapFiller(), [([10.0], None), ([10.5], None), ([11.0], None)])

@@ -34,6 +34,7 @@ SCENES = {
     "racetrack-40s-capture": ("racetrack", 40, 1, 0, CAPTURE_WEAK, "cf32_le", 7),
     "s-curve-16s-M4": ("s-curve", 16, 4, 0, "ofdm", "cf32_le", 8),
     "s-curve-16s-M4-phase15": ("s-curve", 16, 4, 15, "ofdm", "cf32_le", 5),
+    "s-curve-4s": ("s-curve", 4, 1, 0, "ofdm", "cf32_le", 1),
 }
 
 

@@ -108,7 +108,11 @@ class Tracker:
     offset look alike over a few seconds, the turns of a longer stretch tell them apart.
 
     Gap filler: alpha, gate_hz, max_rate_hz_per_s, latency_hops, notch_hz (the detector's
-    min_doppler_hz; gapfill.DopplerGapFiller).
+    min_doppler_hz; gapfill.DopplerGapFiller). max_rate_hz_per_s None: each receiver's
+    physical bound on its echo's |df/dt| (gapfill.rate_bound_hz_per_s) from its wavelength
+    and baseline, max_speed_mps, max_accel_mps2 (the target's largest acceleration, m/s^2: a
+    bound, not the fusion's process noise accel_mps2) and min_range_m (the target never comes
+    closer to a receiver or an illuminator, m); a number: that bound for every receiver.
     Doppler smoother (paper): doppler_sigma_hz, doppler_accel_hz_per_s2.
     Fusion EKF: fusion_doppler_sigma_hz, aoa_sigma_deg, accel_mps2, start_sigma_m (the floor of the
     position sigma of a start from AoA, whose covariance is the triangulation's:
@@ -134,7 +138,8 @@ class Tracker:
 
     def __init__(self, receivers, method="fusion", initial_position_m=None, hop_s=0.05,
                  offline=True, initial_time_s=0.0, alpha=0.5, gate_hz=4.0,
-                 max_rate_hz_per_s=40.0, latency_hops=10, lag_hops=20,
+                 max_rate_hz_per_s=None, max_accel_mps2=20.0, min_range_m=10.0,
+                 latency_hops=10, lag_hops=20,
                  doppler_sigma_hz=0.5, doppler_accel_hz_per_s2=100.0,
                  fusion_doppler_sigma_hz=0.5, aoa_sigma_deg=1.0, accel_mps2=3.0,
                  start_sigma_m=1.0, max_cond=MAX_COND, aoa_window_s=3.0, mirror_window_s=8.0,
@@ -196,11 +201,18 @@ class Tracker:
         self.notch_hz = float(notch_hz)
         self.lag = None if offline else int(lag_hops)
         lat = None if offline else int(latency_hops)
+        # per receiver, the fastest its echo's Doppler can move (the gate must hold a tight
+        # turn's 150 Hz/s; a fixed 40 Hz/s lost a 4 s S-curve's echo)
+        self.max_rate_hz_per_s = [
+            float(max_rate_hz_per_s) if max_rate_hz_per_s is not None else
+            gapfill.rate_bound_hz_per_s(l.wavelength, float(np.linalg.norm(l.tx - l.rx)),
+                                        max_speed_mps, max_accel_mps2, min_range_m)
+            for l in self.links]
         self.fillers = [gapfill.DopplerGapFiller(
-            n, alpha, gate_hz, max_rate_hz_per_s, lat,
+            n, alpha, gate_hz, rate, lat,
             start_check=start_check(l, self.p_init, self.t_init, self.start_speed_mps),
             notch_hz=notch_hz, log=self.log)
-            for n, l in zip(self.names, self.links)]
+            for n, l, rate in zip(self.names, self.links, self.max_rate_hz_per_s)]
         self.smoothers = [doppler_kalman.DopplerSmoother(doppler_sigma_hz, doppler_accel_hz_per_s2,
                                                          self.lag if self.lag is not None else 0)
                           for _ in self.names]

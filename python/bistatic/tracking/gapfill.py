@@ -72,6 +72,9 @@ class _Waiting:
     snaps: object
     flags: list
     count: int
+    # the hop's highest CAF peak (the detector's, detected or not): Doppler (Hz) and |R|
+    peak_f: float = math.nan
+    peak_mag: float = 0.0
 
 
 # inside the notch a lone detection re-acquires only within 10 dB of the echo's last |R|
@@ -103,6 +106,50 @@ EXIT_WAIT_HOPS = 30
 HOLD_S = 8.0
 
 
+# Growth (Hz/s) of the forward gate about the prediction, and the rate of an echo leaving the
+# notch and of the runs that re-acquire a track (_track_moved, _emerged): a drone's ~3 m/s^2
+# moves its Doppler by up to 2 a / lambda ~ 37 Hz/s at 1.85 GHz. Not the physical bound of a
+# turn (max_rate_hz_per_s, which bounds the prediction's slope): the prediction follows a turn
+# on the estimates' slope, and what the gate allows for is how far the slope changes over the
+# hops since the last estimate; a gate growing at the physical bound (~500 Hz/s: 29 Hz a hop)
+# takes a false alarm for the echo in a hop the echo is missed. Within NOTCH_FADE_S of the
+# notch's edge an echo leaving it is at most 20 Hz beyond it, and the LTE frame's ghost lines at
+# +-91, +-98, +-167 Hz are never in reach.
+GATE_RATE_HZ_PER_S = 40.0
+
+
+# a gap bridged along the hops' highest CAF peaks (DopplerGapFiller._peak_path): at least this
+# share of its hops hold a peak on the chain, and at most PEAK_SKIP_HOPS in a row do not
+PEAK_SHARE = 0.7
+PEAK_SKIP_HOPS = 2
+# ... of gaps of at least this many hops (across a shorter gap the straight line is off by
+# f'' T^2 / 8 < 3 Hz even in a 600 Hz/s^2 turn, and a lone false alarm could make the chain)
+PEAK_MIN_HOPS = 4
+# ... and each peak is replaced by the quadratic through the chain's peaks (and the estimates
+# at its ends) within this many seconds of it: a smeared peak scatters by 3-5 Hz about the
+# echo's Doppler, and the peaks of hops within a CAF window (0.5 s) share most of their samples,
+# so their scatter averages out only over a window on either side (on the independent 4 s
+# S-curve 3.5 -> 1.0 Hz rms; the quadratic's error from the turn's third derivative is smaller)
+PEAK_SMOOTH_S = 0.5
+
+
+def rate_bound_hz_per_s(wavelength_m, baseline_m, max_speed_mps, max_accel_mps2, min_range_m):
+    """The largest |df/dt| (Hz/s) of a receiver's echo: f = -(1/lambda) d/dt (R_tx + R_rx)
+    and, per leg of range R to a fixed site (unit vector u from it, velocity v, acceleration
+    a), d2R/dt2 = a.u + (|v|^2 - (v.u)^2) / R (the second term is the transverse speed's
+    turning of u), so |df/dt| <= (2 a_max + v_max^2 / R_rx + v_max^2 / R_tx) / lambda.
+    Ranges: neither leg shorter than min_range_m (the target never passes closer to a
+    receiver or an illuminator), and R_tx + R_rx >= the baseline (triangle inequality): the
+    sum 1/R_rx + 1/R_tx is largest with one leg at min_range_m and the other at
+    max(min_range_m, baseline - min_range_m)."""
+    if not (wavelength_m > 0 and max_speed_mps >= 0 and max_accel_mps2 >= 0 and min_range_m > 0):
+        raise ValueError("rate_bound_hz_per_s: wavelength_m and min_range_m must be positive, "
+                         "max_speed_mps and max_accel_mps2 >= 0")
+    far = max(min_range_m, float(baseline_m) - min_range_m)
+    v2 = float(max_speed_mps) ** 2
+    return (2.0 * max_accel_mps2 + v2 / min_range_m + v2 / far) / wavelength_m
+
+
 def _quadratic_fit(points, t_ref):
     """(value, rate, half the curvature) at t_ref of the quadratic through points [(t, f)],
     or None with fewer than 3 or no time spread."""
@@ -120,8 +167,12 @@ class DopplerGapFiller:
 
     alpha: weight of the previous estimate when several detections survive.
     gate_hz: gate half-width one hop after an estimate, Hz.
-    max_rate_hz_per_s: growth of the gate per second without an estimate
-    (a drone's 3 m/s^2 gives up to 2a/lambda ~ 37 Hz/s at 1.85 GHz).
+    max_rate_hz_per_s: the largest |df/dt| of the echo (Hz/s): the bound of the slope the
+    prediction takes, and of the echo's steps between hops on a chain (of detections back from
+    a gap's end, _backward_chain; of CAF peaks across a gap, _peak_path). The tracker gives
+    each receiver its physical bound (rate_bound_hz_per_s); a 4 s S-curve at 10-14 m/s
+    reaches 150 Hz/s. The gate grows per second without an estimate, notch exits and
+    re-acquisition runs move, at the slower min(GATE_RATE_HZ_PER_S, max_rate_hz_per_s).
     latency_hops: look-ahead bound for interpolation (None: unbounded).
     notch_hz: the detector's notch (its min_doppler_hz: |f| below it is never detected).
     Once the estimate comes within gate_hz of the notch, a miss is what the notch does, not
@@ -156,6 +207,8 @@ class DopplerGapFiller:
         self.alpha = float(alpha)
         self.gate_hz = float(gate_hz)
         self.max_rate = float(max_rate_hz_per_s)
+        # the gate's growth, notch exits and re-acquisition runs (GATE_RATE_HZ_PER_S)
+        self.gate_rate = min(GATE_RATE_HZ_PER_S, self.max_rate)
         self.latency_hops = None if latency_hops is None else int(latency_hops)
         self.reacquire_hops = int(reacquire_hops)
         self.use_gate = bool(use_gate)
@@ -207,7 +260,7 @@ class DopplerGapFiller:
             return idx, False
         t1, f1 = self._history[-1]
         dt = max(0.0, t - t1)
-        width = self.gate_hz + self.max_rate * dt
+        width = self.gate_hz + self.gate_rate * dt
         pred = self._predict(t)
         keep = [i for i in idx if abs(freqs[i] - pred) <= width]
         # the echo's power less 10 dB: below it a peak is a ghost, residue or sidelobe
@@ -216,10 +269,10 @@ class DopplerGapFiller:
         if self._in_notch():
             # the echo went into the notch: it comes out at its edge, at the rate it went in,
             # and is detected again within NOTCH_FADE_S of the edge (the canceller fades a slow
-            # echo) at most max_rate_hz_per_s beyond it, however long it stayed inside (the
+            # echo) at most GATE_RATE_HZ_PER_S beyond it, however long it stayed inside (the
             # LTE frame's ghost lines at +-91, +-98, +-167 Hz are never within reach)
             edge = self.notch_hz + self.gate_hz + min((abs(self._slope()) + self.gate_hz) * dt,
-                                                      self.max_rate * NOTCH_FADE_S)
+                                                      self.gate_rate * NOTCH_FADE_S)
             keep = [i for i in keep if abs(freqs[i]) <= edge]
             if floor is not None:
                 # and at about the power it went in with (the canceller's loss outside the
@@ -259,6 +312,9 @@ class DopplerGapFiller:
                        np.maximum(mag[ok], 0.0) if det.valid else np.zeros(0),
                        (snaps[ok] if snaps is not None else None) if det.valid else None,
                        [], int(ok.sum()) if det.valid else 0)
+        if det.valid and math.isfinite(det.baseline_doppler_hz):
+            hop.peak_f = float(det.baseline_doppler_hz)
+            hop.peak_mag = float(det.baseline_magnitude)
         if not det.valid:
             hop.flags.append("invalid")
         if self._backwards_flag:
@@ -287,8 +343,14 @@ class DopplerGapFiller:
         self.eos = True
         out, self._held = self._held, []
         out += self._after_crossing([], final=True)
-        while self._pending:
-            out.append(self._extrapolate(self._pending.pop(0)))
+        # the record ends in a gap: its misses on the chain of peaks, if there is one
+        path = {} if self._in_notch() else self._peak_path(None, None)
+        for k, hop in enumerate(self._pending):
+            if k in path and not self._classify(hop)[0]:
+                out.append(self._emit(hop, path[k], ["peak"]))
+            else:
+                out.append(self._extrapolate(hop))
+        self._pending = []
         if self._prestart:
             self.num_dropped += len(self._prestart)
             self.log.warning("%s: no hop with a single or dominant detection: %d hops dropped",
@@ -311,7 +373,7 @@ class DopplerGapFiller:
         if not p.sum() > 0 or p[i] < DOMINANT_SHARE * p.sum():
             return None
         self._dominant = (hop.time_s, float(f[i]))
-        if prev is not None and abs(f[i] - prev[1]) <= self.gate_hz + self.max_rate * (
+        if prev is not None and abs(f[i] - prev[1]) <= self.gate_hz + self.gate_rate * (
                 hop.time_s - prev[0]):
             return i
         return None
@@ -376,7 +438,8 @@ class DopplerGapFiller:
     def _backward_chain(self, t_next, f_next, mag_next):
         """{pending index: detection index} of the pending hops, back from the detection at
         t_next, that hold exactly one detection within the gate of the one after it (the gate
-        grown by max_rate_hz_per_s over the hop) and within NOTCH_REACQUIRE_RATIO of its |R|:
+        grown at the gate's rate over the hop: at the physical bound a false alarm in a missed
+        hop next to the gap's end joins the chain) and within NOTCH_REACQUIRE_RATIO of its |R|:
         the same echo seen before the gate from the old estimate took it again (a Doppler
         turning faster than the forward gate grows, near a receiver). Contiguous from the end,
         on one side of the notch (an echo crossing it is missed there; a peak on the other
@@ -387,7 +450,7 @@ class DopplerGapFiller:
         floor = float(mag_next) * NOTCH_REACQUIRE_RATIO
         for idx in range(len(self._pending) - 1, -1, -1):
             hop = self._pending[idx]
-            w = self.gate_hz + self.max_rate * (tb - hop.time_s)
+            w = self.gate_hz + self.gate_rate * (tb - hop.time_s)
             inside = [k for k in range(len(hop.f)) if abs(hop.f[k] - fb) <= w and
                       hop.mag[k] >= floor and (self.notch_hz <= 0 or hop.f[k] * fb > 0)]
             if len(inside) != 1:
@@ -426,10 +489,23 @@ class DopplerGapFiller:
                                    float(f_next), [self._classify(h)[1] for h in self._pending])
             self._pending = []
             return []
-        for hop in self._pending:
+        path = {} if crossing or self._in_notch() else self._peak_path(t_next, f_next)
+        if path:
+            anchors = [self._history[-1]] + [(self._pending[k].time_s, f) for k, f in
+                                             sorted(path.items())] + [(t_next, f_next)]
+            at = np.array([a[0] for a in anchors])
+            af = np.array([a[1] for a in anchors])
+        for k, hop in enumerate(self._pending):
             keep, gated = self._classify(hop)
             if keep:
                 out.append(self._resolve(hop, keep, gated))
+                continue
+            if path:
+                # the undetected echo's own peak, or between the peaks next to it
+                on = k in path
+                out.append(self._emit(hop, path[k] if on else float(np.interp(hop.time_s, at, af)),
+                                      (["peak"] if on else ["interpolated"]) +
+                                      (["gated"] if gated else [])))
                 continue
             t0, f0 = self._history[-1]
             f = f0 + (f_next - f0) * (hop.time_s - t0) / (t_next - t0)
@@ -442,6 +518,60 @@ class DopplerGapFiller:
             out.append(self._emit(hop, f, ["interpolated"] + (["gated"] if gated else []) +
                                   notch))
         self._pending = []
+        return out
+
+    def _ends_peak_path(self, hop, lone):
+        """Whether the lone detection, outside the gate, ends a gap along the chain of CAF
+        peaks (_peak_path) from the last estimate: the echo turned faster than the gate grows
+        while the CFAR missed it (a tight turn smears it over the CAF window). Within the
+        physical bound (max_rate_hz_per_s) of the prediction and of the echo's power."""
+        if not self._history or len(self._pending) < PEAK_MIN_HOPS or self._in_notch() or \
+                hop.mag[lone] < self._last_mag * NOTCH_REACQUIRE_RATIO:
+            return False
+        f = float(hop.f[lone])
+        dt = hop.time_s - self._history[-1][0]
+        if abs(f - self._predict(hop.time_s)) > self.gate_hz + self.max_rate * dt:
+            return False
+        return bool(self._peak_path(hop.time_s, f))
+
+    def _peak_path(self, t_next, f_next):
+        """{pending index: Doppler} of the pending misses whose highest CAF peak continues the
+        echo from the last estimate to the detection f_next at t_next: each within the gate
+        (gate_hz + max_rate_hz_per_s x the time) of the peak before it on the chain and of
+        f_next (t_next None: the record ends in the gap), outside the notch, within NOTCH_REACQUIRE_RATIO of the echo's last |R|; kept
+        only when the chain holds PEAK_SHARE of the misses and skips at most PEAK_SKIP_HOPS in
+        a row. A tight turn sweeps the echo across many Doppler bins of the CAF window (a 4 s
+        S-curve's 150 Hz/s: 75 Hz in 0.5 s) and the CFAR misses it for a second while its
+        smeared peak is still the highest; the straight line across such a gap misses the
+        turn's curve by 8 Hz. Noise or a ghost's peak lands in a 0.05 s hop's gate 1 time in
+        8: a chain of them over most of the gap does not happen."""
+        if not self._history or len(self._pending) < PEAK_MIN_HOPS:
+            return {}
+        tr, fr = self._history[-1]
+        floor = self._last_mag * NOTCH_REACQUIRE_RATIO
+        acc, skipped = {}, 0
+        for k, hop in enumerate(self._pending):
+            p = hop.peak_f
+            if math.isfinite(p) and hop.peak_mag >= floor and abs(p) >= self.notch_hz and \
+                    abs(p - fr) <= self.gate_hz + self.max_rate * (hop.time_s - tr) and \
+                    (t_next is None or
+                     abs(p - f_next) <= self.gate_hz + self.max_rate * (t_next - hop.time_s)):
+                acc[k] = p
+                tr, fr, skipped = hop.time_s, p, 0
+                continue
+            skipped += 1
+            if skipped > PEAK_SKIP_HOPS:
+                return {}
+        if len(acc) < PEAK_SHARE * len(self._pending):
+            return {}
+        pts = [self._history[-1]] + [(self._pending[k].time_s, f) for k, f in sorted(acc.items())]
+        if t_next is not None:
+            pts.append((t_next, float(f_next)))
+        out = {}
+        for k in acc:
+            t = self._pending[k].time_s
+            fit = _quadratic_fit([q for q in pts if abs(q[0] - t) <= PEAK_SMOOTH_S], t)
+            out[k] = fit[0] if fit is not None else acc[k]
         return out
 
     def _after_crossing(self, out, final=False):
@@ -580,6 +710,8 @@ class DopplerGapFiller:
         if lone is not None and self._in_notch() and \
                 hop.mag[lone] < self._last_mag * NOTCH_REACQUIRE_RATIO:
             lone = None     # far weaker than the echo that went into the notch: a ghost
+        if not keep and lone is not None and self._ends_peak_path(hop, lone):
+            keep = [lone]
         moved = gated and not keep and lone is not None and self._track_moved(hop, hop.f[lone])
         emerged = not moved and self._emerged(hop, keep, lone)
         if moved or emerged:
@@ -680,7 +812,7 @@ class DopplerGapFiller:
         dominant detection outside the gate, first seen at the notch edge (where an echo
         hidden by the notch reappears, NOTCH_FADE_S), 10 dB stronger than anything the track
         ever took (the frame's ghost lines sit 15-25 dB below the echo), and moving at most
-        max_rate_hz_per_s, for EMERGE_HOPS hops in a row."""
+        GATE_RATE_HZ_PER_S, for EMERGE_HOPS hops in a row."""
         if self.notch_hz <= 0 or lone is None or lone in keep or \
                 hop.mag[lone] * NOTCH_REACQUIRE_RATIO < self._peak_mag:
             self._emerging = []
@@ -688,10 +820,10 @@ class DopplerGapFiller:
         f, t = float(hop.f[lone]), hop.time_s
         if self._emerging:
             tl, fl = self._emerging[-1]
-            if abs(f - fl) > self.gate_hz + self.max_rate * (t - tl):
+            if abs(f - fl) > self.gate_hz + self.gate_rate * (t - tl):
                 self._emerging = []
         if not self._emerging and abs(f) > self.notch_hz + self.gate_hz + \
-                self.max_rate * NOTCH_FADE_S:
+                self.gate_rate * NOTCH_FADE_S:
             return False
         self._emerging.append((t, f))
         if len(self._emerging) >= EMERGE_HOPS:
@@ -705,7 +837,7 @@ class DopplerGapFiller:
         t = hop.time_s
         if self._rejected:
             tl, fl = self._rejected[-1]
-            if abs(f - fl) > self.gate_hz + self.max_rate * (t - tl):
+            if abs(f - fl) > self.gate_hz + self.gate_rate * (t - tl):
                 self._rejected = []
         self._rejected.append((t, f))
         if len(self._rejected) >= self.reacquire_hops:
