@@ -39,6 +39,8 @@ SCENES = {
     "figure-eight-24s-M4": ("figure-eight", 24, 4, 0, "ofdm", "cf32_le", 9),
     "racetrack-30s-M4-phase10": ("racetrack", 30, 4, 10, "ofdm", "cf32_le", 10),
     "s-curve-16s-M2": ("s-curve", 16, 2, 0, "ofdm", "cf32_le", 11),
+    # 10-14 m/s, ~17 m/s^2: Doppler rates ~150 Hz/s
+    "s-curve-4s": ("s-curve", 4, 1, 0, "ofdm", "cf32_le", 1),
 }
 
 
