@@ -52,8 +52,14 @@ def cases(elements):
 
 
 def run(cmd, cwd):
+    # the CLI runs in the scene's folder: a relative PYTHONPATH (build/test_modules) would
+    # silently give the installed module instead of the build's
+    env = dict(os.environ)
+    if env.get("PYTHONPATH"):
+        env["PYTHONPATH"] = os.pathsep.join(os.path.abspath(p)
+                                            for p in env["PYTHONPATH"].split(os.pathsep) if p)
     p = subprocess.run([sys.executable, "-m", "gnuradio.bistatic.cli", *cmd], cwd=cwd,
-                       capture_output=True, text=True)
+                       capture_output=True, text=True, env=env)
     if p.returncode != 0:
         return None, (p.stderr.strip().splitlines() or ["failed"])[-1]
     return p.stdout, None
