@@ -225,6 +225,64 @@ class qa_tracker(gr_unittest.TestCase):
         e = position_errors_m(rows, traj)
         self.assertLess(e.max(), 0.1, e.max())
 
+    def test_slow_notch_crossing_held_by_the_filler_line(self):
+        """A 1-element pair, known start: 24 m at 2 m/s along the tangent of rx1's bistatic
+        ellipse at (15, 35) (|p - tx| + |p - rx| stationary there, so rx1's Doppler, the path
+        length's rate, crosses 0 Hz slowly: inside the 2 Hz notch for over 8 s, checked
+        here), then two more legs. rx2 alone sees the motion meanwhile; the interval |f| <
+        2 Hz is no news while the prediction is inside, and the white acceleration lets the
+        velocity component rx1 measures wander (1 m/s after 10 s): the smoothed track is 0.62
+        m off (one pass). Each CAF window's miss taken as one observation of the gap filler's
+        crossing line (the notch's spread about it): within 0.1 m."""
+        from unittest import mock
+        from gnuradio.bistatic.tracking.methods import FusionMethod
+        rec = preset_receivers(1)
+        tx, rx = np.asarray(rec[0]["illuminator_m"], float), np.asarray(rec[0]["position_m"], float)
+        p0 = np.array([15.0, 35.0])
+        b = (p0 - tx) / np.linalg.norm(p0 - tx) + (p0 - rx) / np.linalg.norm(p0 - rx)
+        d = np.array([-b[1], b[0]]) / np.linalg.norm(b)
+        traj = scene.WaypointTrajectory([tuple(p0 - 12.0 * d), tuple(p0 + 12.0 * d),
+                                         (25.0, 45.0), (5.0, 45.0)], 2.0, turn_s=0.5)
+        dets_, truth = self._path_rate_detections(rec, traj, 0.3, traj.duration_s - 0.1, 2.0)
+        f1 = truth["rx1"]
+        # the first stay in the notch: one run of hops, entered and left on opposite sides
+        first = np.flatnonzero(np.abs(f1[:, 1]) < 2.0)
+        run = first[:np.argmax(np.diff(first) > 1)] if np.any(np.diff(first) > 1) else first
+        self.assertGreater(f1[run[-1], 0] - f1[run[0], 0], 8.0)
+        self.assertLess(f1[run[0], 1] * f1[run[-1], 1], 0.0)
+        # one pass: the second's small process noise on a straight leg also holds it
+        with mock.patch.object(FusionMethod, "TWO_PASS", False):
+            rows = Tracker(rec, "fusion", traj.position(0.3), initial_time_s=0.3,
+                           notch_hz=2.0).run(dets_)
+        e = position_errors_m(rows, traj)
+        self.assertLess(e.max(), 0.1, e.max())
+
+    def test_receiver_joining_late_second_pass(self):
+        """Three 1-element receivers (the presets' and rx3 at (-30, 10) with its eNB at (-250,
+        -60), 1.83 GHz), known start at t = 0: a straight leg at 7 m/s, truth Doppler from
+        the path length's rate; rx2's and rx3's first detections come at 0.5 s, rx1's at
+        0.25 s. The first steps see the velocity along rx1's bisector only, the EKF starts
+        at 0 m/s (D^-1 f undefined) and its linearisation there pulls the smoothed track 5 cm
+        (one start sigma) off. The second offline pass starts from the first pass's smoothed
+        velocity, with the small process noise of a leg the first pass found straight: 2 mm."""
+        from unittest import mock
+        from gnuradio.bistatic.tracking.methods import FusionMethod
+        rec = preset_receivers(1)
+        rec.append(dict(rec[1], name="rx3", position_m=[-30.0, 10.0],
+                        illuminator_m=[-250.0, -60.0], carrier_hz=1.83e9))
+        traj = scene.WaypointTrajectory([(5.0, 30.0), (35.0, 40.0), (10.0, 55.0)], 7.0,
+                                        turn_s=0.5)
+        dets_, _ = self._path_rate_detections(rec, traj, 0.25, traj.duration_s - 0.1, 2.0)
+        dets_ = [d for d in dets_ if d.receiver == "rx1" or d.time_s >= 0.5]
+
+        def worst(two_pass):
+            with mock.patch.object(FusionMethod, "TWO_PASS", two_pass):
+                rows = Tracker(rec, "fusion", traj.position(0.0), initial_time_s=0.0,
+                               notch_hz=2.0, initial_position_sigma_m=0.05).run(dets_)
+            return position_errors_m(rows, traj).max()
+        self.assertLess(worst(True), 0.01)
+        self.assertGreater(worst(False), 0.03)
+
     def test_notch_stay_on_one_side_is_not_zero(self):
         """The demo's U-shape flight, 1-element pair, known start: rx1's echo comes to the 2 Hz
         notch from below at about 23.6 s, stays between -2 and 0 Hz (touching 0 at ~24.7 s,

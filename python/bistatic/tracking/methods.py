@@ -16,6 +16,8 @@ the methods that carry one.
 """
 
 import math
+import pickle
+import tempfile
 
 import numpy as np
 
@@ -142,14 +144,25 @@ class FusionMethod:
         self.sides, self.ekf_args = sides, ekf_args
         self.start_sigma_m, self.max_cond, self.lag = start_sigma_m, max_cond, lag
         self.max_speed_mps, self.start_speed_mps = max_speed_mps, start_speed_mps
-        self.ekf = None
-        self.recent = [[] for _ in links]   # per receiver (t, f) of the last RATE_SPAN_S
-        # per receiver the time of the last detection taken (the filler's or the EKF's)
-        self.last_detected_s = [-math.inf] * len(links)
-        self.last_rate_hz_per_s = [0.0] * len(links)   # and its Doppler rate then
         self.pending = []    # online: (t, doppler, flags) of the steps not smoothed yet
+        self._reset()
+        # offline, two passes (_second_pass): every step's input spilled (pickled) to a
+        # temporary file; the second pass's white acceleration per step (m/s^2) and first
+        # velocity, from the first pass's smoothed track
+        self._inputs = tempfile.TemporaryFile(prefix="bistatic_fusion_steps_") \
+            if lag is None and self.TWO_PASS else None
+        self._accel = None
+        self._v_first = None
+        self._k = 0
+
+    def _reset(self):
+        self.ekf = None
+        self.recent = [[] for _ in self.links]   # per receiver (t, f) of the last RATE_SPAN_S
+        # per receiver the time of the last detection taken (the filler's or the EKF's)
+        self.last_detected_s = [-math.inf] * len(self.links)
+        self.last_rate_hz_per_s = [0.0] * len(self.links)   # and its Doppler rate then
         # offline: every step until the RTS pass, spilled to a temporary file (steps.py)
-        self.record = SmoothedSteps() if lag is None else None
+        self.record = SmoothedSteps() if self.lag is None else None
 
     def _start(self, samples, f, associate):
         ekf = FusionEKF(self.links, self.sides, **self.ekf_args)
@@ -159,6 +172,12 @@ class FusionMethod:
                                          self.max_speed_mps)
         elif np.all(np.isfinite(f)):
             v0, _, _ = velocity_from_doppler(self.p, f, self.links, None, self.max_cond)
+        elif self._v_first is not None:
+            # the second pass: the first pass's smoothed velocity there (a receiver not
+            # started yet leaves D^-1 f undefined, and an EKF linearised at 0 m/s while the
+            # drone flies at 7 locks the error of its first steps in under a small process
+            # noise)
+            v0 = self._v_first
         else:
             # a receiver not started yet (engine._grid_start): the start's speed sigma says it
             v0 = np.zeros(2)
@@ -204,11 +223,16 @@ class FusionMethod:
         return "notch" in s.flags or abs(s.doppler_hz) <= self.notch_hz
 
     def step(self, t, samples, flags):
+        if self._inputs is not None and self._accel is None:
+            pickle.dump((t, samples, list(flags)), self._inputs, pickle.HIGHEST_PROTOCOL)
         f = _doppler(samples)
         associate = all(s.nearby is not None for s in samples) and \
             all(l.estimator is not None for l in self.links)
         if self.ekf is None:
             self._start(samples, f, associate)
+        if self._accel is not None:
+            self.ekf.q = float(self._accel[self._k]) ** 2
+            self._k += 1
         for i, s in enumerate(samples):
             self.ekf.doppler_rate_hz_per_s[i] = self._rate(i, t, s.doppler_hz)
         meas = []
@@ -267,18 +291,27 @@ class FusionMethod:
                     mean = s.doppler_hz if "notch_crossing" in s.flags else 0.0
                     meas.append(DopplerMeasurement(i, mean, w, 0.0))
                 elif self.links[i].estimator is None and t - self.last_detected_s[i] > \
-                        self.ekf.window_s and not ({"notch_one_sided", "notch_crossing"} & s.flags):
-                    # a stay of more than a CAF window (neither a crossing at the rate the echo
-                    # went in nor in and out on one side, whose lines the state follows): the
-                    # echo's Doppler is no longer tied to the edge it went in at, and nothing
-                    # else of this receiver (no array) sees the velocity component its Doppler
-                    # measures. Each window's miss is one independent observation of |f| < c:
-                    # its mean and variance (0, c^2 / 3), spread over the window's hops
-                    # (variance x window_s / hop), keep that component from drifting.
+                        self.ekf.window_s:
+                    # a stay of more than a CAF window: nothing else of this receiver (no
+                    # array) sees the velocity component its Doppler measures, and the interval
+                    # alone is no news while the prediction is inside it, so the white
+                    # acceleration lets that component wander for as long as the echo stays
+                    # (flight-120s-00: 5.5 s of a slow crossing, 7 m/s of velocity sigma, the
+                    # smoothed track 11 m off). Each window's miss is one independent
+                    # observation of where f is, spread over the window's hops (variance x
+                    # window_s / hop): on a crossing at the rate the echo went in, the line the
+                    # gap filler bridges it with, with the notch's spread c^2 / 3; in and out
+                    # on one side, the middle of that side, c / 2 +- c^2 / 12; else 0 Hz, c^2 / 3.
                     hop = t - self.ekf.t if t > self.ekf.t else self.ekf.window_s
-                    var = c ** 2 / 3.0 * max(self.ekf.window_s / hop, 1.0)
+                    if "notch_crossing" in s.flags:
+                        mean, var = s.doppler_hz, c ** 2 / 3.0
+                    elif "notch_one_sided" in s.flags:
+                        mean, var = math.copysign(0.5 * c, s.doppler_hz), c ** 2 / 12.0
+                    else:
+                        mean, var = 0.0, c ** 2 / 3.0
+                    var *= max(self.ekf.window_s / hop, 1.0)
                     meas.append(DopplerMeasurement(
-                        i, 0.0, self.ekf_args["doppler_sigma_hz"] ** 2 / var, 0.0))
+                        i, mean, self.ekf_args["doppler_sigma_hz"] ** 2 / var, 0.0))
                 if self.links[i].estimator is not None and not associate:
                     meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
                 continue
@@ -303,7 +336,54 @@ class FusionMethod:
             self.ekf.hist.pop(0)
             self.emit(t0, x[:2], x[2:], f0, fl0)
 
+    # the second pass's white acceleration (offline, _second_pass): at each step the speed
+    # change of the first pass's smoothed velocity over ACCEL_SPAN_S either side, the largest
+    # within ACCEL_WIDEN_S either side (the first pass's turn is rounded and late by its own
+    # smoothing), times ACCEL_GAIN, at least ACCEL_MIN_MPS2 and at most the configured
+    # accel_mps2 (on the campaign a cap of 2-4 x accel_mps2 helps the reversals with missed
+    # hops but moves a known start with arrays)
+    TWO_PASS = True
+    ACCEL_SPAN_S = 0.25
+    ACCEL_WIDEN_S = 0.5
+    ACCEL_GAIN = 1.5
+    ACCEL_MIN_MPS2 = 0.3
+
+    def _second_pass(self):
+        """Offline: the whole record again, with each step's white acceleration from the
+        first pass's smoothed track. One accel_mps2 for the flight is a turn's (3 m/s^2;
+        the campaign's straight legs: 0) and lets the smoother move a known start and bend
+        the legs wherever the Doppler is weak (the start's first step, a notch, cond(D)
+        large); a leg the first pass found straight gets ACCEL_MIN_MPS2."""
+        ts, vs = [], []
+        for t, _, _, x in self.record.rows(FusionEKF.rts_backward):
+            ts.append(t)
+            vs.append(x[2:4])
+        t, v = np.array(ts), np.array(vs)
+        n = len(t)
+        dt = float(np.median(np.diff(t))) if n > 1 else 1.0
+        h = max(int(round(self.ACCEL_SPAN_S / dt)), 1)
+        acc = np.zeros(n)
+        if n > 2 * h:
+            dv = np.linalg.norm(v[2 * h:] - v[:-2 * h], axis=1) / (t[2 * h:] - t[:-2 * h])
+            acc[h:n - h] = dv
+            acc[:h], acc[n - h:] = dv[0], dv[-1]
+        m = int(round(self.ACCEL_WIDEN_S / dt))
+        wide = np.array([acc[max(k - m, 0):k + m + 1].max() for k in range(n)])
+        self._accel = np.clip(self.ACCEL_GAIN * wide, self.ACCEL_MIN_MPS2,
+                              max(self.ekf_args["accel_mps2"], self.ACCEL_MIN_MPS2))
+        self._v_first = v[0].copy()
+        self._k = 0
+        self._reset()
+        self._inputs.seek(0)
+        for _ in range(n):
+            t_k, samples, flags = pickle.load(self._inputs)
+            self.step(t_k, samples, flags)
+        self._inputs.close()
+        self._inputs = None
+
     def finish(self):
+        if self._inputs is not None and self.record is not None and len(self.record):
+            self._second_pass()
         if self.record is not None:
             for t, f, fl, x in self.record.rows(FusionEKF.rts_backward):
                 self.emit(t, x[:2], x[2:], f, fl)
