@@ -151,9 +151,8 @@ class FusionMethod:
         # velocity, from the first pass's smoothed track
         self._inputs = tempfile.TemporaryFile(prefix="bistatic_fusion_steps_") \
             if lag is None and self.TWO_PASS else None
-        self._accel = None
+        self._accel = self._accel_t = None
         self._v_first = None
-        self._k = 0
 
     def _reset(self):
         self.ekf = None
@@ -231,8 +230,8 @@ class FusionMethod:
         if self.ekf is None:
             self._start(samples, f, associate)
         if self._accel is not None:
-            self.ekf.q = float(self._accel[self._k]) ** 2
-            self._k += 1
+            # by time, not by step count: a step the first pass did not record keeps its place
+            self.ekf.q = float(np.interp(t, self._accel_t, self._accel)) ** 2
         for i, s in enumerate(samples):
             self.ekf.doppler_rate_hz_per_s[i] = self._rate(i, t, s.doppler_hz)
         meas = []
@@ -371,12 +370,15 @@ class FusionMethod:
         wide = np.array([acc[max(k - m, 0):k + m + 1].max() for k in range(n)])
         self._accel = np.clip(self.ACCEL_GAIN * wide, self.ACCEL_MIN_MPS2,
                               max(self.ekf_args["accel_mps2"], self.ACCEL_MIN_MPS2))
+        self._accel_t = t
         self._v_first = v[0].copy()
-        self._k = 0
         self._reset()
         self._inputs.seek(0)
-        for _ in range(n):
-            t_k, samples, flags = pickle.load(self._inputs)
+        while True:
+            try:
+                t_k, samples, flags = pickle.load(self._inputs)
+            except EOFError:
+                break
             self.step(t_k, samples, flags)
         self._inputs.close()
         self._inputs = None
