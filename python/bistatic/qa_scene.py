@@ -3,6 +3,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Scene model and echo synthesis: known answers from the geometry module."""
 
+import math
 import os
 
 import numpy as np
@@ -428,6 +429,28 @@ echo_multipath_db: -10
         from_element0 = 2 * np.pi * rx.spacing_m / lam * p[0] / np.linalg.norm(p)
         self.assertGreater(abs(slope(exact) - from_element0) * 7, 0.2)
         self.assertAlmostEqual(slope(measured), slope(exact), delta=0.003)
+
+    def test_direct_path_phases_from_the_array_centre(self):
+        """The direct path leaking into an 8-element array from an eNB 25 m away, 60 deg off
+        the axis: its least-squares phase slope over the elements is that of the exact path
+        lengths |tx - e_m| (the angle seen from the centre), not element 0's angle (0.07 rad
+        across the array apart here)."""
+        lam = 299792458.0 / 1.85e9
+        tx = 25.0 * np.array([math.cos(math.radians(60)), math.sin(math.radians(60))])
+        rx = scene.ReceiverSite("rx1", (0.0, 0.0), tx, 1.85e9, 8, axis_deg=0.0)
+        traj = scene.WaypointTrajectory([[400.0, 300.0], [400.0, 301.0]], 1.0, turn_s=0.0)
+        sc = scene.Scene(receivers=[rx], target=traj, duration_s=0.2, noise=False,
+                         leakage_dnr_db=40.0, clutter_paths=0, reference_multipath_paths=0,
+                         rotors=0, target_rcs_m2=1e-12)
+        y = scene.ReceiverSynth(sc, 0, FS, seed=6).generate(int(0.1 * FS))
+        m = np.arange(8)
+        measured = np.unwrap([np.angle(np.vdot(y[1], y[1 + k])) for k in m])
+        e = m[:, None] * rx.spacing_m * np.array([1.0, 0.0])
+        exact = -2 * np.pi * (np.linalg.norm(tx - e, axis=1) - np.linalg.norm(tx)) / lam
+        slope = lambda ph: np.polyfit(m, ph, 1)[0]
+        from_element0 = 2 * np.pi * rx.spacing_m / lam * math.cos(math.radians(60))
+        self.assertGreater(abs(slope(exact) - from_element0) * 7, 0.05)
+        self.assertAlmostEqual(slope(measured), slope(exact), delta=0.002)
 
     def test_ground_bounce(self):
         """The bounce adds a copy -level dB below the echo, Doppler-shifted by the rate of its

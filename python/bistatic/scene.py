@@ -547,7 +547,10 @@ class ReceiverSynth:
                 np.exp(2j * np.pi * rng.random())
             paths.append((rng.uniform(*scene.reference_multipath_delay_us) * 1e-6 * fs, row))
         if scene.leakage_dnr_db is not None:
-            u_bs = (rx.illuminator_m - rx.position_m) / rx.baseline_m
+            # the eNB's plane wave seen from the array centre, as the exact wavefront's phase
+            # slope over the elements is (the calibrator expects it so; echo_phase_rad)
+            u_bs = rx.illuminator_m - rx.array_centre_m
+            u_bs = u_bs / np.linalg.norm(u_bs)
             row = np.zeros(1 + M, complex)
             row[1:] = _db(scene.leakage_dnr_db) * np.exp(2j * np.pi * rng.random()) * element_phases(u_bs)
             if gain is not None:
