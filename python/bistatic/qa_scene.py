@@ -23,6 +23,19 @@ def echo_only(name="u-shape", **kw):
     return scene.preset_scene(name, **args)
 
 
+def element_phase_slopes(y, rx, source_m, lam):
+    """(measured, exact) least-squares phase slope (rad per element) over the elements of an
+    array along +x with element 0 at the origin: measured, each element's phase against
+    element 0's in the simulated output y; exact, -2 pi (|s - e_m| - |s - e_0|) / lambda of
+    the exact path lengths from a source at source_m."""
+    m = np.arange(rx.num_elements)
+    measured = np.unwrap([np.angle(np.vdot(y[1], y[1 + k])) for k in m])
+    e = m[:, None] * rx.spacing_m * np.array([1.0, 0.0])
+    s = np.asarray(source_m, float)
+    exact = -2 * np.pi * (np.linalg.norm(s - e, axis=1) - np.linalg.norm(s)) / lam
+    return np.polyfit(m, measured, 1)[0], np.polyfit(m, exact, 1)[0]
+
+
 def block_phase(y, blk):
     """Unwrapped phase of surv * conj(ref) summed over blocks, and block centre times."""
     p = y[1] * np.conj(y[0])
@@ -420,15 +433,11 @@ echo_multipath_db: -10
                          leakage_dnr_db=None, clutter_paths=0, reference_multipath_paths=0,
                          rotors=0)
         y = scene.ReceiverSynth(sc, 0, FS, seed=5).generate(int(0.2 * FS))
-        m = np.arange(8)
-        measured = np.unwrap([np.angle(np.vdot(y[1], y[1 + k])) for k in m])
         p = traj.position(0.1)       # mid-record; the drone moves 1 cm over it
-        e = m[:, None] * rx.spacing_m * np.array([1.0, 0.0])
-        exact = -2 * np.pi * (np.linalg.norm(p - e, axis=1) - np.linalg.norm(p)) / lam
-        slope = lambda ph: np.polyfit(m, ph, 1)[0]
+        measured, exact = element_phase_slopes(y, rx, p, lam)
         from_element0 = 2 * np.pi * rx.spacing_m / lam * p[0] / np.linalg.norm(p)
-        self.assertGreater(abs(slope(exact) - from_element0) * 7, 0.2)
-        self.assertAlmostEqual(slope(measured), slope(exact), delta=0.003)
+        self.assertGreater(abs(exact - from_element0) * 7, 0.2)
+        self.assertAlmostEqual(measured, exact, delta=0.003)
 
     def test_direct_path_phases_from_the_array_centre(self):
         """The direct path leaking into an 8-element array from an eNB 25 m away, 60 deg off
@@ -443,14 +452,10 @@ echo_multipath_db: -10
                          leakage_dnr_db=40.0, clutter_paths=0, reference_multipath_paths=0,
                          rotors=0, target_rcs_m2=1e-12)
         y = scene.ReceiverSynth(sc, 0, FS, seed=6).generate(int(0.1 * FS))
-        m = np.arange(8)
-        measured = np.unwrap([np.angle(np.vdot(y[1], y[1 + k])) for k in m])
-        e = m[:, None] * rx.spacing_m * np.array([1.0, 0.0])
-        exact = -2 * np.pi * (np.linalg.norm(tx - e, axis=1) - np.linalg.norm(tx)) / lam
-        slope = lambda ph: np.polyfit(m, ph, 1)[0]
+        measured, exact = element_phase_slopes(y, rx, tx, lam)
         from_element0 = 2 * np.pi * rx.spacing_m / lam * math.cos(math.radians(60))
-        self.assertGreater(abs(slope(exact) - from_element0) * 7, 0.05)
-        self.assertAlmostEqual(slope(measured), slope(exact), delta=0.002)
+        self.assertGreater(abs(exact - from_element0) * 7, 0.05)
+        self.assertAlmostEqual(measured, exact, delta=0.002)
 
     def test_ground_bounce(self):
         """The bounce adds a copy -level dB below the echo, Doppler-shifted by the rate of its

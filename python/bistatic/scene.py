@@ -218,8 +218,8 @@ class ReceiverSite:
     @property
     def array_centre_m(self):
         """Centre of the ULA (element 0 at position_m, element m at m * spacing along the axis)."""
-        return self.position_m + 0.5 * (self.num_elements - 1) * self.spacing_m * \
-            geometry.direction(self.axis_deg)
+        return geometry.array_centre(self.position_m, self.num_elements, self.spacing_m,
+                                     self.axis_deg)
 
     @property
     def baseline_m(self):
