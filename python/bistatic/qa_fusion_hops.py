@@ -91,6 +91,32 @@ class qa_fusion_hops(gr_unittest.TestCase):
         e = errors_m(rows, pos)
         self.assertLess(e.max(), 0.7, e.max())
 
+    def test_start_on_a_ghost_line_rewritten_is_not_the_notch_middle(self):
+        """The same leg, with an LTE ghost line at a constant -165 Hz, 25 dB below the echo
+        (|R| 0.056 against 1), in every rx2 hop: rx2's gap filler starts on the ghost, and
+        once the echo emerges at the notch edge the segment is rewritten as misses in the
+        notch (ghost_rewritten). That stay has no entry either (no rx2 detection taken before
+        it): with the once-per-window 0 Hz pseudo-measurement the track is 1.82 m off, without
+        it 0.02 m."""
+        v = np.array([0.556, 1.477])
+        p0 = np.array([12.56, 48.13])
+        pos = lambda t: p0 + v * t
+        dets = []
+        for d in detections(PAIR, pos, 12.0, offsets_s={"rx2": 0.013}):
+            if d.receiver == "rx2":
+                f = np.append(d.doppler_hz, -165.0)
+                n = len(f)
+                d = Detections("rx2", d.time_s, d.hop_index, True, (), f,
+                               np.append(d.magnitude, 0.056), np.full(n, 0.1),
+                               np.full(n, 30.0), np.zeros(n, np.int32), float(f[0]), 1.0,
+                               np.ones((n, 1), np.complex64))
+            dets.append(d)
+        rows = Tracker(PAIR, "fusion", pos(0.0), initial_time_s=0.0,
+                       notch_hz=NOTCH_HZ).run(dets)
+        self.assertTrue(any("rx2:ghost_rewritten" in r.flags for r in rows if r.time_s > 2.0))
+        e = errors_m(rows, pos)
+        self.assertLess(e.max(), 0.1, e.max())
+
 
 if __name__ == "__main__":
     gr_unittest.run(qa_fusion_hops)

@@ -289,7 +289,8 @@ class FusionMethod:
                     w = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / c ** 2
                     mean = s.doppler_hz if "notch_crossing" in s.flags else 0.0
                     meas.append(DopplerMeasurement(i, mean, w, 0.0))
-                elif self.links[i].estimator is None and "before_start" not in s.flags and \
+                elif self.links[i].estimator is None and \
+                        math.isfinite(self.last_detected_s[i]) and \
                         t - self.last_detected_s[i] > self.ekf.window_s:
                     # a stay of more than a CAF window: nothing else of this receiver (no
                     # array) sees the velocity component its Doppler measures, and the interval
@@ -301,12 +302,15 @@ class FusionMethod:
                     # window_s / hop): on a crossing at the rate the echo went in, the line the
                     # gap filler bridges it with, with the notch's spread c^2 / 3; in and out
                     # on one side, the middle of that side, c / 2 +- c^2 / 12; else 0 Hz, c^2 / 3.
-                    # Not before the receiver's first detection: that stay has no entry, and
-                    # its end is where the echo came out, at the notch edge; the echo is there
-                    # because the geometry keeps it there (real-capture-01: -1.6 .. -2.0 Hz for
-                    # 2.8 s), not anywhere in the notch, and 0 Hz once a window dragged the
-                    # velocity 0.4 m/s off for the whole stay (1.3 m). The smoother carries the
-                    # first detection back, under the start's position and the interval.
+                    # Not while the receiver has had no detection taken yet (misses before its
+                    # first detection, or a start on an LTE ghost line rewritten as the
+                    # notch's): that stay has no entry, only an end, where the echo came out
+                    # at the notch edge, and the echo is inside because the geometry keeps it
+                    # next to that edge (real-capture-01: -1.6 .. -2.0 Hz for 2.8 s; shapes-02
+                    # +1.4 .. +2.0 Hz for 1.5 s), not anywhere in the notch: 0 Hz once a
+                    # window dragged the velocity 0.4 m/s off for the whole stay (1.3 m). The
+                    # smoother carries the first detection back, under the start's position
+                    # and the interval.
                     hop = t - self.ekf.t if t > self.ekf.t else self.ekf.window_s
                     if "notch_crossing" in s.flags:
                         mean, var = s.doppler_hz, c ** 2 / 3.0
