@@ -78,7 +78,9 @@ class qa_fusion_hops(gr_unittest.TestCase):
         spread (the stays between detections' pseudo-measurement), they drag rx2's Doppler
         toward 0 and the track 1.5 m off (paper, holding the first detection: 0.17 m);
         without it (the interval alone, the smoother carrying the first detection back)
-        0.49 m."""
+        0.49 m, as the interval then pushes the prediction, which hugs the edge, inside at
+        every hop it pokes out; the edges' variance spread over a CAF window's hops (one
+        window's miss is one observation): 0.17 m."""
         v = np.array([0.556, 1.477])
         p0 = np.array([12.56, 48.13])
         pos = lambda t: p0 + v * t
@@ -89,7 +91,7 @@ class qa_fusion_hops(gr_unittest.TestCase):
                        notch_hz=NOTCH_HZ).run(dets)
         self.assertTrue(any("rx2:before_start" in r.flags for r in rows if r.time_s > 2.5))
         e = errors_m(rows, pos)
-        self.assertLess(e.max(), 0.7, e.max())
+        self.assertLess(e.max(), 0.25, e.max())
 
     def test_start_on_a_ghost_line_rewritten_is_not_the_notch_middle(self):
         """The same leg, with an LTE ghost line at a constant -165 Hz, 25 dB below the echo

@@ -136,7 +136,8 @@ class FusionEKF:
         is the same observation again (the CAF windows overlap many hops), so pulling it
         toward the interval's middle at every hop would pin the track there. A prediction
         outside is the Gaussian prediction of f truncated to the interval, whose edges are
-        known to the Doppler sigma (f + e, e ~ N(0, doppler_sigma_hz^2), truncated), replaced
+        known to the Doppler sigma (f + e, e ~ N(0, doppler_sigma_hz^2 / m.weight), truncated;
+        weight 0: 1; the caller spreads one CAF window's miss over its hops so), replaced
         by its mean and variance; one farther out than gate_sigma is rejected like any
         outlier."""
         dm = self._doppler_model(m.receiver, m.offset_s)
@@ -151,7 +152,8 @@ class FusionEKF:
         if lo <= mu <= hi:
             return True
         PH = self.P @ H
-        G = float(H @ PH) + self.r_dop
+        # the edge's Doppler sigma, r_dop / weight (weight 0: the interval's default, 1)
+        G = float(H @ PH) + self.r_dop / (m.weight if m.weight > 0 else 1.0)
         sg = math.sqrt(G)
         a, b = (lo - mu) / sg, (hi - mu) / sg
         if a > self.gate or b < -self.gate:

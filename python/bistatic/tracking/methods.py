@@ -280,7 +280,16 @@ class FusionMethod:
                     interval = (0.0, c) if s.doppler_hz > 0 else (-c, 0.0)
                 else:
                     interval = (-c, c)
-                meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0, 0.0, interval))
+                # the misses of the hops within a CAF window are one observation (the
+                # windows share most of their samples): taken at every hop with a detection's
+                # sigma at the edges, a prediction that hugs the edge (an echo the geometry
+                # keeps next to it: real-capture-01, shapes-02) is pushed inside at every hop
+                # it pokes out, 10 times what one window tells; its edges' variance is spread
+                # over the window's hops instead (R x window_s / hop), as the pseudo-measurement
+                # below
+                hop = t - self.ekf.t if t > self.ekf.t else self.ekf.window_s
+                iw = min(hop / self.ekf.window_s, 1.0) if self.ekf.window_s > 0 else 1.0
+                meas.append(DopplerMeasurement(i, s.doppler_hz, iw, 0.0, interval))
                 if all_in_notch:
                     # the mean and spread of that symmetric set: 0 Hz, notch_hz / sqrt(3); for a
                     # receiver whose echo crosses at about the rate it went in (the velocity

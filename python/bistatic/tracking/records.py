@@ -137,8 +137,8 @@ class DopplerMeasurement:
     """A Doppler for the EKF: receiver index, Hz, weight (R / weight), and offset_s (the
     measurement's time minus the step's; the constant velocity bridges it). interval_hz
     (lo, hi): the echo was in the detector's notch, all that is known is lo < f < hi
-    (doppler_hz and weight are then unused): (-notch, notch), or (0, notch) / (-notch, 0)
-    when it went in and came out on that side."""
+    (doppler_hz is then unused, weight scales the edges' variance, R / weight, 0: 1):
+    (-notch, notch), or (0, notch) / (-notch, 0) when it went in and came out on that side."""
 
     receiver: int
     doppler_hz: float
