@@ -128,8 +128,9 @@ class FusionMethod:
     came out on one side (``notch_one_sided``); when every receiver is in the notch at once,
     also that interval's mean and spread (0 Hz, notch_hz / sqrt 3: the velocity is then only
     known to lie in a set symmetric about 0; the filler's line for a ``notch_crossing``), and
-    for a receiver without an array in the notch for over a CAF window, 0 Hz with the notch's
-    spread once per window. A detection that shows the echo beyond the notch
+    for a receiver without an array in the notch for over a CAF window since a detection it
+    took, 0 Hz with the notch's spread once per window (the interval's edges, too, are one
+    observation per window). A detection that shows the echo beyond the notch
     there (an echo crossing zero faster than the filler's gate follows,
     FusionEKF.outside_notch) is taken instead (row flag ``<receiver>:notch_contradicted``)."""
 
