@@ -128,8 +128,9 @@ class FusionMethod:
     came out on one side (``notch_one_sided``); when every receiver is in the notch at once,
     also that interval's mean and spread (0 Hz, notch_hz / sqrt 3: the velocity is then only
     known to lie in a set symmetric about 0; the filler's line for a ``notch_crossing``), and
-    for a receiver without an array in the notch for over a CAF window, 0 Hz with the notch's
-    spread once per window. A detection that shows the echo beyond the notch
+    for a receiver without an array in the notch for over a CAF window since a detection it
+    took, 0 Hz with the notch's spread once per window (the interval's edges, too, are one
+    observation per window). A detection that shows the echo beyond the notch
     there (an echo crossing zero faster than the filler's gate follows,
     FusionEKF.outside_notch) is taken instead (row flag ``<receiver>:notch_contradicted``)."""
 
@@ -280,7 +281,16 @@ class FusionMethod:
                     interval = (0.0, c) if s.doppler_hz > 0 else (-c, 0.0)
                 else:
                     interval = (-c, c)
-                meas.append(DopplerMeasurement(i, s.doppler_hz, 0.0, 0.0, interval))
+                # the misses of the hops within a CAF window are one observation (the
+                # windows share most of their samples): taken at every hop with a detection's
+                # sigma at the edges, a prediction that hugs the edge (an echo the geometry
+                # keeps next to it: real-capture-01, shapes-02) is pushed inside at every hop
+                # it pokes out, 10 times what one window tells; its edges' variance is spread
+                # over the window's hops instead (R x window_s / hop), as the pseudo-measurement
+                # below
+                hop = t - self.ekf.t if t > self.ekf.t else self.ekf.window_s
+                iw = min(hop / self.ekf.window_s, 1.0) if self.ekf.window_s > 0 else 1.0
+                meas.append(DopplerMeasurement(i, s.doppler_hz, iw, 0.0, interval))
                 if all_in_notch:
                     # the mean and spread of that symmetric set: 0 Hz, notch_hz / sqrt(3); for a
                     # receiver whose echo crosses at about the rate it went in (the velocity
@@ -289,8 +299,9 @@ class FusionMethod:
                     w = self.ekf_args["doppler_sigma_hz"] ** 2 * 3.0 / c ** 2
                     mean = s.doppler_hz if "notch_crossing" in s.flags else 0.0
                     meas.append(DopplerMeasurement(i, mean, w, 0.0))
-                elif self.links[i].estimator is None and t - self.last_detected_s[i] > \
-                        self.ekf.window_s:
+                elif self.links[i].estimator is None and \
+                        math.isfinite(self.last_detected_s[i]) and \
+                        t - self.last_detected_s[i] > self.ekf.window_s:
                     # a stay of more than a CAF window: nothing else of this receiver (no
                     # array) sees the velocity component its Doppler measures, and the interval
                     # alone is no news while the prediction is inside it, so the white
@@ -301,6 +312,15 @@ class FusionMethod:
                     # window_s / hop): on a crossing at the rate the echo went in, the line the
                     # gap filler bridges it with, with the notch's spread c^2 / 3; in and out
                     # on one side, the middle of that side, c / 2 +- c^2 / 12; else 0 Hz, c^2 / 3.
+                    # Not while the receiver has had no detection taken yet (misses before its
+                    # first detection, or a start on an LTE ghost line rewritten as the
+                    # notch's): that stay has no entry, only an end, where the echo came out
+                    # at the notch edge, and the echo is inside because the geometry keeps it
+                    # next to that edge (real-capture-01: -1.6 .. -2.0 Hz for 2.8 s; shapes-02
+                    # +1.4 .. +2.0 Hz for 1.5 s), not anywhere in the notch: 0 Hz once a
+                    # window dragged the velocity 0.4 m/s off for the whole stay (1.3 m). The
+                    # smoother carries the first detection back, under the start's position
+                    # and the interval.
                     hop = t - self.ekf.t if t > self.ekf.t else self.ekf.window_s
                     if "notch_crossing" in s.flags:
                         mean, var = s.doppler_hz, c ** 2 / 3.0
