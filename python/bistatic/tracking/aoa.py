@@ -49,6 +49,8 @@ class AoaEstimator:
             raise ValueError(f"grid_step_deg must be in (0, 10], got {grid_step_deg}")
         single_threaded_blas()  # M x M covariances per window (blas.py)
         self.num_elements = int(num_elements)
+        # set by a PhaseErrorMonitor of this array (its echo's element phases)
+        self.phase_error_monitor = None
         self.spacing_m = float(spacing_m)
         self.axis_deg = float(axis_deg)
         self.wavelength = geometry.wavelength_m(carrier_hz)
@@ -142,6 +144,9 @@ class PhaseErrorMonitor:
         self._pinv = np.linalg.pinv(self._A)
         self._res = deque(maxlen=int(window_hops))
         self.min_hops = int(min_hops)
+        # the array's own record of what its echo says of its element phases: the fusion
+        # EKF's bias prior of an uncalibrated array (fusion.FusionEKF) reads it there
+        estimator.phase_error_monitor = self
 
     def push(self, snapshot, theta_deg):
         """One hop's snapshot of the echo and its estimated angle from the axis (deg)."""

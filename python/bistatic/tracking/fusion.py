@@ -49,13 +49,33 @@ class FusionEKF:
     A Doppler innovation beyond MANOEUVRE_SIGMA scales that step's process noise (step()).
     aoa_bias_sigma_deg > 0: every array's bearing error has a bias (a calibration residual, an
     element phase error, the direct path's residue in the snapshot) besides its noise, a state
-    of its own (angle from the axis, rad; prior sigma aoa_bias_sigma_deg, a random walk of
-    aoa_bias_walk_deg per sqrt(s): an element phase error biases every angle differently), so
-    that the hundreds of bearings of a flight, whose errors share that bias, tell the position
-    no better than the bias allows: without it they average to a sigma/sqrt(N) that is not
-    there and pull a known start by the bias times the range. The state is then
-    [x, y, vx, vy, one bias per array] (rows, rts: the first four).
+    of its own, so that the hundreds of bearings of a flight, whose errors share that bias,
+    tell the position no better than the bias allows: without it they average to a
+    sigma/sqrt(N) that is not there and pull a known start by the bias times the range. The
+    state is then [x, y, vx, vy, one bias per array] (rows, rts: the first four).
+    The bias is an offset c of cos(theta), rad (its angle at broadside): a phase slope across
+    the elements (what a calibration from a direct path with clutter beside it leaves, an LO
+    phase ramp) shifts the spatial frequency k d cos(theta) by a constant, so the angle moves
+    by -c / sin(theta), growing toward endfire (the independent s-curve-16s-M4-phase15: rx2's
+    bearings 1.1 deg off at 63-95 deg, a cos offset of 1.0 deg, tests/bench/bearing_errors.py;
+    as an offset of the angle itself the bias left the fusion with a known start at 0.090 m
+    p90, as the cos offset 0.033). Prior sigma
+    aoa_bias_sigma_deg, a random walk of aoa_bias_walk_deg per sqrt(s) while the array is
+    calibrated (the calibrator re-estimates its gains every sub-CIT, the bias moves with them).
+    An array the tracker treats as not calibrated (its bearings come with a sigma of their
+    own: engine._bias_sigma_deg) keeps its raw element phases, fixed: once it has been so for
+    UNCALIBRATED_HOLD_S, its bias is what its element phase errors measured on the echo imply
+    (aoa.PhaseErrorMonitor.bias_sigma_deg at broadside, through the estimator's
+    phase_error_monitor: the slope's sigma of phase errors whose non-plane part is measured),
+    taken once as a measurement c = 0 with that sigma, and it does not walk; becoming
+    calibrated later (new gains divided in) re-opens it by the prior. The independent
+    figure-eight-24s-M4 (ideal elements, calibrator not valid: 0.03-0.05 deg measured): the
+    fusion 0.120 -> 0.045 m p90 with a known start, 0.184 -> 0.045 from AoA.
     """
+
+    # an array's bearings not calibrated for this long (s, continuously) are its raw element
+    # phases, not a calibrator's settling (the calibrators here settle within 0.7 s)
+    UNCALIBRATED_HOLD_S = 2.0
 
     def __init__(self, links, sides, accel_mps2=1.0, doppler_sigma_hz=0.5, aoa_sigma_deg=2.0,
                  huber_k=2.0, gate_sigma=6.0, associate_chi2=9.2, notch_hz=0.0, window_s=0.0,
@@ -72,6 +92,10 @@ class FusionEKF:
         self.bias_index = {i: 4 + k for k, i in enumerate(arrays)} \
             if self.bias_sigma_rad > 0 else {}
         self.n = 4 + len(self.bias_index)
+        # per array with a bias state: since when its bearings are not calibrated (None:
+        # calibrated or not seen), whether its bias was set from its element phase errors
+        self._uncal_since = {}
+        self._bias_from_phases = {}
         self.huber_k = float(huber_k)
         self.gate = float(gate_sigma)
         self.associate_chi2 = float(associate_chi2)
@@ -100,13 +124,18 @@ class FusionEKF:
             self.P[:2, :2] = np.asarray(p_cov, float)
         self.t = float(t)
         self.hist = []
+        self._uncal_since = {}
+        self._bias_from_phases = {}
 
     def _FQ(self, dt):
         F = np.eye(self.n)
         F[0, 2] = F[1, 3] = dt
         q = self.q
         Q = np.zeros((self.n, self.n))
-        Q[4:, 4:] = np.eye(self.n - 4) * self.bias_walk_rad2_per_s * dt
+        for i, b in self.bias_index.items():
+            # an uncalibrated array's raw element phases are fixed: no walk
+            if not self._bias_from_phases.get(i):
+                Q[b, b] = self.bias_walk_rad2_per_s * dt
         Q[:2, :2] = np.eye(2) * q * dt ** 3 / 3
         Q[:2, 2:4] = Q[2:4, :2] = np.eye(2) * q * dt ** 2 / 2
         Q[2:4, 2:4] = np.eye(2) * q * dt
@@ -212,10 +241,56 @@ class FusionEKF:
         H[:4] = hx, hy, hx * off, hy * off
         b = self.bias_index.get(i)
         if b is not None:
-            # the measured angle from the axis is the true one plus the bias
-            bearing += side * self.x[b]
-            H[b] = side
+            # the measured cos(theta) is the true one plus the bias c: the angle from the axis
+            # moves by -c / sin(theta) (sin clipped as R's)
+            sn = max(abs(math.sin(bearing - math.radians(l.axis_deg))), 0.25)
+            bearing -= side * self.x[b] / sn
+            H[b] = -side / sn
         return z, bearing, H, R
+
+    def _track_calibration(self, t, meas):
+        """Follow each array's calibration state through its bearings' sigmas (finite: the
+        tracker treats the array as not calibrated) and re-open its bias (a process noise of
+        this step: before the prediction is stored); returns the arrays whose bias is now
+        set from their element phase errors, as (receiver, sigma rad) for the update."""
+        out = []
+        seen = {}
+        for m in meas:
+            if isinstance(m, DetectionSet):
+                seen[m.receiver] = seen.get(m.receiver, False) or math.isfinite(m.aoa_sigma_deg)
+            elif isinstance(m, AoaMeasurement) and math.isfinite(m.aoa_deg):
+                seen[m.receiver] = seen.get(m.receiver, False) or math.isfinite(m.sigma_deg)
+        for i, uncal in seen.items():
+            b = self.bias_index.get(i)
+            if b is None:
+                continue
+            if not uncal:
+                self._uncal_since[i] = None
+                if self._bias_from_phases.get(i):
+                    # new gains divided in: the calibration's own residual bias, as at the start
+                    self._bias_from_phases[i] = False
+                    self.P[b, b] += self.bias_sigma_rad ** 2
+                continue
+            if self._uncal_since.get(i) is None:
+                self._uncal_since[i] = t
+            if self._bias_from_phases.get(i) is not None or \
+                    t - self._uncal_since[i] < self.UNCALIBRATED_HOLD_S:
+                continue
+            mon = getattr(self.links[i].estimator, "phase_error_monitor", None)
+            sg = mon.bias_sigma_deg(90.0) if mon is not None else math.nan
+            if math.isfinite(sg) and math.radians(sg) < self.bias_sigma_rad:
+                out.append((i, max(math.radians(sg), 1e-6)))
+                self._bias_from_phases[i] = True
+        return out
+
+    def _set_bias(self, i, sigma_rad):
+        """The measurement c = 0 +- sigma_rad of array i's bias (no gate: not a bearing)."""
+        b = self.bias_index[i]
+        PH = self.P[:, b].copy()
+        S = float(PH[b]) + sigma_rad ** 2
+        self.x = self.x - PH * (float(self.x[b]) / S)
+        self.P = self.P - np.outer(PH, PH) / S
+        self.P = 0.5 * (self.P + self.P.T)
 
     def outside_notch(self, i, freqs, off, t):
         """Index of the detection (Doppler freqs, offset off) that places receiver i's echo
@@ -310,8 +385,11 @@ class FusionEKF:
             Q = Q.copy()   # the motion's: an array's bias does not turn with the drone
             Q[:4, :4] *= min((z / self.MANOEUVRE_SIGMA) ** 2, self.MANOEUVRE_Q_MAX)
             self.P = F @ P0 @ F.T + Q
+        from_phases = self._track_calibration(t, meas) if self.bias_index else []
         xp, Pp = self.x.copy(), self.P.copy()
         self.t = t
+        for i, sg in from_phases:
+            self._set_bias(i, sg)
         flags = []
         expanded = []
         for m in meas:
