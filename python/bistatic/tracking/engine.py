@@ -132,11 +132,6 @@ class Tracker:
     then the sigma they imply (_aoa_sigma_deg). With the start from AoA, the bearing bias of
     those arrays is fitted from the Doppler and removed (start.fit_bearing_bias).
     Integration: max_cond (links.MAX_COND), integration ("trapezoid" or the paper's "euler").
-    aoa_error_model: "fixed" (a calibrated array's bearings at aoa_sigma_deg) or "noise"
-    (each hop's sigma from its snapshot, aoa.BearingNoiseMonitor, times aoa_noise_scale,
-    default sqrt(window_s / hop_s) for the overlapping windows, at least
-    aoa_noise_floor_deg; it measures the bearings' scatter in both worlds, but with this
-    EKF's white acceleration the track is better off with fixed: docs, h12's note).
     aoa_method: "beamscan" or "music". max_speed_mps: a faster jump is implausible;
     start_speed_mps: the speed a start's AoA check allows for (and the fusion EKF's sigma of
     its first velocity). initial_position_sigma_m: the known start's position sigma (scenario target.initial_position_sigma_m). notch_hz: the detector's
@@ -158,8 +153,7 @@ class Tracker:
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
                  start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M,
                  notch_hz=0.0, window_s=0.5, uncalibrated_aoa_sigma_deg=10.0,
-                 aoa_bias_sigma_deg=1.0, aoa_bias_walk_deg=0.05, aoa_noise_floor_deg=0.1,
-                 aoa_noise_scale=None, aoa_error_model="fixed", log=None, batch_rows=BATCH_ROWS):
+                 aoa_bias_sigma_deg=1.0, aoa_bias_walk_deg=0.05, log=None, batch_rows=BATCH_ROWS):
         single_threaded_blas()  # 4x4 products per hop: BLAS threads cost 30x (blas.py)
         self.log = log or grlog.BlockLog("tracker")
         if method not in METHODS:
@@ -239,22 +233,6 @@ class Tracker:
         self._phase_monitors = [aoa.PhaseErrorMonitor(l.estimator)
                                 if l.estimator is not None and l.estimator.num_elements >= 3
                                 else None for l in self.links]
-        if aoa_error_model not in ("fixed", "noise"):
-            raise ValueError(f"aoa_error_model must be 'fixed' or 'noise', got "
-                             f"{aoa_error_model!r}")
-        self.aoa_error_model = aoa_error_model
-        # aoa_error_model "noise": per array, the noise of each hop's bearing measured on its
-        # snapshot (aoa.BearingNoiseMonitor), the sigma of a calibrated array's bearings
-        self._noise_monitors = [aoa.BearingNoiseMonitor(l.estimator)
-                                if l.estimator is not None and aoa_error_model == "noise"
-                                else None for l in self.links]
-        self.aoa_noise_floor_deg = float(aoa_noise_floor_deg)
-        # the CAF windows of consecutive hops overlap (window_s over hop_s): their snapshots
-        # share that many hops' noise, which the EKF takes as independent; over a window's
-        # worth of hops the variance of their mean is window_s / hop_s times that of
-        # independent ones
-        self.aoa_noise_scale = (math.sqrt(max(1.0, window_s / hop_s)) if aoa_noise_scale is None
-                                else float(aoa_noise_scale))
         # per receiver, the times its calibration state changed and the states (bisected by
         # the hops' times: the gap filler hands hops over later than their detections)
         self._cal_times = [[] for _ in self.names]
@@ -409,24 +387,12 @@ class Tracker:
             snap = det.snapshots[int(np.argmax(mag))] if len(mag) == det.count else None
         return [Hop(det.receiver, t, det.hop_index, f, tuple(flags), det.count, snap, 0.0)]
 
-    def _aoa_sigma_deg(self, i, t, snapshot=None, theta_deg=math.nan):
-        """The sigma (deg) of receiver i's bearing at time t from this snapshot: with
-        aoa_error_model "fixed" _bias_sigma_deg's; with "noise" the larger of that and of
-        the noise measured on its snapshots (aoa.BearingNoiseMonitor, scaled by
-        aoa_noise_scale for the overlapping windows, at least aoa_noise_floor_deg; NaN, the
-        EKF's aoa_sigma_deg, before it is measured) and that of an uncalibrated array's
-        bias (_bias_sigma_deg)."""
-        unc = self._bias_sigma_deg(i, t)
-        if self.aoa_error_model == "fixed":
-            return unc
-        mon = self._noise_monitors[i]
-        noise = mon.sigma_deg(snapshot, theta_deg) if mon is not None and \
-            snapshot is not None else math.nan
-        if math.isfinite(noise):
-            noise = max(self.aoa_noise_floor_deg, self.aoa_noise_scale * noise)
-        if not math.isfinite(unc):
-            return noise
-        return max(unc, noise) if math.isfinite(noise) else unc
+    def _aoa_sigma_deg(self, i, t):
+        """The sigma (deg) of receiver i's bearing at time t: _bias_sigma_deg's (NaN, the
+        EKF's aoa_sigma_deg, for a calibrated array). A sigma from each hop's measured noise
+        (aoa.BearingNoiseMonitor) was an option and lost on both worlds' arrays (h16's note):
+        the bearings' noise is not what limits the fusion, their bias is."""
+        return self._bias_sigma_deg(i, t)
 
     def _bias_sigma_deg(self, i, t):
         """NaN for a calibrated array (or one without calibrator);
@@ -458,10 +424,8 @@ class Tracker:
                 raw = l.estimator.estimate(h.snapshot)
                 if self._phase_monitors[i] is not None and not h.filled:
                     self._phase_monitors[i].push(h.snapshot, raw)
-                if self._noise_monitors[i] is not None and not h.filled:
-                    self._noise_monitors[i].push(h.snapshot, raw)
                 th = self._corrected(i, raw)
-                h.aoa_sigma_deg = self._aoa_sigma_deg(i, h.time_s, h.snapshot, raw)
+                h.aoa_sigma_deg = self._aoa_sigma_deg(i, h.time_s)
             else:
                 h.aoa_sigma_deg = self._aoa_sigma_deg(i, h.time_s)
             h.aoa_deg = th
