@@ -10,8 +10,9 @@ angle offset or a cos(theta) offset), its correlation time, its dependence on SN
 
 The echo's detection per hop is the one nearest the truth's Doppler (within 2 Hz); its
 snapshot's angle (the links' estimator, the tracker's) is compared with
-aoa.true_angle_from_axis_deg of the truth position at the detection's time, seen from element
-0 (what the tracker's bearings are rays from)."""
+aoa.true_angle_from_axis_deg of the truth position at the detection's time, seen from the
+array centre (links.Link.aoa_rx: what the tracker's bearings are rays from; from element 0 a
+4-element array reads 0.1-0.15 deg off at 40-50 m, the wavefront's curvature)."""
 
 import argparse
 import math
@@ -78,10 +79,10 @@ def measure(cache_path, window_s=None):
                 continue
             x, y = evaluate.truth_at(truth, np.array([t]))
             pt = np.array([float(x[0]), float(y[0])])
-            th_t = float(aoa.true_angle_from_axis_deg(pt, l.rx, l.axis_deg))
+            th_t = float(aoa.true_angle_from_axis_deg(pt, l.aoa_rx, l.axis_deg))
             th_m = l.estimator.estimate(det.snapshots[k])
             top = int(np.argmax(det.magnitude)) == k
-            rows.append((t, th_t, th_m, float(det.snr_db[k]), float(np.linalg.norm(pt - l.rx)),
+            rows.append((t, th_t, th_m, float(det.snr_db[k]), float(np.linalg.norm(pt - l.aoa_rx)),
                          float(np.linalg.norm(pt - l.tx)),
                          1.0 if det.array_calibrated else 0.0, 1.0 if top else 0.0))
         a = np.array(rows)

@@ -57,9 +57,10 @@ class FusionEKF:
     the elements (what a calibration from a direct path with clutter beside it leaves, an LO
     phase ramp) shifts the spatial frequency k d cos(theta) by a constant, so the angle moves
     by -c / sin(theta), growing toward endfire (the independent s-curve-16s-M4-phase15: rx2's
-    bearings 1.1 deg off at 63-95 deg, a cos offset of 1.0 deg, tests/bench/bearing_errors.py;
-    as an offset of the angle itself the bias left the fusion with a known start at 0.090 m
-    p90, as the cos offset 0.033). Prior sigma
+    bearings 1.23 deg off at 63-95 deg, a cos offset of 1.18 deg against the truth,
+    tests/bench/bearing_errors.py, and the state's estimate 1.20; as an offset of the angle
+    itself the bias left the fusion with a known start at 0.090 m p90, as the cos offset
+    0.033). Prior sigma
     aoa_bias_sigma_deg, a random walk of aoa_bias_walk_deg per sqrt(s) while the array is
     calibrated (the calibrator re-estimates its gains every sub-CIT, the bias moves with them).
     An array the tracker treats as not calibrated (its bearings come with a sigma of their
