@@ -115,13 +115,15 @@ class qa_fusion_bearings(gr_unittest.TestCase):
             self.assertAlmostEqual(math.degrees(f.x[b]), math.degrees(offsets[i]), delta=0.1)
 
     def _aligned_uncalibrated(self, set_from_phases, start_error_m, n_hops=200,
-                              calibrated_after_s=None):
+                              calibrated_after_s=None, cos_offset_removed=0.0):
         """Two aligned arrays the tracker treats as not calibrated (every bearing with a sigma
         of its own, 1 deg), their phase monitors fed the echo's exact element snapshots;
         bearings unbiased with 0.1 deg of noise; the start start_error_m off, known to 0.5 m."""
         rec = receivers()
         links = make_links(rec)
         monitors = [aoa.PhaseErrorMonitor(l.estimator) for l in links]
+        for l in links:
+            l.cos_offset_removed = cos_offset_removed
         if not set_from_phases:
             for l in links:
                 l.estimator.phase_error_monitor = None
@@ -172,6 +174,14 @@ class qa_fusion_bearings(gr_unittest.TestCase):
         _, sig = self._aligned_uncalibrated(True, 0.0, n_hops=200, calibrated_after_s=6.0)
         self.assertLess(sig[100].max(), 0.05)          # 5 s: set from the phases
         self.assertGreater(sig[125].min(), 0.3)       # after 6 s: re-opened
+
+    def test_fitted_bias_removed_is_not_the_phases(self):
+        """When the tracker has removed a cos offset fitted from the Doppler from an
+        uncalibrated array's bearings (links.Link.cos_offset_removed), what is left of the bias
+        is that fit's error, which the echo's element phases do not tell: the bias keeps its
+        prior (its sigma still above 0.1 deg after 10 s), not the phases' ~0."""
+        _, sig = self._aligned_uncalibrated(True, 0.0, cos_offset_removed=0.02)
+        self.assertGreater(sig[-1].min(), 0.1)
 
 
 if __name__ == "__main__":

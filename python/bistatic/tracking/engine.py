@@ -675,6 +675,8 @@ class Tracker:
         if fit is None or not any(fit.cos_offset):
             return start
         self.aoa_cos_offset = list(fit.cos_offset)
+        for l, c in zip(self.links, self.aoa_cos_offset):
+            l.cos_offset_removed = float(c)
         self.log.info("bearing bias from the Doppler: cos(theta) offsets %s (%s), misfit "
                       "%.2f -> %.2f m", ", ".join(f"{c:+.4f}" for c in fit.cos_offset),
                       ", ".join(self.names), fit.misfit_zero_m, fit.misfit_m)

@@ -69,7 +69,9 @@ class FusionEKF:
     (aoa.PhaseErrorMonitor.bias_sigma_deg at broadside, through the estimator's
     phase_error_monitor: the slope's sigma of phase errors whose non-plane part is measured),
     taken once as a measurement c = 0 with that sigma, and it does not walk; becoming
-    calibrated later (new gains divided in) re-opens it by the prior. The independent
+    calibrated later (new gains divided in) re-opens it by the prior. Not when the tracker
+    removed a bias fitted from the Doppler from its bearings (links.Link.cos_offset_removed):
+    what is left is that fit's error. The independent
     figure-eight-24s-M4 (ideal elements, calibrator not valid: 0.03-0.05 deg measured): the
     fusion 0.120 -> 0.045 m p90 with a known start, 0.184 -> 0.045 from AoA.
     """
@@ -279,6 +281,12 @@ class FusionEKF:
                 continue
             mon = getattr(self.links[i].estimator, "phase_error_monitor", None)
             sg = mon.bias_sigma_deg(90.0) if mon is not None else math.nan
+            if getattr(self.links[i], "cos_offset_removed", 0.0) != 0.0:
+                # a bias fitted from the Doppler was removed: the rest is that fit's error,
+                # which the element phases do not tell (the campaign's M4-phase-errors-07:
+                # rx1's raw 1.46 deg, the phases' 0.10, the fit 0.27 off; set from the phases
+                # the fusion from AoA 0.106 -> 0.142 m p90)
+                sg = math.nan
             if math.isfinite(sg) and math.radians(sg) < self.bias_sigma_rad:
                 out.append((i, max(math.radians(sg), 1e-6)))
                 self._bias_from_phases[i] = True

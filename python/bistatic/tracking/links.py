@@ -43,6 +43,10 @@ class Link:
     # deg at 50 m, six times its noise at 30 dB (recordings with exact path lengths,
     # tests/bench/bearing_errors.py).
     aoa_rx: np.ndarray = None
+    # the cos(theta) offset the tracker removed from this array's bearings (fitted from the
+    # Doppler: start.fit_bearing_bias); what is left of its bias is that fit's error, not the
+    # raw element phases' (fusion.FusionEKF)
+    cos_offset_removed: float = 0.0
 
     def __post_init__(self):
         if self.doppler_rx is None:
