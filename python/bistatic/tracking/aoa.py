@@ -49,6 +49,8 @@ class AoaEstimator:
             raise ValueError(f"grid_step_deg must be in (0, 10], got {grid_step_deg}")
         single_threaded_blas()  # M x M covariances per window (blas.py)
         self.num_elements = int(num_elements)
+        # set by a PhaseErrorMonitor of this array (its echo's element phases)
+        self.phase_error_monitor = None
         self.spacing_m = float(spacing_m)
         self.axis_deg = float(axis_deg)
         self.wavelength = geometry.wavelength_m(carrier_hz)
@@ -142,6 +144,9 @@ class PhaseErrorMonitor:
         self._pinv = np.linalg.pinv(self._A)
         self._res = deque(maxlen=int(window_hops))
         self.min_hops = int(min_hops)
+        # the array's own record of what its echo says of its element phases: the fusion
+        # EKF's bias prior of an uncalibrated array (fusion.FusionEKF) reads it there
+        estimator.phase_error_monitor = self
 
     def push(self, snapshot, theta_deg):
         """One hop's snapshot of the echo and its estimated angle from the axis (deg)."""
@@ -192,7 +197,9 @@ class BearingNoiseMonitor:
     It follows the world's noise, not an assumed one: on recordings with thermal noise
     independent per element at 30 dB it is 0.1-0.3 deg, on the module's own simulator's
     0.01-0.05 deg, and the bearings' measured scatter agrees within 20 % in both
-    (tests/bench/bearing_errors.py)."""
+    (tests/bench/bearing_errors.py). A measuring instrument, not the EKF's bearing sigma: as
+    that (the tracker's former aoa_error_model "noise") it lost on both worlds' arrays, whose
+    tracks are limited by the bearings' bias, not their noise (h16's note)."""
 
     def __init__(self, estimator, window_hops=200, min_hops=10):
         self.estimator = estimator
