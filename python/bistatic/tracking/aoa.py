@@ -199,7 +199,7 @@ class BearingNoiseMonitor:
     0.01-0.05 deg, and the bearings' measured scatter agrees within 20 % in both
     (tests/bench/bearing_errors.py). A measuring instrument, not the EKF's bearing sigma: as
     that (the tracker's former aoa_error_model "noise") it lost on both worlds' arrays, whose
-    tracks are limited by the bearings' bias, not their noise (h16's note)."""
+    tracks are limited by the bearings' bias, not their noise (docs/results.md)."""
 
     def __init__(self, estimator, window_hops=200, min_hops=10):
         self.estimator = estimator

@@ -390,8 +390,8 @@ class Tracker:
     def _aoa_sigma_deg(self, i, t):
         """The sigma (deg) of receiver i's bearing at time t: _bias_sigma_deg's (NaN, the
         EKF's aoa_sigma_deg, for a calibrated array). A sigma from each hop's measured noise
-        (aoa.BearingNoiseMonitor) was an option and lost on both worlds' arrays (h16's note):
-        the bearings' noise is not what limits the fusion, their bias is."""
+        (aoa.BearingNoiseMonitor) loses on both worlds' arrays (docs/results.md): the bearings'
+        noise is not what limits the fusion, their bias is."""
         return self._bias_sigma_deg(i, t)
 
     def _bias_sigma_deg(self, i, t):

@@ -56,11 +56,8 @@ class FusionEKF:
     The bias is an offset c of cos(theta), rad (its angle at broadside): a phase slope across
     the elements (what a calibration from a direct path with clutter beside it leaves, an LO
     phase ramp) shifts the spatial frequency k d cos(theta) by a constant, so the angle moves
-    by -c / sin(theta), growing toward endfire (the independent s-curve-16s-M4-phase15: rx2's
-    bearings 1.23 deg off at 63-95 deg, a cos offset of 1.18 deg against the truth,
-    tests/bench/bearing_errors.py, and the state's estimate 1.20; as an offset of the angle
-    itself the bias left the fusion with a known start at 0.090 m p90, as the cos offset
-    0.033). Prior sigma
+    by -c / sin(theta), growing toward endfire; an offset of the angle itself cannot follow
+    that over a flight's range of angles. Prior sigma
     aoa_bias_sigma_deg, a random walk of aoa_bias_walk_deg per sqrt(s) while the array is
     calibrated (the calibrator re-estimates its gains every sub-CIT, the bias moves with them).
     An array the tracker treats as not calibrated (its bearings come with a sigma of their
@@ -71,9 +68,7 @@ class FusionEKF:
     taken once as a measurement c = 0 with that sigma, and it does not walk; becoming
     calibrated later (new gains divided in) re-opens it by the prior. Not when the tracker
     removed a bias fitted from the Doppler from its bearings (links.Link.cos_offset_removed):
-    what is left is that fit's error. The independent
-    figure-eight-24s-M4 (ideal elements, calibrator not valid: 0.03-0.05 deg measured): the
-    fusion 0.120 -> 0.045 m p90 with a known start, 0.184 -> 0.045 from AoA.
+    what is left is that fit's error. (Measured effect: docs/results.md.)
     """
 
     # an array's bearings not calibrated for this long (s, continuously) are its raw element
@@ -285,9 +280,8 @@ class FusionEKF:
             sg = mon.bias_sigma_deg(90.0) if mon is not None else math.nan
             if getattr(self.links[i], "cos_offset_removed", 0.0) != 0.0:
                 # a bias fitted from the Doppler was removed: the rest is that fit's error,
-                # which the element phases do not tell (the campaign's M4-phase-errors-07:
-                # rx1's raw 1.46 deg, the phases' 0.10, the fit 0.27 off; set from the phases
-                # the fusion from AoA 0.106 -> 0.142 m p90)
+                # which the element phases do not tell (they would pin the bias to the phases'
+                # small sigma around zero, where the fit's residual is not)
                 sg = math.nan
             if math.isfinite(sg) and math.radians(sg) < self.bias_sigma_rad:
                 out.append((i, max(math.radians(sg), 1e-6)))
