@@ -158,35 +158,6 @@ class test_observability(unittest.TestCase):
         self.assertTrue(campaign.unobservable(got))
         self.assertFalse(campaign.unobservable(dict(got, unobservable_run_s=0.99)))
 
-    def _observability(self, receivers, f_by_rx, t):
-        cfg = ResolvedConfig("s.yml", receivers)
-        with tempfile.TemporaryDirectory() as tmp:
-            with open(os.path.join(tmp, "truth.csv"), "w") as fh:
-                fh.write("time_s,x_m,y_m," + ",".join(f"doppler_{r.name}_hz" for r in receivers)
-                         + "\n")
-                for k in range(t.size):
-                    fh.write(",".join(f"{v:.2f}" for v in
-                                      [t[k], 25.0, 30.0] + [f_by_rx[r.name][k] for r in receivers])
-                             + "\n")
-            return campaign.observability(tmp, cfg)
-
-    def test_one_of_two_receivers_in_the_notch(self):
-        """At (25, 30) (cond(D) 1.6) rx1 alone in the notch for 1.2 s: one equation for two
-        velocity components, unobservable; with rx3 at (25, -50) and its eNB at (25, -150)
-        (its row (0, 2) / lambda, cond(D) of rx2 and rx3 about 2.2) the same 1.2 s are not."""
-        t = np.round(np.arange(500) * 0.01, 2)
-        f1 = np.where((t >= 1.0) & (t < 2.2), 1.0, 10.0)
-        rx = [Receiver("rx1", [0.0, 0.0], [-100.0, 0.0], 1.86e9),
-              Receiver("rx2", [50.0, 0.0], [150.0, 0.0], 1.86e9)]
-        got = self._observability(rx, {"rx1": f1, "rx2": np.full(t.size, -10.0)}, t)
-        self.assertAlmostEqual(got["cond_over_s"], 0.0, places=6)
-        self.assertAlmostEqual(got["unobservable_s"], 1.2, places=6)
-        self.assertTrue(campaign.unobservable(got))
-        rx3 = Receiver("rx3", [25.0, -50.0], [25.0, -150.0], 1.86e9)
-        got = self._observability(rx + [rx3], {"rx1": f1, "rx2": np.full(t.size, -10.0),
-                                               "rx3": np.full(t.size, 10.0)}, t)
-        self.assertAlmostEqual(got["unobservable_s"], 0.0, places=6)
-
 
 if __name__ == "__main__":
     unittest.main()

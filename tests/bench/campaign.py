@@ -64,8 +64,8 @@ seconds per scene) and makes the same table, for every cached scene (or those of
 Per class and case (method-start): p50/p90/max of the position error pooled over the class's
 rows, the fraction of rows within 1 m, the worst scene's p90, and the p90 of the Doppler error
 (the track's doppler_<rx>_hz columns against the truth's); per scene the seconds unobservable
-from Doppler (observability: fewer than two receivers' true Doppler outside the notch, or
-cond(D) > MAX_COND over those), and per class the default's p90 without the scenes that stay unobservable for 1 s or
+from Doppler (observability: cond(D) > MAX_COND or every receiver's true Doppler in the
+notch), and per class the default's p90 without the scenes that stay unobservable for 1 s or
 more (the targets' table; the flag tells a tracker's loss from a flight nobody can follow).
 Printed, written to OUT/results.md (for docs/results.md) and OUT/results.json, with plots in
 OUT/plots (error CDFs per class; truth vs tracks of the worst scenes). Scenes already scored
@@ -489,13 +489,11 @@ def _outputs(folder, subset, cases):
     return [(m, s, os.path.join(folder, f"track_{subset}_{m}_{s}.csv")) for m, s in cases]
 
 
-# the velocity (two components) is unobservable from Doppler when fewer than two receivers see
-# the echo outside the notch (a receiver in the notch gives only |f| < NOTCH_HZ: with two
-# receivers one velocity component is then known only to within the notch's width) or when the
-# bisectors of those that do are nearly parallel (cond(D) above the trackers' MAX_COND: they
-# regularise toward the previous velocity there); a scene with such a stretch of at least
-# UNOBSERVABLE_RUN_S seconds is flagged: no Doppler tracker can follow it there, only AoA or
-# the motion model carry the state through
+# the velocity is unobservable from Doppler when the bisectors are nearly parallel (cond(D)
+# above the trackers' MAX_COND: they regularise toward the previous velocity there) or when
+# every receiver's echo is in the notch (only |D v| < NOTCH_HZ is known); a scene with such a
+# stretch of at least UNOBSERVABLE_RUN_S seconds is flagged: no Doppler tracker can follow it
+# there, only AoA or the motion model carry the state through
 UNOBSERVABLE_RUN_S = 1.0
 
 
@@ -503,27 +501,18 @@ def observability(folder, config):
     """From the scene's truth.csv (positions, and the true Doppler of the path phases) and the
     geometry of its resolved configuration (config.ResolvedConfig of every receiver): the
     seconds in which the velocity is unobservable from Doppler, the longest such stretch, and
-    those of cond(D) > MAX_COND alone (every receiver's row, notch or not)."""
+    those of cond(D) > MAX_COND alone."""
     from gnuradio.bistatic import evaluate, geometry
     from gnuradio.bistatic.tracking.links import MAX_COND
     truth = evaluate.read_truth(os.path.join(folder, "truth.csv"))
     links = [(np.asarray(r.illuminator_m, float), np.asarray(r.array_centre_m, float),
               geometry.wavelength_m(r.carrier_hz)) for r in config.receivers]
     p = np.stack([truth["x_m"], truth["y_m"]], axis=1)
-    seen = np.stack([np.abs(truth["doppler_hz"][r.name]) >= NOTCH_HZ
-                     for r in config.receivers], axis=1)
-    ill = np.zeros(len(p), bool)
-    bad = np.zeros(len(p), bool)
-    for k, q in enumerate(p):
-        d = geometry.doppler_matrix(q, links)
-        sv = np.linalg.svd(d, compute_uv=False)
-        ill[k] = sv[0] > MAX_COND * sv[-1]
-        if np.sum(seen[k]) < 2:
-            bad[k] = True
-        else:
-            sv = np.linalg.svd(d[seen[k]], compute_uv=False)
-            bad[k] = sv[0] > MAX_COND * sv[-1]
+    sv = np.array([np.linalg.svd(geometry.doppler_matrix(q, links), compute_uv=False) for q in p])
+    ill = sv[:, 0] > MAX_COND * sv[:, -1]
+    in_notch = np.all([np.abs(f) < NOTCH_HZ for f in truth["doppler_hz"].values()], axis=0)
     dt = float(np.median(np.diff(truth["time_s"])))
+    bad = ill | in_notch
     run = max((len(list(g)) for v, g in itertools.groupby(bad) if v), default=0)
     return dict(unobservable_s=round(dt * float(np.sum(bad)), 2),
                 unobservable_run_s=round(dt * run, 2),
@@ -825,9 +814,8 @@ def markdown(rows, infos, command, wall_s):
                      f"{r['doppler_p90_hz']:.2f} | {r['worst_scene']} ({r['worst_p90_m']:.2f}) |")
     lines += ["", "Issue 13's targets (default = fusion), p90 pooled over the class:", ""]
     lines += targets(rows)
-    lines += ["", f"Unobservable: seconds of the flight in which fewer than two receivers' true "
-              f"Doppler is outside the notch (|f| >= {NOTCH_HZ:g} Hz) or cond(D) of those "
-              f"receivers is above MAX_COND, the longest stretch "
+    lines += ["", f"Unobservable: seconds of the flight with cond(D) > MAX_COND or every "
+              f"receiver's true Doppler in the notch (|f| < {NOTCH_HZ:g} Hz), the longest stretch "
               f"in brackets; in bold (flagged) when that stretch is {UNOBSERVABLE_RUN_S:g} s or "
               "more."]
     lines += ["", "Scenes (cond = median cond(D) over the flight):", "",
