@@ -28,14 +28,17 @@ sys.path.insert(0, HERE)
 
 def make_cache(folder, out):
     """Replay a recorded scene's folder (scenario.yml, truth.csv, recordings) once, recording
-    its detections as a campaign cache (known-start cases fusion/paper/baseline)."""
+    its detections as a campaign cache (known-start cases fusion/paper/baseline; with two or
+    more arrays also fusion/paper/aoa from AoA)."""
     import campaign
     import detection_cache
     yml = os.path.join(folder, "scenario.yml")
     from gnuradio.bistatic.scenario import read_scenario
-    n_rx = len(read_scenario(yml).receivers)
-    cases = [("fusion", "scenario"), ("paper", "scenario"), ("baseline", "scenario"),
-             ("fusion", "aoa"), ("paper", "aoa"), ("aoa", "aoa")]
+    receivers = read_scenario(yml).receivers
+    n_rx = len(receivers)
+    cases = [("fusion", "scenario"), ("paper", "scenario"), ("baseline", "scenario")]
+    if sum(1 for r in receivers if (r.get("num_elements") or 1) > 1) >= 2:
+        cases += [("fusion", "aoa"), ("paper", "aoa"), ("aoa", "aoa")]
     rec = detection_cache.recorder(n_rx)
     tmp = tempfile.mkdtemp()
     configs = campaign.replay_subsets([("all", yml)],
