@@ -519,9 +519,9 @@ class qa_calibrator_block(unittest.TestCase):
             t = 0.25 + 0.05 * k
             trk.push(Detections("rx1", t, k, array_calibrated=t >= 1.0))
             trk.push(Detections("rx2", t, k))
-        self.assertEqual(trk._aoa_sigma_deg(0, 0.5), 12.0)
-        self.assertTrue(math.isnan(trk._aoa_sigma_deg(0, 1.2)))
-        self.assertTrue(math.isnan(trk._aoa_sigma_deg(1, 0.5)))
+        self.assertEqual(trk._bias_sigma_deg(0, 0.5), 12.0)
+        self.assertTrue(math.isnan(trk._bias_sigma_deg(0, 1.2)))
+        self.assertTrue(math.isnan(trk._bias_sigma_deg(1, 0.5)))
 
 
 if __name__ == "__main__":

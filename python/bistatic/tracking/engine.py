@@ -129,7 +129,7 @@ class Tracker:
     False: endfire, settling, weak direct path; element phase errors of up to 20 deg bias a
     4-element bearing by degrees, not noise that averages out) until the array's phase
     errors are measured on the echo (aoa.PhaseErrorMonitor, arrays of 3 or more elements);
-    then the sigma they imply (_aoa_sigma_deg). With the start from AoA, the bearing bias of
+    then the sigma they imply (_bias_sigma_deg). With the start from AoA, the bearing bias of
     those arrays is fitted from the Doppler and removed (start.fit_bearing_bias).
     Integration: max_cond (links.MAX_COND), integration ("trapezoid" or the paper's "euler").
     aoa_method: "beamscan" or "music". max_speed_mps: a faster jump is implausible;
@@ -387,15 +387,11 @@ class Tracker:
             snap = det.snapshots[int(np.argmax(mag))] if len(mag) == det.count else None
         return [Hop(det.receiver, t, det.hop_index, f, tuple(flags), det.count, snap, 0.0)]
 
-    def _aoa_sigma_deg(self, i, t):
-        """The sigma (deg) of receiver i's bearing at time t: _bias_sigma_deg's (NaN, the
-        EKF's aoa_sigma_deg, for a calibrated array). A sigma from each hop's measured noise
-        (aoa.BearingNoiseMonitor) loses on both worlds' arrays (docs/results.md): the bearings'
-        noise is not what limits the fusion, their bias is."""
-        return self._bias_sigma_deg(i, t)
-
     def _bias_sigma_deg(self, i, t):
-        """NaN for a calibrated array (or one without calibrator);
+        """The sigma (deg) of receiver i's bearing at time t. NaN (the EKF's aoa_sigma_deg)
+        for a calibrated array (or one without calibrator): a sigma from each hop's measured
+        noise (aoa.BearingNoiseMonitor) loses on both worlds' arrays (docs/results.md), the
+        bearings' noise is not what limits the fusion, their bias is;
         when receiver i's calibration was not valid at time t, the sigma its measured element
         phase errors imply (aoa.PhaseErrorMonitor): the bias's standard deviation times
         sqrt(hops in BIAS_CORRELATION_S), at least the EKF's aoa_sigma_deg, as the hops are
@@ -425,9 +421,7 @@ class Tracker:
                 if self._phase_monitors[i] is not None and not h.filled:
                     self._phase_monitors[i].push(h.snapshot, raw)
                 th = self._corrected(i, raw)
-                h.aoa_sigma_deg = self._aoa_sigma_deg(i, h.time_s)
-            else:
-                h.aoa_sigma_deg = self._aoa_sigma_deg(i, h.time_s)
+            h.aoa_sigma_deg = self._bias_sigma_deg(i, h.time_s)
             h.aoa_deg = th
             # fusion associates detections itself: every detection's Doppler and AoA
             c = h.candidates
