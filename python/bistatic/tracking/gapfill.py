@@ -535,16 +535,16 @@ class DopplerGapFiller:
         return bool(self._peak_path(hop.time_s, f))
 
     def _peak_path(self, t_next, f_next):
-        """{pending index: Doppler} of the pending misses whose highest CAF peak continues the
-        echo from the last estimate to the detection f_next at t_next: each within the gate
-        (gate_hz + max_rate_hz_per_s x the time) of the peak before it on the chain and of
-        f_next (t_next None: the record ends in the gap), outside the notch, within NOTCH_REACQUIRE_RATIO of the echo's last |R|; kept
-        only when the chain holds PEAK_SHARE of the misses and skips at most PEAK_SKIP_HOPS in
-        a row. A tight turn sweeps the echo across many Doppler bins of the CAF window (a 4 s
-        S-curve's 150 Hz/s: 75 Hz in 0.5 s) and the CFAR misses it for a second while its
-        smeared peak is still the highest; the straight line across such a gap misses the
-        turn's curve by 8 Hz. Noise or a ghost's peak lands in a 0.05 s hop's gate 1 time in
-        8: a chain of them over most of the gap does not happen."""
+        """{pending index: Doppler} of the pending misses whose highest CAF peak continues the echo
+        from the last estimate to the detection f_next at t_next: each within the gate (gate_hz +
+        max_rate_hz_per_s x the time) of the peak before it on the chain and of f_next (t_next None:
+        the record ends in the gap), outside the notch, within NOTCH_REACQUIRE_RATIO of the echo's
+        last |R|; kept only when the chain holds PEAK_SHARE of the misses and skips at most
+        PEAK_SKIP_HOPS in a row. A tight turn sweeps the echo across many Doppler bins of the CAF
+        window (a 4 s S-curve's 150 Hz/s: 75 Hz in 0.5 s) and the CFAR misses it for a second while
+        its smeared peak is still the highest; the straight line across such a gap misses the turn's
+        curve by 8 Hz. Noise or a ghost's peak lands in a 0.05 s hop's gate 1 time in 8: a chain of
+        them over most of the gap does not happen."""
         if not self._history or len(self._pending) < PEAK_MIN_HOPS:
             return {}
         tr, fr = self._history[-1]

@@ -259,6 +259,8 @@ class FusionMethod:
         # {v : |D v| < notch}, a set symmetric about 0 (a hover, a slow leg, the moment of a
         # turn that crosses zero at every receiver)
         all_in_notch = all(in_notch)
+        # this step's hop (s): a notch miss's observations are spread over a window's hops
+        hop = t - self.ekf.t if t > self.ekf.t else self.ekf.window_s
         for i, s in enumerate(samples):
             k = seen_outside[i]
             if k is not None:
@@ -284,11 +286,9 @@ class FusionMethod:
                 # the misses of the hops within a CAF window are one observation (the
                 # windows share most of their samples): taken at every hop with a detection's
                 # sigma at the edges, a prediction that hugs the edge (an echo the geometry
-                # keeps next to it: real-capture-01, shapes-02) is pushed inside at every hop
-                # it pokes out, 10 times what one window tells; its edges' variance is spread
-                # over the window's hops instead (R x window_s / hop), as the pseudo-measurement
-                # below
-                hop = t - self.ekf.t if t > self.ekf.t else self.ekf.window_s
+                # keeps next to it) would be pushed inside at every hop it pokes out, window_s
+                # / hop times what one window tells; its edges' variance is spread over the
+                # window's hops instead (R x window_s / hop), as the pseudo-measurement below
                 iw = min(hop / self.ekf.window_s, 1.0) if self.ekf.window_s > 0 else 1.0
                 meas.append(DopplerMeasurement(i, s.doppler_hz, iw, 0.0, interval))
                 if all_in_notch:
@@ -306,22 +306,19 @@ class FusionMethod:
                     # array) sees the velocity component its Doppler measures, and the interval
                     # alone is no news while the prediction is inside it, so the white
                     # acceleration lets that component wander for as long as the echo stays
-                    # (flight-120s-00: 5.5 s of a slow crossing, 7 m/s of velocity sigma, the
-                    # smoothed track 11 m off). Each window's miss is one independent
-                    # observation of where f is, spread over the window's hops (variance x
-                    # window_s / hop): on a crossing at the rate the echo went in, the line the
-                    # gap filler bridges it with, with the notch's spread c^2 / 3; in and out
-                    # on one side, the middle of that side, c / 2 +- c^2 / 12; else 0 Hz, c^2 / 3.
+                    # (metres over a few seconds of a slow crossing). Each window's miss is one
+                    # independent observation of where f is, spread over the window's hops (variance
+                    # x window_s / hop): on a crossing at the rate the echo went in, the line the
+                    # gap filler bridges it with, with the notch's spread c^2 / 3; in and out on one
+                    # side, the middle of that side, c / 2 +- c^2 / 12; else 0 Hz, c^2 / 3.
                     # Not while the receiver has had no detection taken yet (misses before its
                     # first detection, or a start on an LTE ghost line rewritten as the
                     # notch's): that stay has no entry, only an end, where the echo came out
                     # at the notch edge, and the echo is inside because the geometry keeps it
-                    # next to that edge (real-capture-01: -1.6 .. -2.0 Hz for 2.8 s; shapes-02
-                    # +1.4 .. +2.0 Hz for 1.5 s), not anywhere in the notch: 0 Hz once a
-                    # window dragged the velocity 0.4 m/s off for the whole stay (1.3 m). The
-                    # smoother carries the first detection back, under the start's position
-                    # and the interval.
-                    hop = t - self.ekf.t if t > self.ekf.t else self.ekf.window_s
+                    # next to that edge, not anywhere in the notch: 0 Hz once a window would
+                    # drag that velocity component to the notch's middle for the whole stay.
+                    # The smoother carries the first detection back, under the start's
+                    # position and the interval.
                     if "notch_crossing" in s.flags:
                         mean, var = s.doppler_hz, c ** 2 / 3.0
                     elif "notch_one_sided" in s.flags:
