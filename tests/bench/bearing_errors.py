@@ -34,10 +34,12 @@ def make_cache(folder, out):
     import detection_cache
     yml = os.path.join(folder, "scenario.yml")
     from gnuradio.bistatic.scenario import read_scenario
+    from gnuradio.bistatic.tracking.links import make_links
     receivers = read_scenario(yml).receivers
     n_rx = len(receivers)
     cases = [("fusion", "scenario"), ("paper", "scenario"), ("baseline", "scenario")]
-    if sum(1 for r in receivers if (r.get("num_elements") or 1) > 1) >= 2:
+    # an array is what the tracker builds an AoA estimator for (as engine.Tracker counts them)
+    if sum(l.estimator is not None for l in make_links(receivers)) >= 2:
         cases += [("fusion", "aoa"), ("paper", "aoa"), ("aoa", "aoa")]
     rec = detection_cache.recorder(n_rx)
     tmp = tempfile.mkdtemp()
