@@ -276,9 +276,9 @@ class FusionEKF:
             if self._bias_from_phases.get(i) is not None or \
                     t - self._uncal_since[i] < self.UNCALIBRATED_HOLD_S:
                 continue
-            mon = getattr(self.links[i].estimator, "phase_error_monitor", None)
+            mon = self.links[i].estimator.phase_error_monitor
             sg = mon.bias_sigma_deg(90.0) if mon is not None else math.nan
-            if getattr(self.links[i], "cos_offset_removed", 0.0) != 0.0:
+            if self.links[i].cos_offset_removed != 0.0:
                 # a bias fitted from the Doppler was removed: the rest is that fit's error,
                 # which the element phases do not tell (they would pin the bias to the phases'
                 # small sigma around zero, where the fit's residual is not)
