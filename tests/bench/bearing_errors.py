@@ -3,7 +3,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The bearing error of every array, hop by hop, against the truth (truth.csv positions, the
 scenario's receiver position and axis): bias, scatter, its dependence on the angle (a constant
-angle offset or a cos(theta) offset), its correlation time, its dependence on SNR and range.
+angle offset or a cos(theta) offset), its correlation time, its dependence on SNR and range,
+and the noise aoa.BearingNoiseMonitor measures on the snapshots against the hop-to-hop scatter.
 
     PYTHONPATH=build/test_modules /usr/bin/python3 tests/bench/bearing_errors.py CACHE.zip...
         [--cache-from FOLDER --cache-out CACHE.zip]   # a recorded scene's folder -> cache
@@ -54,8 +55,10 @@ def make_cache(folder, out):
 
 
 def measure(cache_path, window_s=None):
-    """Per array receiver: dict of arrays t, theta_true, theta_meas, snr_db, range_m,
-    calibrated."""
+    """Per array receiver: dict of arrays t, th_t (true angle), th_m (measured), snr, rr and rt
+    (range to the receiver and to the eNB, m), cal (calibrated), top (the strongest peak),
+    sig (aoa.BearingNoiseMonitor's sigma at the hop's angle, deg; NaN until it has enough
+    hops)."""
     import detection_cache
     from gnuradio.bistatic import detection, evaluate
     from gnuradio.bistatic.tracking import aoa
@@ -73,6 +76,7 @@ def measure(cache_path, window_s=None):
         if l.estimator is None:
             continue
         rows = []
+        monitor = aoa.BearingNoiseMonitor(l.estimator)
         for msg in cache.detections([l.name]):
             det = detection.from_pmt(msg)
             if not det.valid or not det.count:
@@ -86,13 +90,16 @@ def measure(cache_path, window_s=None):
             pt = np.array([float(x[0]), float(y[0])])
             th_t = float(aoa.true_angle_from_axis_deg(pt, l.aoa_rx, l.axis_deg))
             th_m = l.estimator.estimate(det.snapshots[k])
+            monitor.push(det.snapshots[k], th_m)
+            sig = monitor.sigma_deg(det.snapshots[k], th_m) / max(math.sin(math.radians(th_m)),
+                                                                   1e-3)
             top = int(np.argmax(det.magnitude)) == k
             rows.append((t, th_t, th_m, float(det.snr_db[k]), float(np.linalg.norm(pt - l.aoa_rx)),
                          float(np.linalg.norm(pt - l.tx)),
-                         1.0 if det.array_calibrated else 0.0, 1.0 if top else 0.0))
+                         1.0 if det.array_calibrated else 0.0, 1.0 if top else 0.0, sig))
         a = np.array(rows)
         out[l.name] = dict(t=a[:, 0], th_t=a[:, 1], th_m=a[:, 2], snr=a[:, 3], rr=a[:, 4],
-                           rt=a[:, 5], cal=a[:, 6], top=a[:, 7])
+                           rt=a[:, 5], cal=a[:, 6], top=a[:, 7], sig=a[:, 8])
     return out
 
 
@@ -147,6 +154,8 @@ def summary(name, d):
     snr = d["snr"][ok]
     lo = snr < np.median(snr)
     first = t < t[0] + 3.0
+    sig = d["sig"][ok]
+    sig_rms = np.sqrt(np.nanmean(sig ** 2)) if np.any(np.isfinite(sig)) else math.nan
     return (f"{name}: n={len(e)} calibrated={d['cal'][ok].mean():.2f} top={d['top'][ok].mean():.2f} "
             f"theta {th_t.min():.0f}-{th_t.max():.0f} deg, range {d['rr'].min():.0f}-"
             f"{d['rr'].max():.0f} m\n"
@@ -155,7 +164,8 @@ def summary(name, d):
             f"  const-angle model resid rms {r_ang.std():.3f}; cos-offset {c:+.5f} "
             f"({math.degrees(c):+.3f} deg at 90) resid rms {np.sqrt(np.mean(r_cos ** 2)):.3f}\n"
             f"  corr time of resid {corr_time_s(t, r_cos):.2f} s (raw err {corr_time_s(t, e):.2f} s);"
-            f" hop-to-hop diff std/sqrt2 {np.std(np.diff(r_cos)) / math.sqrt(2):.3f}\n"
+            f" hop-to-hop diff std/sqrt2 {np.std(np.diff(r_cos)) / math.sqrt(2):.3f},"
+            f" BearingNoiseMonitor rms {sig_rms:.3f}\n"
             f"  SNR median {np.median(snr):.1f} dB: resid std low-SNR {r_cos[lo].std():.3f}, "
             f"high-SNR {r_cos[~lo].std():.3f}; corr(|resid|, range) "
             f"{np.corrcoef(abs(r_cos), d['rr'][ok])[0, 1]:+.2f}")

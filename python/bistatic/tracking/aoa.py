@@ -197,7 +197,7 @@ class BearingNoiseMonitor:
     It follows the world's noise, not an assumed one: on recordings with thermal noise
     independent per element at 30 dB it is 0.1-0.3 deg, on the module's own simulator's
     0.01-0.05 deg, and the bearings' measured scatter agrees within 20 % in both
-    (tests/bench/bearing_errors.py). A measuring instrument, not the EKF's bearing sigma: as
+    (tests/bench/bearing_errors.py prints the two side by side). A measuring instrument, not the EKF's bearing sigma: as
     that (the tracker's former aoa_error_model "noise") it lost on both worlds' arrays, whose
     tracks are limited by the bearings' bias, not their noise (docs/results.md)."""
 
