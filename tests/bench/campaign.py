@@ -342,11 +342,12 @@ def build_scene(spec):
         t = np.arange(0, duration, 0.1)
         pts = traj.position(t)
         # never over a receiver or an eNB; arrays see the whole flight on their broadside side
+        # (angles from the array centre, where the tracker's bearings start: links.Link.aoa_rx)
         ok = all(np.min(np.linalg.norm(pts - s.position_m, axis=1)) > 12.0 for s in sites)
         ok = ok and all(np.min(np.linalg.norm(pts - s.illuminator_m, axis=1)) > 40.0 for s in sites)
         if ok and M > 1:
             for s in sites:
-                ang = geometry.angle_of_arrival_deg(pts, s.position_m, s.axis_deg)
+                ang = geometry.angle_of_arrival_deg(pts, s.array_centre_m, s.axis_deg)
                 ang = (ang + 180) % 360 - 180
                 ok = ok and bool(np.all((ang > 15) & (ang < 165)))
         if not ok:
