@@ -274,31 +274,43 @@ def candidate_bearings_deg(theta_deg, axis_deg):
     return (axis_deg + theta_deg, axis_deg - theta_deg)
 
 
-def triangulate(receivers_m, bearings_deg, min_angle_deg=2.0):
-    """Intersection of bearing lines from receivers (least squares for > 2).
+def triangulate_rows(receivers_m, bearings_deg, min_angle_deg=2.0):
+    """Each row of bearings_deg (N x L, deg from the x axis, NaN where a receiver has none)
+    intersected as bearing lines from the L receivers (least squares for > 2).
 
-    Returns the position, or None when the lines are (nearly) parallel or the
-    intersection lies behind a receiver (negative range along its bearing).
-    """
+    Returns positions (N, 2) and a mask of the rows that cross: two bearings at least, the two
+    most different directions at least min_angle_deg apart, the point in front of every
+    receiver (a positive range along its bearing)."""
     r = np.asarray(receivers_m, float).reshape(-1, 2)
-    b = np.radians(np.asarray(bearings_deg, float))
-    if len(r) < 2 or len(b) != len(r) or not np.all(np.isfinite(b)):
+    b = np.radians(np.asarray(bearings_deg, float).reshape(-1, len(r)))
+    ok = np.isfinite(b)
+    b = np.where(ok, b, 0.0)
+    u = np.stack([np.cos(b), np.sin(b)], axis=2)                      # (N, L, 2)
+    P = np.eye(2)[None, None] - u[..., :, None] * u[..., None, :]     # projectors off each line
+    P[~ok] = 0.0
+    A = P.sum(axis=1)
+    c = np.einsum("nlij,lj->ni", P, r)
+    cross = np.abs(u[:, :, None, 0] * u[:, None, :, 1] - u[:, :, None, 1] * u[:, None, :, 0])
+    cross = np.where(ok[:, :, None] & ok[:, None, :], cross, 0.0)
+    good = (ok.sum(axis=1) >= 2) & (cross.max(axis=(1, 2)) >= math.sin(math.radians(min_angle_deg)))
+    det = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
+    det = np.where(good, det, 1.0)
+    p = np.stack([(A[:, 1, 1] * c[:, 0] - A[:, 0, 1] * c[:, 1]) / det,
+                  (A[:, 0, 0] * c[:, 1] - A[:, 1, 0] * c[:, 0]) / det], axis=1)
+    ahead = np.einsum("nli,nli->nl", p[:, None, :] - r[None], u) > 0
+    good &= np.all(ahead | ~ok, axis=1)
+    p[~good] = np.nan
+    return p, good
+
+
+def triangulate(receivers_m, bearings_deg, min_angle_deg=2.0):
+    """One intersection of bearing lines (triangulate_rows' rules): the position, or None."""
+    r = np.asarray(receivers_m, float).reshape(-1, 2)
+    b = np.asarray(bearings_deg, float).ravel()
+    if len(b) != len(r):
         return None
-    u = np.stack([np.cos(b), np.sin(b)], axis=1)
-    # the two most different directions must differ by at least min_angle_deg
-    cross = np.abs(u[:, None, 0] * u[None, :, 1] - u[:, None, 1] * u[None, :, 0])
-    if cross.max() < math.sin(math.radians(min_angle_deg)):
-        return None
-    A = np.zeros((2, 2))
-    c = np.zeros(2)
-    for ri, ui in zip(r, u):
-        P = np.eye(2) - np.outer(ui, ui)     # projector orthogonal to the bearing line
-        A += P
-        c += P @ ri
-    p = np.linalg.solve(A, c)
-    if np.any(np.sum((p - r) * u, axis=1) <= 0):
-        return None
-    return p
+    p, good = triangulate_rows(r, b[None], min_angle_deg)
+    return p[0] if good[0] else None
 
 
 class aoa_estimator(gr.basic_block):

@@ -224,37 +224,13 @@ def correct_angle_deg(theta_deg, cos_offset):
     return np.degrees(np.arccos(np.clip(np.cos(np.radians(th)) - cos_offset, -1.0, 1.0)))
 
 
-def _triangulate_all(links, theta_deg, sides, min_angle_deg=2.0):
-    """Every row of theta_deg (N x L) triangulated (least squares over the arrays with a
-    finite angle): positions (N, 2) and a mask of the rows that cross (two bearings at least
-    min_angle_deg apart, the point in front of every receiver)."""
-    N = len(theta_deg)
-    A = np.zeros((N, 2, 2))
-    c = np.zeros((N, 2))
-    us, rxs, oks = [], [], []
-    for i, l in enumerate(links):
-        if l.estimator is None:
-            continue
-        th = theta_deg[:, i]
-        ok = np.isfinite(th)
-        b = np.radians(l.axis_deg + sides[i] * np.where(ok, th, 0.0))
-        u = np.stack([np.cos(b), np.sin(b)], axis=1)
-        P = np.eye(2)[None] - u[:, :, None] * u[:, None, :]
-        P[~ok] = 0.0
-        A += P
-        c += P @ l.aoa_rx
-        us.append(u)
-        rxs.append(l.aoa_rx)
-        oks.append(ok)
-    n_ok = np.sum(oks, axis=0)
-    det = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
-    good = (n_ok >= 2) & (det > math.sin(math.radians(min_angle_deg)) ** 2 * 0.5)
-    Ainv_det = np.where(good, det, 1.0)
-    p = np.stack([(A[:, 1, 1] * c[:, 0] - A[:, 0, 1] * c[:, 1]) / Ainv_det,
-                  (A[:, 0, 0] * c[:, 1] - A[:, 1, 0] * c[:, 0]) / Ainv_det], axis=1)
-    for u, r, ok in zip(us, rxs, oks):
-        good &= ~ok | (np.sum((p - r) * u, axis=1) > 0)
-    return p, good
+def _triangulate_all(links, theta_deg, sides):
+    """Every row of theta_deg (N x L, deg from each array axis) triangulated over the arrays
+    with a finite angle (aoa.triangulate_rows): positions (N, 2) and the mask of rows that
+    cross."""
+    arrays = [i for i, l in enumerate(links) if l.estimator is not None]
+    bearings = np.stack([links[i].axis_deg + sides[i] * theta_deg[:, i] for i in arrays], axis=1)
+    return aoa.triangulate_rows([links[i].aoa_rx for i in arrays], bearings)
 
 
 def _linearized_track(links, t, F, p0, max_cond, t0=None, dp_m=0.5):
