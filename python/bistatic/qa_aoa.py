@@ -100,6 +100,20 @@ class qa_aoa(gr_unittest.TestCase):
             np.testing.assert_allclose(aoa.triangulate(rxs[:2], b[:2]), p, atol=1e-9)
             np.testing.assert_allclose(aoa.triangulate(rxs, b), p, atol=1e-9)
 
+    def test_triangulation_rows(self):
+        """Rows with a missing bearing use the others; a row with one bearing, two 1 deg
+        apart or a point behind a receiver does not cross."""
+        rxs = np.array([[0.0, 0.0], [40.0, 0.0], [10.0, -5.0]])
+        p = np.array([20.0, 27.0])
+        b = np.array([np.degrees(np.arctan2(p[1] - r[1], p[0] - r[0])) for r in rxs])
+        nan = float("nan")
+        rows = np.array([b, [b[0], nan, b[2]], [nan, b[1], nan], [90.0, 91.0, nan],
+                         [-45.0, 45.0, nan]])
+        q, ok = aoa.triangulate_rows(rxs, rows)
+        self.assertEqual(ok.tolist(), [True, True, False, False, False])
+        np.testing.assert_allclose(q[:2], [p, p], atol=1e-9)
+        self.assertTrue(np.all(np.isnan(q[2:])))
+
     def test_bearing_is_the_direction_from_the_array_centre(self):
         """A 4-element half-wavelength array at (0, 0) and one at (40, 0), axes 10 and 170
         deg, a target 30-60 m in front: each element's snapshot from its own exact path
