@@ -161,6 +161,8 @@ class FusionMethod:
         # per receiver the time of the last detection taken (the filler's or the EKF's)
         self.last_detected_s = [-math.inf] * len(self.links)
         self.last_rate_hz_per_s = [0.0] * len(self.links)   # and its Doppler rate then
+        # per receiver the previous step's (t, Doppler) of its sample (a crossing's zero)
+        self.prev_sample = [None] * len(self.links)
         # offline: every step until the RTS pass, spilled to a temporary file (steps.py)
         self.record = SmoothedSteps() if self.lag is None else None
 
@@ -221,6 +223,27 @@ class FusionMethod:
         if "before_start" in s.flags:
             return abs(s.doppler_hz) <= self.notch_hz + 2.0 * self.ekf_args["doppler_sigma_hz"]
         return "notch" in s.flags or abs(s.doppler_hz) <= self.notch_hz
+
+    def _crossing_zero_s(self, i, t, s):
+        """The time (s) at which receiver i's Doppler passes 0 Hz, when its sample s at t is a
+        notch crossing's (flag notch_crossing: the filler's line between the edges) whose line
+        changes sign since the previous step, the crossing is short (entered within a CAF
+        window, the line crossing the notch within two: a slow drift through 0 Hz, a long
+        stay, is not a line); else None. (The line's slope is not compared with the rate the
+        echo went in at: the notch slows the edges' detections, and the line between them is
+        steeper by up to twice.)"""
+        prev = self.prev_sample[i]
+        if "notch_crossing" not in s.flags or prev is None or not t > prev[0] or \
+                not math.isfinite(self.last_detected_s[i]) or self.ekf.window_s <= 0:
+            return None
+        f0, f1 = prev[1], float(s.doppler_hz)
+        if not (math.isfinite(f0) and math.isfinite(f1) and f0 * f1 <= 0 and f0 != f1) or \
+                t - self.last_detected_s[i] > self.ekf.window_s:
+            return None
+        slope = abs(f1 - f0) / (t - prev[0])
+        if slope * self.ekf.window_s < self.notch_hz:
+            return None
+        return prev[0] + (t - prev[0]) * f0 / (f0 - f1)
 
     def step(self, t, samples, flags):
         if self._inputs is not None and self._accel is None:
@@ -328,6 +351,18 @@ class FusionMethod:
                     var *= max(self.ekf.window_s / hop, 1.0)
                     meas.append(DopplerMeasurement(
                         i, mean, self.ekf_args["doppler_sigma_hz"] ** 2 / var, 0.0))
+                if self._crossing_zero_s(i, t, s) is not None:
+                    # the crossing's zero: the echo went in and comes out at about one rate,
+                    # so the edges' detections, moved outward alike by the notch, are
+                    # symmetric about the time the Doppler passes 0 Hz, which the line
+                    # between them finds (its slope is too steep, its zero is not; measured
+                    # 0.00-0.02 s off on the independent s-curves). Taken at the step the
+                    # zero falls in (within a hop of it) as the line's value there, known as a
+                    # detection: 0 Hz at the zero's own time would need the state's Doppler
+                    # a few hundredths of a second back, which a constant velocity misses by
+                    # the turn's rate times that (0.3 Hz at 10 Hz/s)
+                    meas.append(DopplerMeasurement(i, float(s.doppler_hz), 1.0, 0.0))
+                    flags.append(f"{self.links[i].name}:crossing_zero")
                 if self.links[i].estimator is not None and not associate:
                     meas.append(AoaMeasurement(i, s.aoa_deg, 0.0))
                 continue
@@ -342,6 +377,7 @@ class FusionMethod:
             if self.links[i].estimator is not None:
                 meas.append(AoaMeasurement(i, s.aoa_deg, 0.0, s.aoa_sigma_deg))
         flags = flags + self.ekf.step(t, meas)
+        self.prev_sample = [(t, float(s.doppler_hz)) for s in samples]
         if self.record is not None:
             self.record.append(t, f, flags)
             return
