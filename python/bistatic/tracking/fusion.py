@@ -33,6 +33,99 @@ def truncated_normal_moments(a, b):
     return mean, min(max(var, 0.0), 1.0)
 
 
+# The multicit canceller's sub-CIT (s; its default cit_s): the tracker is not told the
+# canceller's configuration, and the notch's shape (below) scales with it
+CANCELLER_CIT_S = 0.25
+
+
+def notch_peak_table(notch_hz, window_s, cit_s, fc_max_hz=20.0, fc_step_hz=0.05,
+                     rate_max_hz_per_s=40.0, rate_step_hz_per_s=2.5, phases=4):
+    """The Doppler the detector reports for an echo whose Doppler sweeps linearly, f(t) = fc +
+    r t, through the canceller's notch: (fcs, rates, mean, var), mean[r, f] the detection
+    nearest fc (NaN: none within 3 Hz, a miss), var its variance over the canceller's sub-CIT
+    grid (phases placements: the tracker does not know where the sub-CITs lie).
+
+    Why: the canceller subtracts, per sub-CIT of cit_s, the echo's projection on the
+    zero-Doppler reference estimated over 2 cit_s (what is left of an echo is its part away
+    from 0 Hz), and the detector takes the Hann-tapered CAF's peak on a 1 / window_s grid,
+    refined on a grid twice as fine (parabola on the log), outside |f| < notch_hz. A window
+    whose Doppler reaches within the taper's resolution of the notch loses the slow side of
+    its spectrum: its peak moves outward, by up to the distance to the edge (an echo inside
+    the notch is reported at ~notch + 0.3 Hz when its sweep carries energy there), and
+    slightly inward just beyond (the removed part's sidelobe). The same slow-time chain is
+    simulated here (numpy, unit echo, no noise) on a grid of |fc| and |r|: g(-fc, r) =
+    -g(fc, r) (time reversal) and g(fc, -r) = g(fc, r) (conjugation), so the table holds
+    fc, r >= 0."""
+    W, c = float(window_s), float(cit_s)
+    n = 64 if W <= 0 else max(int(round(W * 128.0)), 16)
+    fs = n / W
+    nfft = 2 * n
+    half_span = W / 2 + 2 * c
+    ns = int(math.ceil(half_span * fs))
+    t = (np.arange(-ns, ns) + 0.5) / fs
+    win = (t >= -W / 2) & (t < W / 2)
+    taper = 0.5 - 0.5 * np.cos(2 * np.pi * (np.arange(win.sum()) + 0.5) / win.sum())
+    taper /= taper.sum()
+    fcs = np.arange(0.0, fc_max_hz + 1e-9, fc_step_hz)
+    rates = np.arange(0.0, rate_max_hz_per_s + 1e-9, rate_step_hz_per_s)
+    ff = (np.arange(nfft) - nfft // 2) * fs / nfft
+    jc = np.arange(2, nfft - 2, 2)                      # the coarse bins with both neighbours
+    cf = ff[jc]
+    rows = np.arange(len(fcs))
+    out = np.full((phases, len(rates), len(fcs)), np.nan)
+    tone = np.exp(2j * np.pi * fcs[:, None] * t)
+    for p in range(phases):
+        cs = np.arange(-half_span - c, half_span + c, c) + (p + 0.5) / phases * c
+        # the sub-CITs' coefficients interpolated linearly between their centres
+        j = np.clip(np.searchsorted(cs, t) - 1, 0, len(cs) - 2)
+        a = (t - cs[j]) / c
+        M = np.zeros((len(t), len(cs)))
+        M[np.arange(len(t)), j] = 1 - a
+        M[np.arange(len(t)), j + 1] = a
+        # each sub-CIT's coefficient: the mean over the 2 cit_s centred on it
+        A = np.stack([((t >= ck - c) & (t < ck + c)).astype(float) for ck in cs], 1)
+        A /= np.maximum(A.sum(0), 1.0)
+        # the canceller's output on the window: X (I - A M^T) there
+        P = (np.eye(len(t)) - A @ M.T)[:, win] * taper
+        for ri, r in enumerate(rates):
+            X = tone * np.exp(1j * np.pi * r * t * t)
+            S = np.abs(np.fft.fftshift(np.fft.fft(X @ P, nfft), axes=1))
+            lg = np.log(np.maximum(S, 1e-300))
+            C, Cl, Cr = S[:, jc], S[:, jc - 2], S[:, jc + 2]
+            ok = (np.abs(cf) >= notch_hz - 1e-9) & (C > Cl) & (C >= Cr)
+            # the fine sample within one of the coarse bin's, then the parabola through it
+            jb = jc - 1 + np.argmax(np.stack([S[:, jc - 1], C, S[:, jc + 1]], 1), axis=1)
+            A, B, D = (np.take_along_axis(lg, jb + k, 1) for k in (-1, 0, 1))
+            den = A - 2 * B + D
+            neg = den < 0
+            d = np.where(neg, np.clip(0.5 * (A - D) / np.where(neg, den, -1.0), -0.5, 0.5), 0.0)
+            f = (jb + d - nfft // 2) * fs / nfft
+            ok &= np.abs(f) >= notch_hz - 1e-9
+            dist = np.where(ok, np.abs(f - fcs[:, None]), np.inf)
+            best = np.argmin(dist, 1)
+            g = f[rows, best]
+            g[dist[rows, best] > 3.0] = np.nan
+            out[p, ri] = g
+    n_ok = np.isfinite(out).sum(0)
+    with np.errstate(all="ignore"):
+        mean = np.nansum(out, 0) / n_ok
+        var = np.nansum((out - mean) ** 2, 0) / n_ok
+    # a miss in most placements: the model says no detection there
+    mean[n_ok * 2 <= phases] = np.nan
+    return fcs, rates, mean, np.where(np.isfinite(mean), var, np.nan)
+
+
+_NOTCH_TABLES = {}
+
+
+def _notch_table(notch_hz, window_s, cit_s):
+    """notch_peak_table, made once per (notch, window, sub-CIT) in a process."""
+    key = (round(notch_hz, 6), round(window_s, 6), round(cit_s, 6))
+    if key not in _NOTCH_TABLES:
+        _NOTCH_TABLES[key] = notch_peak_table(notch_hz, window_s, cit_s)
+    return _NOTCH_TABLES[key]
+
+
 class FusionEKF:
     """EKF on [x, y, vx, vy], measurements: bistatic Doppler and AoA bearings.
 
@@ -44,8 +137,11 @@ class FusionEKF:
     (chi-square, 2 degrees of freedom, 99 %).
     notch_hz, window_s: the detector's notch (|f| below it is never detected) and CAF window.
     A window whose Doppler sweeps into the notch holds the echo only for the part outside it:
-    a detection there is the Doppler of that part, not of the window's centre, and a miss
-    only says that enough of the window was inside (_half_sweep_hz, _notch_r).
+    a detection there is moved outward of the window centre's Doppler by the canceller's
+    removal of the slow part (notch_peak_table, the module's canceller and detector simulated
+    on a linear sweep; _notch_corrected inverts it at the receiver's rate), or, beyond that
+    model, widened (_notch_r); a miss only says that enough of the window was inside
+    (_half_sweep_hz).
     A Doppler innovation beyond MANOEUVRE_SIGMA scales that step's process noise (step()).
     aoa_bias_sigma_deg > 0: every array's bearing error has a bias (a calibration residual, an
     element phase error, the direct path's residue in the snapshot) besides its noise, a state
@@ -102,6 +198,7 @@ class FusionEKF:
         self.window_s = float(window_s)
         # per receiver, the measured Doppler's rate of change now (Hz/s; see _half_sweep_hz)
         self.doppler_rate_hz_per_s = [0.0] * len(links)
+        self._reset_notch_state()
         # the gap filler's value stands for a detection within this of it (same echo)
         self.same_echo_hz = 2.0
         # the sigma of a bearing the joint gate rejected while its Doppler fits (deg): as an
@@ -122,6 +219,7 @@ class FusionEKF:
             self.P[:2, :2] = np.asarray(p_cov, float)
         self.t = float(t)
         self.hist = []
+        self._reset_notch_state()
         self._uncal_since = {}
         self._bias_from_phases = {}
 
@@ -206,6 +304,128 @@ class FusionEKF:
             return 0.0
         overlap = self.notch_hz + self._half_sweep_hz(i) - abs(f)
         return (0.5 * overlap) ** 2 if overlap > 0 else 0.0
+
+    # the notch model's error besides its sub-CIT spread: a fraction of its shift (the
+    # canceller's regularized projection, interpolated filters and decimation are simulated as
+    # a plain mean, a white reference; measured on the campaign's and the independent
+    # recordings' crossings: 0.1-0.3 Hz left of 0.6-0.9 Hz shifts, on real LTE more)
+    NOTCH_MODEL_ERROR = 0.25
+
+    def _reset_notch_state(self):
+        # per receiver: the last step time of a miss in the notch (an interval), and the
+        # (time, Doppler) of the detections taken, the notch's shift removed
+        self._notch_miss_s = [None] * len(self.links)
+        self._taken = [[] for _ in self.links]
+
+    def _table_row(self, r):
+        """The notch table's (fcs, reported Doppler, variance) at rate |r| (interpolated),
+        from the lowest fc reported on, the Doppler made non-decreasing; None beyond it."""
+        fcs, rates, mean, var = _notch_table(self.notch_hz, self.window_s, CANCELLER_CIT_S)
+        r = abs(r)
+        dr = rates[1] - rates[0]
+        if not r < rates[-1]:
+            return None
+        ri = int(r / dr)
+        wr = r / dr - ri
+        g = (1 - wr) * mean[ri] + wr * mean[ri + 1]
+        v = (1 - wr) * var[ri] + wr * var[ri + 1]
+        bad = np.nonzero(~np.isfinite(g))[0]
+        k0 = bad[-1] + 1 if len(bad) else 0
+        if k0 >= len(fcs) - 10:
+            return None
+        return fcs[k0:], np.maximum.accumulate(g[k0:]), v[k0:]
+
+    # the span of taken detections the notch model's rate is fitted over (s), and how old the
+    # newest may be (a crossing's gap, a CAF window or two, is bridged by the rate before it)
+    NOTCH_RATE_SPAN_S = 0.3
+    NOTCH_RATE_MAX_AGE_S = 1.5
+
+    def _notch_rate_hz_per_s(self, i):
+        """Receiver i's Doppler rate for the notch model: the slope of its taken detections,
+        the notch's shift removed, over NOTCH_RATE_SPAN_S before the newest (the caller's
+        rate, from the filler's samples, is what the notch bends: detections slowed by it on
+        the way in, the filler's line too steep across); the caller's without three of them
+        within NOTCH_RATE_MAX_AGE_S."""
+        h = self._taken[i]
+        if not h or self.t is None or self.t - h[-1][0] > self.NOTCH_RATE_MAX_AGE_S:
+            return self.doppler_rate_hz_per_s[i]
+        t_last = h[-1][0]
+        pts = [(t, f) for t, f in h if t >= t_last - self.NOTCH_RATE_SPAN_S - 1e-9]
+        if len(pts) < 3:
+            return self.doppler_rate_hz_per_s[i]
+        ts = np.array([p[0] for p in pts])
+        fs = np.array([p[1] for p in pts])
+        return float(np.polyfit(ts - ts.mean(), fs, 1)[0])
+
+    def _notch_corrected(self, i, z):
+        """(the window centre's Doppler fc that the detector reports at z, its variance) for a
+        detection at z of receiver i, from notch_peak_table at the receiver's Doppler rate
+        (_notch_rate_hz_per_s): the table inverted on z's side of zero (the reported Doppler
+        grows with fc, with a slope near 0.2-0.6 next to the notch edge, where the canceller
+        removed the slow part of the echo: there one Hz of fc moves the peak by a fraction of
+        a Hz, and the variance grows by 1 / slope^2). Not against the prediction: a
+        crossing's first detection on the far side finds the constant-velocity prediction
+        still on the near side (a turn's Doppler rate is not in the state), where a model
+        linearised at the prediction would say nothing. Coming out (a miss in the notch within
+        the last CAF window) the echo swept through it; on the way in the window's later half
+        is not seen yet: the echo may sweep on through the notch (the table's shift) or slow
+        down and stay at its edge (a hover, a turn back: near-zero-4s, about no shift), so
+        half the shift, and that half as a sigma. None where the model does not apply: no
+        notch, z inside it (a pseudo-measurement), z at or below the lowest Doppler the model
+        reports (an echo lingering at the edge: nothing to undo), or beyond the table
+        (_notch_r's widening then)."""
+        if self.notch_hz <= 0 or self.window_s <= 0 or abs(z) < self.notch_hz - 1e-9:
+            return None
+        row = self._table_row(self._notch_rate_hz_per_s(i))
+        if row is None:
+            return None
+        f_s, gm, v = row
+        za = abs(z)
+        if not gm[0] < za < gm[-1]:
+            return None
+        fc = float(np.interp(za, gm, f_s))
+        # the slope over +-0.25 Hz (finer steps are the peak refinement's grid)
+        lo, hi = max(fc - 0.25, f_s[0]), min(fc + 0.25, f_s[-1])
+        slope = max((np.interp(hi, f_s, gm) - np.interp(lo, f_s, gm)) / (hi - lo), 0.05)
+        shift = za - fc
+        ex = float(np.interp(fc, f_s, v)) + (self.NOTCH_MODEL_ERROR * shift) ** 2
+        t_miss = self._notch_miss_s[i]
+        if not (t_miss is not None and self.t - t_miss <= self.window_s + 1e-9):
+            shift *= 0.5
+            fc = za - shift
+            slope = 0.5 * (slope + 1.0)
+            ex += shift ** 2
+        return math.copysign(fc, z), (self.r_dop + ex) / slope ** 2 - self.r_dop
+
+    def _notch_step(self, t, meas):
+        """Per step, before the updates: the receivers missed in the notch now."""
+        for m in meas:
+            if isinstance(m, DopplerMeasurement) and m.interval_hz is not None:
+                self._notch_miss_s[m.receiver] = t
+
+    def _taken_detection(self, i, t, z):
+        """Receiver i takes a detection at z Hz, time t: kept with the notch's shift removed
+        (the notch model's rate, _notch_rate_hz_per_s)."""
+        if abs(z) < self.notch_hz - 1e-9:
+            return
+        nc = self._notch_corrected(i, z)
+        h = self._taken[i]
+        h.append((t, z if nc is None else nc[0]))
+        while h and h[0][0] < t - 2 * self.NOTCH_RATE_SPAN_S:
+            h.pop(0)
+
+    def _detection_model(self, i, off, z):
+        """(the measured Doppler of a detection at z, the predicted one, H, extra variance) of
+        receiver i, or None at a degenerate position: the notch model (_notch_corrected)
+        where it applies, else z and _notch_r's widening."""
+        dm = self._doppler_model(i, off)
+        if dm is None:
+            return None
+        mu, H = dm
+        nc = self._notch_corrected(i, z) if math.isfinite(z) else None
+        if nc is None:
+            return z, mu, H, self._notch_r(i, z)
+        return nc[0], mu, H, nc[1]
 
     def _doppler_model(self, i, off):
         """(predicted Doppler, H) of receiver i, or None at a degenerate position."""
@@ -314,14 +534,15 @@ class FusionEKF:
             dm = self._doppler_model(i, off)
             if dm is None:
                 return None
-            mu, H = dm
+            mu = dm[0]
             if abs(mu) <= self.notch_hz:
                 return None
             best, best_d2 = None, self.doppler_chi2
             for k, f in enumerate(freqs):
                 if not (math.isfinite(f) and abs(f) > self.notch_hz and f * mu > 0):
                     continue
-                d2 = self._distance2(f, mu, H, self.r_dop + self._notch_r(i, f))
+                zc, h, H, ex = self._detection_model(i, off, f)
+                d2 = self._distance2(zc, h, H, self.r_dop + ex)
                 if d2 < best_d2:
                     best, best_d2 = k, d2
             return best
@@ -344,7 +565,8 @@ class FusionEKF:
         for k, (f, th) in enumerate(zip(freqs, thetas)):
             if not math.isfinite(f):
                 continue
-            d2 = self._distance2(f, dm[0], dm[1], self.r_dop + self._notch_r(i, f))
+            zc, h, H, ex = self._detection_model(i, off, f)
+            d2 = self._distance2(zc, h, H, self.r_dop + ex)
             am = self._aoa_model(i, th, off, sigma_deg)
             if am is not None:
                 d2 += self._distance2(*am, angle=True)
@@ -365,8 +587,12 @@ class FusionEKF:
             if isinstance(m, DopplerMeasurement) and m.interval_hz is None and m.weight > 0 \
                     and math.isfinite(m.doppler_hz):
                 dm = self._doppler_model(m.receiver, m.offset_s)
-                if dm is not None:
-                    d2 = max(d2, self._distance2(m.doppler_hz, dm[0], dm[1], self.r_dop / m.weight))
+                if dm is None:
+                    continue
+                # a detection the notch moved: the Doppler it stands for
+                nc = self._notch_corrected(m.receiver, m.doppler_hz)
+                z, ex = (m.doppler_hz, 0.0) if nc is None else nc
+                d2 = max(d2, self._distance2(z, dm[0], dm[1], self.r_dop / m.weight + ex))
         return math.sqrt(d2)
 
     def _predicted(self, t):
@@ -390,6 +616,7 @@ class FusionEKF:
             Q = Q.copy()   # the motion's: an array's bias does not turn with the drone
             Q[:4, :4] *= min((z / self.MANOEUVRE_SIGMA) ** 2, self.MANOEUVRE_Q_MAX)
             self.P = F @ P0 @ F.T + Q
+        self._notch_step(t, meas)
         from_phases = self._track_calibration(t, meas) if self.bias_index else []
         xp, Pp = self.x.copy(), self.P.copy()
         self.t = t
@@ -444,11 +671,12 @@ class FusionEKF:
                     flags.append(f"{name}:notch_outlier")
             elif isinstance(m, DopplerMeasurement):
                 f, w = m.doppler_hz, m.weight
-                dm = self._doppler_model(m.receiver, m.offset_s) \
+                dm = self._detection_model(m.receiver, m.offset_s, f) \
                     if math.isfinite(f) and w > 0 else None
-                if dm is not None and not self._update(
-                        f, dm[0], dm[1], self.r_dop / w + self._notch_r(m.receiver, f)):
+                if dm is not None and not self._update(dm[0], dm[1], dm[2], self.r_dop / w + dm[3]):
                     flags.append(f"{name}:doppler_outlier")
+                if math.isfinite(f) and w >= 1.0 and self.notch_hz > 0:
+                    self._taken_detection(m.receiver, t + m.offset_s, f)
             else:
                 am = self._aoa_model(m.receiver, m.aoa_deg, m.offset_s, m.sigma_deg)
                 if am is not None and not self._update(*am, angle=True):
