@@ -72,8 +72,10 @@ class DetectorGrid:
 @dataclass
 class ResolvedConfig:
     """Receivers, sample rate, the target's known start (or None) and its 1-sigma position
-    uncertainty (m), the detector's grid and the scenario's per-block overrides
-    ({block: {parameter: value}})."""
+    uncertainty (m), the detector's grid, the scenario's per-block overrides
+    ({block: {parameter: value}}) and the canceller's sub-CIT (s; the notch's shape the
+    fusion models scales with it; None: the scenario does not set it, the canceller's
+    default)."""
 
     path: str
     receivers: list
@@ -82,6 +84,7 @@ class ResolvedConfig:
     initial_position_sigma_m: float = DEFAULT_INITIAL_POSITION_SIGMA_M
     detector: DetectorGrid = field(default_factory=lambda: default_detector_grid())
     overrides: dict = field(default_factory=dict)
+    canceller_cit_s: float = None
 
     @property
     def names(self):
@@ -116,7 +119,7 @@ def _tracker_parameters():
     from .tracking.engine import Tracker
     return set(inspect.signature(Tracker.__init__).parameters) - {
         "self", "receivers", "method", "initial_position_m", "initial_position_sigma_m", "hop_s",
-        "offline", "window_s", "notch_hz", "log"}
+        "offline", "window_s", "notch_hz", "canceller_cit_s", "log"}
 
 
 def resolve(scenario, chains=None, missing_ok=False):
@@ -146,5 +149,7 @@ def resolve(scenario, chains=None, missing_ok=False):
         det = cpp.caf_detector(scn.sample_rate_hz or 2.5e6, receivers[0].num_elements,
                                receiver=receivers[0].name, **overrides["caf_detector"])
     grid = detector_grid(det)
+    cit_s = (float(chains[0].canceller.cit_s()) if chains
+             else overrides["multicit_canceller"].get("cit_s"))
     return ResolvedConfig(scn.path, receivers, scn.sample_rate_hz, scn.initial_position_m,
-                          scn.initial_position_sigma_m, grid, overrides)
+                          scn.initial_position_sigma_m, grid, overrides, cit_s)

@@ -81,9 +81,11 @@ class qa_scenario(gr_unittest.TestCase):
         from gnuradio.bistatic.tracking.blocks import tracker
         p = self.yml(self.RX + "target: {initial_position_m: [-5.0, 44.0]}\n"
                      "processing:\n  caf_detector: {window_s: 0.4, hop_s: 0.04, max_doppler_hz: 100.0}\n"
+                     "  multicit_canceller: {cit_s: 0.5}\n"
                      "  tracker: {gate_hz: 6.0, colour: 1}\n")
         with self.assertLogs("gr-bistatic.config", "WARNING"):
             cfg = resolve(p)
+        self.assertEqual(cfg.canceller_cit_s, 0.5)
         self.assertEqual((cfg.detector.hop_s, cfg.detector.window_s, cfg.detector.doppler_bins,
                           cfg.detector.max_doppler_hz), (0.04, 0.4, 2 * 40 + 1, 100.0))
         self.assertEqual(cfg.names, ["rx1", "rx2"])
@@ -97,6 +99,8 @@ class qa_scenario(gr_unittest.TestCase):
         os.remove(p)
         trk = tracker(cfg, "paper", "scenario")
         self.assertEqual(trk.engine.hop_s, 0.04)
+        # the fusion's notch model takes the canceller's sub-CIT from the scenario
+        self.assertEqual(trk.engine.ekf_args["canceller_cit_s"], 0.5)
         np.testing.assert_allclose(trk.engine.p_init, [-5.0, 44.0])
         self.assertEqual(trk.engine.fillers[0].gate_hz, 6.0)
         np.testing.assert_allclose(trk.engine.links[1].doppler_rx, c, atol=1e-12)

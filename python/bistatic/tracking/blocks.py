@@ -51,6 +51,8 @@ class tracker(gr.basic_block):
             kwargs = {**config.overrides.get("tracker", {}), **kwargs}
             grid = config.detector
             kwargs.setdefault("notch_hz", config.detector.min_doppler_hz)
+            if config.canceller_cit_s is not None:
+                kwargs.setdefault("canceller_cit_s", config.canceller_cit_s)
         else:
             from ..config import default_detector_grid
             receivers, grid = config, default_detector_grid()

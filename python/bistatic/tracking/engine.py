@@ -135,7 +135,8 @@ class Tracker:
     aoa_method: "beamscan" or "music". max_speed_mps: a faster jump is implausible;
     start_speed_mps: the speed a start's AoA check allows for (and the fusion EKF's sigma of
     its first velocity). initial_position_sigma_m: the known start's position sigma (scenario target.initial_position_sigma_m). notch_hz: the detector's
-    min_doppler_hz (|f| below it is never detected).
+    min_doppler_hz (|f| below it is never detected); canceller_cit_s: the multicit canceller's
+    sub-CIT (s), which shapes the notch's effect on the detections next to it.
     window_s: the detector's CAF window (s), which places a stream's first sample (time 0,
     see push). log: the grlog.BlockLog to warn through (the tracker block's; a named one if
     None), also that of the gap fillers and AoA estimators. batch_rows: the rows per batch
@@ -152,7 +153,8 @@ class Tracker:
                  bias_window_s=30.0,
                  integration="trapezoid", aoa_method="beamscan", max_speed_mps=20.0,
                  start_speed_mps=6.0, initial_position_sigma_m=DEFAULT_INITIAL_POSITION_SIGMA_M,
-                 notch_hz=0.0, window_s=0.5, uncalibrated_aoa_sigma_deg=10.0,
+                 notch_hz=0.0, window_s=0.5, canceller_cit_s=0.25,
+                 uncalibrated_aoa_sigma_deg=10.0,
                  aoa_bias_sigma_deg=1.0, aoa_bias_walk_deg=0.05, log=None, batch_rows=BATCH_ROWS):
         single_threaded_blas()  # 4x4 products per hop: BLAS threads cost 30x (blas.py)
         self.log = log or grlog.BlockLog("tracker")
@@ -225,6 +227,7 @@ class Tracker:
         self.need_aoa = method in ("aoa", "fusion") or self.p_init is None
         self.ekf_args = dict(accel_mps2=accel_mps2, doppler_sigma_hz=fusion_doppler_sigma_hz,
                              aoa_sigma_deg=aoa_sigma_deg, notch_hz=notch_hz, window_s=window_s,
+                             canceller_cit_s=canceller_cit_s,
                              aoa_bias_sigma_deg=aoa_bias_sigma_deg,
                              aoa_bias_walk_deg=aoa_bias_walk_deg)
         self.uncalibrated_aoa_sigma_deg = float(uncalibrated_aoa_sigma_deg)

@@ -33,11 +33,6 @@ def truncated_normal_moments(a, b):
     return mean, min(max(var, 0.0), 1.0)
 
 
-# The multicit canceller's sub-CIT (s; its default cit_s): the tracker is not told the
-# canceller's configuration, and the notch's shape (below) scales with it
-CANCELLER_CIT_S = 0.25
-
-
 def notch_peak_table(notch_hz, window_s, cit_s, fc_max_hz=20.0, fc_step_hz=0.05,
                      rate_max_hz_per_s=40.0, rate_step_hz_per_s=2.5, phases=4):
     """The Doppler the detector reports for an echo whose Doppler sweeps linearly, f(t) = fc +
@@ -135,7 +130,9 @@ class FusionEKF:
     down-weighted; gate_sigma: beyond it they are rejected;
     associate_chi2: the joint (Doppler, AoA) distance within which a detection is associated
     (chi-square, 2 degrees of freedom, 99 %).
-    notch_hz, window_s: the detector's notch (|f| below it is never detected) and CAF window.
+    notch_hz, window_s: the detector's notch (|f| below it is never detected) and CAF window;
+    canceller_cit_s: the multicit canceller's sub-CIT (s), which shapes what the notch leaves
+    of an echo next to it (notch_peak_table).
     A window whose Doppler sweeps into the notch holds the echo only for the part outside it:
     a detection there is moved outward of the window centre's Doppler by the canceller's
     removal of the slow part (notch_peak_table, the module's canceller and detector simulated
@@ -173,7 +170,7 @@ class FusionEKF:
 
     def __init__(self, links, sides, accel_mps2=1.0, doppler_sigma_hz=0.5, aoa_sigma_deg=2.0,
                  huber_k=2.0, gate_sigma=6.0, associate_chi2=9.2, notch_hz=0.0, window_s=0.0,
-                 aoa_bias_sigma_deg=0.0, aoa_bias_walk_deg=0.0):
+                 canceller_cit_s=0.25, aoa_bias_sigma_deg=0.0, aoa_bias_walk_deg=0.0):
         self.links = links
         self.sides = sides
         self.q = float(accel_mps2) ** 2
@@ -196,6 +193,7 @@ class FusionEKF:
         self.doppler_chi2 = 6.63     # chi-square, 1 degree of freedom, 99 %
         self.notch_hz = float(notch_hz)
         self.window_s = float(window_s)
+        self.canceller_cit_s = float(canceller_cit_s)
         # per receiver, the measured Doppler's rate of change now (Hz/s; see _half_sweep_hz)
         self.doppler_rate_hz_per_s = [0.0] * len(links)
         self._reset_notch_state()
@@ -320,7 +318,7 @@ class FusionEKF:
     def _table_row(self, r):
         """The notch table's (fcs, reported Doppler, variance) at rate |r| (interpolated),
         from the lowest fc reported on, the Doppler made non-decreasing; None beyond it."""
-        fcs, rates, mean, var = _notch_table(self.notch_hz, self.window_s, CANCELLER_CIT_S)
+        fcs, rates, mean, var = _notch_table(self.notch_hz, self.window_s, self.canceller_cit_s)
         r = abs(r)
         dr = rates[1] - rates[0]
         if not r < rates[-1]:
