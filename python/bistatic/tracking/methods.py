@@ -132,7 +132,9 @@ class FusionMethod:
     took, 0 Hz with the notch's spread once per window (the interval's edges, too, are one
     observation per window). A detection that shows the echo beyond the notch
     there (an echo crossing zero faster than the filler's gate follows,
-    FusionEKF.outside_notch) is taken instead (row flag ``<receiver>:notch_contradicted``)."""
+    FusionEKF.outside_notch) is taken instead (row flag ``<receiver>:notch_contradicted``). At
+    a short crossing the filler's line is also taken, as a detection, at the step its zero falls
+    in (row flag ``<receiver>:crossing_zero``, _at_crossing_zero)."""
 
     def __init__(self, emit, links, p, t, sides, ekf_args, start_sigma_m, max_cond, lag,
                  max_speed_mps, start_speed_mps, notch_hz=0.0, start_from_aoa=False):
@@ -224,26 +226,24 @@ class FusionMethod:
             return abs(s.doppler_hz) <= self.notch_hz + 2.0 * self.ekf_args["doppler_sigma_hz"]
         return "notch" in s.flags or abs(s.doppler_hz) <= self.notch_hz
 
-    def _crossing_zero_s(self, i, t, s):
-        """The time (s) at which receiver i's Doppler passes 0 Hz, when its sample s at t is a
-        notch crossing's (flag notch_crossing: the filler's line between the edges) whose line
-        changes sign since the previous step, the crossing is short (entered within a CAF
-        window, the line crossing the notch within two: a slow drift through 0 Hz, a long
-        stay, is not a line); else None. (The line's slope is not compared with the rate the
-        echo went in at: the notch slows the edges' detections, and the line between them is
+    def _at_crossing_zero(self, i, t, s):
+        """Whether receiver i's Doppler passes 0 Hz between the previous step and t on a short
+        notch crossing: its sample s is a notch crossing's (flag notch_crossing: the filler's
+        line between the edges) whose line changes sign since the previous step, entered
+        within a CAF window, the line crossing the notch within two (a slow drift through 0 Hz,
+        a long stay, is not a line). (The line's slope is not compared with the rate the echo
+        went in at: the notch slows the edges' detections, and the line between them is
         steeper by up to twice.)"""
         prev = self.prev_sample[i]
         if "notch_crossing" not in s.flags or prev is None or not t > prev[0] or \
                 not math.isfinite(self.last_detected_s[i]) or self.ekf.window_s <= 0:
-            return None
+            return False
         f0, f1 = prev[1], float(s.doppler_hz)
         if not (math.isfinite(f0) and math.isfinite(f1) and f0 * f1 <= 0 and f0 != f1) or \
                 t - self.last_detected_s[i] > self.ekf.window_s:
-            return None
+            return False
         slope = abs(f1 - f0) / (t - prev[0])
-        if slope * self.ekf.window_s < self.notch_hz:
-            return None
-        return prev[0] + (t - prev[0]) * f0 / (f0 - f1)
+        return slope * self.ekf.window_s >= self.notch_hz
 
     def step(self, t, samples, flags):
         if self._inputs is not None and self._accel is None:
@@ -351,7 +351,7 @@ class FusionMethod:
                     var *= max(self.ekf.window_s / hop, 1.0)
                     meas.append(DopplerMeasurement(
                         i, mean, self.ekf_args["doppler_sigma_hz"] ** 2 / var, 0.0))
-                if self._crossing_zero_s(i, t, s) is not None:
+                if self._at_crossing_zero(i, t, s):
                     # the crossing's zero: the echo went in and comes out at about one rate,
                     # so the edges' detections, moved outward alike by the notch, are
                     # symmetric about the time the Doppler passes 0 Hz, which the line
