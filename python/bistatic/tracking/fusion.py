@@ -90,10 +90,10 @@ def notch_peak_table(notch_hz, window_s, cit_s, fc_max_hz=20.0, fc_step_hz=0.05,
             ok = (np.abs(cf) >= notch_hz - 1e-9) & (C > Cl) & (C >= Cr)
             # the fine sample within one of the coarse bin's, then the parabola through it
             jb = jc - 1 + np.argmax(np.stack([S[:, jc - 1], C, S[:, jc + 1]], 1), axis=1)
-            A, B, D = (np.take_along_axis(lg, jb + k, 1) for k in (-1, 0, 1))
-            den = A - 2 * B + D
+            lo, mid, hi = (np.take_along_axis(lg, jb + k, 1) for k in (-1, 0, 1))
+            den = lo - 2 * mid + hi
             neg = den < 0
-            d = np.where(neg, np.clip(0.5 * (A - D) / np.where(neg, den, -1.0), -0.5, 0.5), 0.0)
+            d = np.where(neg, np.clip(0.5 * (lo - hi) / np.where(neg, den, -1.0), -0.5, 0.5), 0.0)
             f = (jb + d - nfft // 2) * fs / nfft
             ok &= np.abs(f) >= notch_hz - 1e-9
             dist = np.where(ok, np.abs(f - fcs[:, None]), np.inf)
@@ -196,6 +196,7 @@ class FusionEKF:
         self.canceller_cit_s = float(canceller_cit_s)
         # per receiver, the measured Doppler's rate of change now (Hz/s; see _half_sweep_hz)
         self.doppler_rate_hz_per_s = [0.0] * len(links)
+        self._notch_reach = None   # _notch_reach_hz, once the table is made
         self._reset_notch_state()
         # the gap filler's value stands for a detection within this of it (same echo)
         self.same_echo_hz = 2.0
@@ -315,6 +316,13 @@ class FusionEKF:
         self._notch_miss_s = [None] * len(self.links)
         self._taken = [[] for _ in self.links]
 
+    def _notch_reach_hz(self):
+        """The highest Doppler the notch table reports, at any rate (Hz)."""
+        if self._notch_reach is None:
+            mean = _notch_table(self.notch_hz, self.window_s, self.canceller_cit_s)[2]
+            self._notch_reach = float(np.nanmax(mean))
+        return self._notch_reach
+
     def _table_row(self, r):
         """The notch table's (fcs, reported Doppler, variance) at rate |r| (interpolated),
         from the lowest fc reported on, the Doppler made non-decreasing; None beyond it."""
@@ -373,6 +381,10 @@ class FusionEKF:
         reports (an echo lingering at the edge: nothing to undo), or beyond the table
         (_notch_r's widening then)."""
         if self.notch_hz <= 0 or self.window_s <= 0 or abs(z) < self.notch_hz - 1e-9:
+            return None
+        # beyond the highest Doppler the table reports at any rate no row can invert z: most
+        # detections, which need neither the rate's fit nor a row
+        if not abs(z) < self._notch_reach_hz():
             return None
         row = self._table_row(self._notch_rate_hz_per_s(i))
         if row is None:
