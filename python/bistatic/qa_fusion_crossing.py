@@ -59,7 +59,8 @@ def chain_detections(r, duration_s, seed):
     canceller and CAF detector."""
     rng = np.random.default_rng(seed)
     n = int(duration_s * FS)
-    ref = ((rng.standard_normal(n) + 1j * rng.standard_normal(n)) / math.sqrt(2)).astype(np.complex64)
+    ref = ((rng.standard_normal(n) + 1j * rng.standard_normal(n)) / math.sqrt(2)).astype(
+        np.complex64)
     t = np.arange(n) / FS
     p = turn(t)
     tx, rx = np.asarray(r["illuminator_m"]), np.asarray(r["position_m"])
@@ -67,7 +68,8 @@ def chain_detections(r, duration_s, seed):
     lam = C_MPS / r["carrier_hz"]
     delayed = np.zeros(n, np.complex64)
     delayed[2:] = ref[:-2]
-    noise = (rng.standard_normal(n) + 1j * rng.standard_normal(n)) * (10 ** (-40 / 20) / math.sqrt(2))
+    noise = ((rng.standard_normal(n) + 1j * rng.standard_normal(n))
+             * (10 ** (-40 / 20) / math.sqrt(2)))
     surv = (ref + 10 ** (-30 / 20) * delayed * np.exp(-2j * math.pi * path / lam) + noise).astype(
         np.complex64)
     tb = gr.top_block()

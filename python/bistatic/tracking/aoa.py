@@ -197,9 +197,10 @@ class BearingNoiseMonitor:
     It follows the world's noise, not an assumed one: on recordings with thermal noise
     independent per element at 30 dB it is 0.1-0.3 deg, on the module's own simulator's
     0.01-0.05 deg, and the bearings' measured scatter agrees within 20 % in both
-    (tests/bench/bearing_errors.py prints the two side by side). A measuring instrument, not the EKF's bearing sigma: as
-    that (the tracker's former aoa_error_model "noise") it lost on both worlds' arrays, whose
-    tracks are limited by the bearings' bias, not their noise (docs/results.md)."""
+    (tests/bench/bearing_errors.py prints the two side by side). A measuring instrument, not
+    the EKF's bearing sigma: as that (the tracker's former aoa_error_model "noise") it lost on
+    both worlds' arrays, whose tracks are limited by the bearings' bias, not their noise
+    (docs/results.md)."""
 
     def __init__(self, estimator, window_hops=200, min_hops=10):
         self.estimator = estimator
@@ -292,7 +293,8 @@ def triangulate_rows(receivers_m, bearings_deg, min_angle_deg=2.0):
     c = np.einsum("nlij,lj->ni", P, r)
     cross = np.abs(u[:, :, None, 0] * u[:, None, :, 1] - u[:, :, None, 1] * u[:, None, :, 0])
     cross = np.where(ok[:, :, None] & ok[:, None, :], cross, 0.0)
-    good = (ok.sum(axis=1) >= 2) & (cross.max(axis=(1, 2)) >= math.sin(math.radians(min_angle_deg)))
+    good = (ok.sum(axis=1) >= 2) & (cross.max(axis=(1, 2))
+                                    >= math.sin(math.radians(min_angle_deg)))
     det = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
     det = np.where(good, det, 1.0)
     p = np.stack([(A[:, 1, 1] * c[:, 0] - A[:, 0, 1] * c[:, 1]) / det,
